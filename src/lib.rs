@@ -1,0 +1,19 @@
+//! microsurf: a virtual gonioreflectometer for rough mirror surfaces.
+//!
+//! A random Gaussian heightfield on the unit torus is triangulated (periodic Delaunay), a
+//! parallel beam is traced against it with mirror reflection at every facet, and the energy
+//! leaving in each outgoing direction is tabulated as a BRDF with standard errors.
+//!
+//! Conventions: directions point away from the surface in the local frame where the macro
+//! normal is +z; `wi` points toward the light, `wo` toward the viewer; argument order is always
+//! `(wi, wo)`. θ is polar from +z, φ azimuth from +x. Radians in code, degrees in files.
+#![forbid(unsafe_code)]
+
+pub mod error;
+pub mod mesh;
+pub mod report;
+pub mod rng;
+pub mod scene;
+pub mod table;
+
+pub use error::{Error, Result};

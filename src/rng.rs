@@ -1,0 +1,54 @@
+//! Deterministic random streams. Every work item derives its own generator from the scene seed
+//! and its indices, so results do not depend on scheduling or thread count.
+
+use rand_pcg::Pcg64Mcg;
+
+/// Stream tags: one per kind of work item, so two kinds never share a stream.
+pub mod tag {
+    /// Spectral amplitudes and phases of the heightfield.
+    pub const SPECTRUM: u64 = 1;
+    /// Sample point positions.
+    pub const POINTS: u64 = 2;
+    /// A chunk of beam rays: indices (incident direction, chunk).
+    pub const BEAM: u64 = 3;
+    /// Test and oracle rays.
+    pub const TEST: u64 = 4;
+}
+
+/// SplitMix64 finaliser: a bijective mix of 64 bits.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The generator for work item `indices` of kind `tag` under `seed`.
+pub fn stream(seed: u64, tag: u64, indices: &[u64]) -> Pcg64Mcg {
+    let mut a = mix(seed ^ mix(tag));
+    let mut b = mix(a ^ 0x5851_F42D_4C95_7F2D);
+    for &i in indices {
+        a = mix(a ^ mix(i));
+        b = mix(b.wrapping_add(a) ^ i.rotate_left(17));
+    }
+    // Pcg64Mcg needs an odd state; the low bit is forced.
+    Pcg64Mcg::new(((a as u128) << 64 | b as u128) | 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::RngExt;
+
+    #[test]
+    fn streams_differ_by_index_and_repeat_by_value() {
+        let x: u64 = stream(1, tag::BEAM, &[0, 0]).random();
+        let y: u64 = stream(1, tag::BEAM, &[0, 1]).random();
+        let z: u64 = stream(1, tag::BEAM, &[1, 0]).random();
+        let w: u64 = stream(1, tag::BEAM, &[0, 0]).random();
+        assert_ne!(x, y);
+        assert_ne!(x, z);
+        assert_ne!(y, z);
+        assert_eq!(x, w);
+    }
+}

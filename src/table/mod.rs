@@ -1,0 +1,270 @@
+//! Outgoing-direction bins, the per-direction tally of plain sums, and the BRDF table derived
+//! from it.
+//!
+//! A bin [θ0, θ1] × [φ0, φ1] has projected solid angle Ω⊥ = (φ1 − φ0)(sin²θ1 − sin²θ0)/2, and its
+//! BRDF estimate is f = P / Ω⊥ with P the fraction of launched flux leaving through it. The
+//! standard error comes from the per-path weights (Σw, Σw²), so it stays right when weights vary.
+
+use glam::DVec3;
+use serde::Serialize;
+use std::f64::consts::{FRAC_PI_2, TAU};
+
+/// Uniform bins in θo ∈ [0, π/2] (rows) and φo ∈ [0, 2π) (columns).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Binning {
+    pub theta_bins: usize,
+    pub phi_bins: usize,
+}
+
+impl Binning {
+    pub fn new(theta_bins: usize, phi_bins: usize) -> Self {
+        assert!(theta_bins > 0 && phi_bins > 0, "a binning needs at least one bin per axis");
+        Self {
+            theta_bins,
+            phi_bins,
+        }
+    }
+
+    /// Number of bins.
+    pub fn len(&self) -> usize {
+        self.theta_bins * self.phi_bins
+    }
+
+    /// Always false: a binning has at least one bin.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// The bin of an upward direction (wo.z ≥ 0; a horizontal direction falls in the last row).
+    /// Index = θ row × phi_bins + φ column.
+    #[inline]
+    pub fn bin_of(&self, wo: DVec3) -> usize {
+        let theta = wo.z.clamp(-1.0, 1.0).acos();
+        let mut phi = wo.y.atan2(wo.x);
+        if phi < 0.0 {
+            phi += TAU;
+        }
+        let ti = ((theta / FRAC_PI_2) * self.theta_bins as f64) as usize;
+        let pi = ((phi / TAU) * self.phi_bins as f64) as usize;
+        ti.min(self.theta_bins - 1) * self.phi_bins + pi.min(self.phi_bins - 1)
+    }
+
+    /// θ edges of row `ti`, radians.
+    pub fn theta_edges(&self, ti: usize) -> (f64, f64) {
+        let w = FRAC_PI_2 / self.theta_bins as f64;
+        (ti as f64 * w, if ti + 1 == self.theta_bins { FRAC_PI_2 } else { (ti + 1) as f64 * w })
+    }
+
+    /// φ edges of column `pi`, radians.
+    pub fn phi_edges(&self, pi: usize) -> (f64, f64) {
+        let w = TAU / self.phi_bins as f64;
+        (pi as f64 * w, if pi + 1 == self.phi_bins { TAU } else { (pi + 1) as f64 * w })
+    }
+
+    /// Projected solid angle of one bin in row `ti`: (φ1 − φ0)(sin²θ1 − sin²θ0)/2.
+    pub fn projected_solid_angle(&self, ti: usize) -> f64 {
+        let (t0, t1) = self.theta_edges(ti);
+        let dphi = TAU / self.phi_bins as f64;
+        dphi * (t1.sin().powi(2) - t0.sin().powi(2)) / 2.0
+    }
+}
+
+/// How every launched path ended. The four counts add up to `launched` exactly.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Counters {
+    pub launched: u64,
+    /// Left the surface upward.
+    pub escaped: u64,
+    /// Hit the surface after its last allowed bounce (or, with masking off, was reflected
+    /// below the horizon); its energy is lost.
+    pub terminated: u64,
+    /// Passed through the surface, or missed it where it cannot. Should be 0.
+    pub leaked: u64,
+    /// Produced a non-finite position, direction or weight. Should be 0.
+    pub invalid: u64,
+}
+
+impl Counters {
+    pub fn add(&mut self, o: &Counters) {
+        self.launched += o.launched;
+        self.escaped += o.escaped;
+        self.terminated += o.terminated;
+        self.leaked += o.leaked;
+        self.invalid += o.invalid;
+    }
+
+    /// True when every launched path is accounted for exactly once.
+    pub fn balanced(&self) -> bool {
+        self.escaped + self.terminated + self.leaked + self.invalid == self.launched
+    }
+}
+
+/// Plain sums for one incident direction: merging two tallies of the same scene (different
+/// seeds or ray chunks) is adding them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tally {
+    pub binning: Binning,
+    pub channels: usize,
+    /// Σ w per bin and channel, index bin × channels + channel.
+    pub sum_w: Vec<f64>,
+    /// Σ w² per bin and channel.
+    pub sum_w2: Vec<f64>,
+    /// Paths that left through each bin.
+    pub rays: Vec<u64>,
+    /// Σ w over all escaped paths, per channel.
+    pub albedo_w: Vec<f64>,
+    /// Σ w² over all escaped paths, per channel.
+    pub albedo_w2: Vec<f64>,
+    /// Σ w (first channel) of paths that left after exactly b + 1 bounces.
+    pub by_bounce: Vec<f64>,
+    pub counters: Counters,
+    /// Departures near a shared edge where the neighbouring facet was crossed from behind within
+    /// rounding distance and ignored (a diagnostic, not an end state).
+    pub edge_skips: u64,
+}
+
+impl Tally {
+    pub fn new(binning: Binning, channels: usize, max_bounces: u32) -> Self {
+        let n = binning.len();
+        Self {
+            binning,
+            channels,
+            sum_w: vec![0.0; n * channels],
+            sum_w2: vec![0.0; n * channels],
+            rays: vec![0; n],
+            albedo_w: vec![0.0; channels],
+            albedo_w2: vec![0.0; channels],
+            by_bounce: vec![0.0; max_bounces.max(1) as usize],
+            counters: Counters::default(),
+            edge_skips: 0,
+        }
+    }
+
+    /// Records one escaped path: its bin, its bounce count (≥ 1) and its per-channel weight.
+    #[inline]
+    pub fn add_escaped(&mut self, bin: usize, bounces: u32, w: &[f64]) {
+        debug_assert_eq!(w.len(), self.channels);
+        let base = bin * self.channels;
+        for (c, &wc) in w.iter().enumerate() {
+            self.sum_w[base + c] += wc;
+            self.sum_w2[base + c] += wc * wc;
+            self.albedo_w[c] += wc;
+            self.albedo_w2[c] += wc * wc;
+        }
+        self.rays[bin] += 1;
+        let b = (bounces.max(1) as usize - 1).min(self.by_bounce.len() - 1);
+        self.by_bounce[b] += w[0];
+        self.counters.escaped += 1;
+    }
+
+    /// Adds another tally of the same binning and channels.
+    pub fn merge(&mut self, o: &Tally) {
+        assert_eq!(self.binning, o.binning, "merging tallies of different binnings");
+        assert_eq!(self.channels, o.channels, "merging tallies of different channels");
+        assert_eq!(self.by_bounce.len(), o.by_bounce.len(), "merging tallies of different max_bounces");
+        add_all(&mut self.sum_w, &o.sum_w);
+        add_all(&mut self.sum_w2, &o.sum_w2);
+        for (a, b) in self.rays.iter_mut().zip(&o.rays) {
+            *a += b;
+        }
+        add_all(&mut self.albedo_w, &o.albedo_w);
+        add_all(&mut self.albedo_w2, &o.albedo_w2);
+        add_all(&mut self.by_bounce, &o.by_bounce);
+        self.counters.add(&o.counters);
+        self.edge_skips += o.edge_skips;
+    }
+
+    fn n(&self) -> f64 {
+        self.counters.launched.max(1) as f64
+    }
+
+    /// Standard error of a mean of `n` per-path values with sums `s1`, `s2` (paths that did not
+    /// contribute count as zeros).
+    fn stderr_of_mean(s1: f64, s2: f64, n: f64) -> f64 {
+        if n < 2.0 {
+            return 0.0;
+        }
+        ((s2 - s1 * s1 / n).max(0.0) / (n * (n - 1.0))).sqrt()
+    }
+
+    /// BRDF estimate (1/sr) of bin `bin`, channel `c`.
+    pub fn brdf(&self, bin: usize, c: usize) -> f64 {
+        let ti = bin / self.binning.phi_bins;
+        self.sum_w[bin * self.channels + c] / self.n() / self.binning.projected_solid_angle(ti)
+    }
+
+    /// Standard error (1/sr) of [`Tally::brdf`].
+    pub fn brdf_stderr(&self, bin: usize, c: usize) -> f64 {
+        let ti = bin / self.binning.phi_bins;
+        let i = bin * self.channels + c;
+        Self::stderr_of_mean(self.sum_w[i], self.sum_w2[i], self.n())
+            / self.binning.projected_solid_angle(ti)
+    }
+
+    /// Directional albedo per channel: escaped flux over launched flux.
+    pub fn albedo(&self) -> Vec<f64> {
+        self.albedo_w.iter().map(|s| s / self.n()).collect()
+    }
+
+    /// Standard error of the albedo per channel.
+    pub fn albedo_stderr(&self) -> Vec<f64> {
+        self.albedo_w
+            .iter()
+            .zip(&self.albedo_w2)
+            .map(|(&s1, &s2)| Self::stderr_of_mean(s1, s2, self.n()))
+            .collect()
+    }
+
+    /// Energy fraction (first channel) leaving after exactly 1, 2, … bounces.
+    pub fn albedo_by_bounce(&self) -> Vec<f64> {
+        self.by_bounce.iter().map(|s| s / self.n()).collect()
+    }
+}
+
+fn add_all(a: &mut [f64], b: &[f64]) {
+    for (x, y) in a.iter_mut().zip(b) {
+        *x += y;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projected_solid_angles_sum_to_pi() {
+        let b = Binning::new(17, 23);
+        let total: f64 = (0..b.theta_bins).map(|t| b.projected_solid_angle(t) * b.phi_bins as f64).sum();
+        assert!((total - std::f64::consts::PI).abs() < 1e-12, "{total}");
+    }
+
+    #[test]
+    fn bins_cover_directions_by_their_angles() {
+        let b = Binning::new(9, 36);
+        let (t, p) = (25f64.to_radians(), 95f64.to_radians());
+        let w = DVec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos());
+        assert_eq!(b.bin_of(w), 2 * 36 + 9);
+        assert_eq!(b.bin_of(DVec3::Z), 0);
+        assert_eq!(b.bin_of(DVec3::new(1.0, -1e-18, 0.0)), 8 * 36 + 35);
+    }
+
+    #[test]
+    fn merge_is_addition_and_stderr_matches_binomial() {
+        let b = Binning::new(2, 2);
+        let mut t = Tally::new(b, 1, 4);
+        t.counters.launched = 100;
+        for _ in 0..25 {
+            t.add_escaped(1, 1, &[1.0]);
+        }
+        t.counters.terminated = 75;
+        let mut u = t.clone();
+        u.merge(&t);
+        assert_eq!(u.counters.launched, 200);
+        assert!(u.counters.balanced());
+        assert_eq!(u.rays[1], 50);
+        // p = 0.25: stderr of the mean = sqrt(p(1-p)/(n-1)) for 0/1 weights.
+        let se = Tally::stderr_of_mean(u.sum_w[1], u.sum_w2[1], 200.0);
+        assert!((se - (0.25f64 * 0.75 / 199.0).sqrt()).abs() < 1e-12);
+        assert!((u.albedo()[0] - 0.25).abs() < 1e-15);
+    }
+}
