@@ -17,3 +17,4 @@ pub mod scene;
 pub mod table;
 
 pub use error::{Error, Result};
+pub mod surface;

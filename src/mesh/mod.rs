@@ -1,6 +1,10 @@
 //! The periodic triangle mesh of a heightfield on the unit torus.
 
+pub mod periodic;
+pub mod verify;
+
 use glam::DVec3;
+pub use periodic::{Triangulation2d, triangulate};
 
 /// A triangulated heightfield on the unit torus.
 ///
@@ -26,5 +30,74 @@ impl Mesh {
             let v = self.vertices[tri[k] as usize];
             DVec3::new(v.x + sh[k][0] as f64, v.y + sh[k][1] as f64, v.z)
         })
+    }
+}
+
+/// Slope statistics of a mesh, weighted by projected (xy) area, so that they estimate the
+/// spatial averages that define α.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlopeStats {
+    /// √(2⟨(∂h/∂x)²⟩).
+    pub alpha_x: f64,
+    /// √(2⟨(∂h/∂y)²⟩).
+    pub alpha_y: f64,
+    /// √⟨|∇h|²⟩ = √((αx² + αy²)/2).
+    pub alpha: f64,
+}
+
+impl Mesh {
+    /// Joins a plane triangulation with the heights of its points.
+    pub fn from_triangulation(tri: Triangulation2d, heights: &[f64]) -> Self {
+        assert_eq!(tri.points.len(), heights.len(), "one height per point");
+        let vertices = tri
+            .points
+            .iter()
+            .zip(heights)
+            .map(|(p, &z)| DVec3::new(p[0], p[1], z))
+            .collect();
+        Self {
+            vertices,
+            triangles: tri.triangles,
+            shifts: tri.shifts,
+        }
+    }
+
+    /// Unnormalised normal (b − a) × (c − a) of triangle `t`: length 2 × area, z = 2 × projected area.
+    #[inline]
+    pub fn cross(&self, t: usize) -> DVec3 {
+        let [a, b, c] = self.corners(t);
+        (b - a).cross(c - a)
+    }
+
+    /// Unit facet normal of triangle `t` (z > 0 for every triangle of a valid mesh).
+    pub fn normal(&self, t: usize) -> DVec3 {
+        self.cross(t).normalize()
+    }
+
+    /// Area-weighted slope statistics (weights: projected areas, which sum to 1).
+    pub fn slope_stats(&self) -> SlopeStats {
+        let (mut sx, mut sy, mut sa) = (0.0, 0.0, 0.0);
+        for t in 0..self.triangles.len() {
+            let n = self.cross(t);
+            let a = n.z / 2.0;
+            let (gx, gy) = (-n.x / n.z, -n.y / n.z);
+            sx += a * gx * gx;
+            sy += a * gy * gy;
+            sa += a;
+        }
+        let alpha_x = (2.0 * sx / sa).sqrt();
+        let alpha_y = (2.0 * sy / sa).sqrt();
+        SlopeStats {
+            alpha_x,
+            alpha_y,
+            alpha: ((sx + sy) / sa).sqrt(),
+        }
+    }
+
+    /// Lowest and highest vertex height.
+    pub fn height_range(&self) -> (f64, f64) {
+        self.vertices
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v.z), hi.max(v.z)))
     }
 }

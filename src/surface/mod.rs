@@ -1,0 +1,293 @@
+//! Exactly periodic Gaussian random heightfields on the unit torus.
+//!
+//! The field is a finite sum of Fourier modes with integer wave vectors k = (kx, ky):
+//! h(x) = Σ Re(C_k e^{2πi k·x}) over a half plane of k, so it is periodic by construction and is
+//! evaluated exactly (no interpolation) at any point. The coefficients are complex Gaussian with
+//! variance ∝ S(k) = exp(−π²(ℓx² kx² + ℓy² ky²)), the spectrum of the Gaussian autocorrelation
+//! exp(−x²/ℓx² − y²/ℓy²). Modes with π²(ℓx²kx² + ℓy²ky²) > 18 (S < 1.5e-8) are dropped.
+//!
+//! Normalisation is exact for the realisation, not only in expectation: since distinct modes are
+//! orthogonal on the torus, ⟨(∂h/∂x)²⟩ = Σ |C_k|² (2π kx)² / 2 exactly, and the coefficients are
+//! scaled so that √2·RMS(∂h/∂x) = αx and √2·RMS(∂h/∂y) = αy hold for the continuous field.
+//! (The ratio is matched by tilting the spectrum by exp(β(kx² − ky²)), with β found by bisection;
+//! β is a small correction of the sampling noise in the realised spectrum.)
+//!
+//! For an anisotropic request the correlation lengths are ℓx = ℓ√(αy/αx), ℓy = ℓ√(αx/αy), so
+//! that √(ℓx ℓy) = ℓ and one height variance σ² gives both slopes (α = 2σ/ℓ per axis).
+
+pub mod points;
+
+use crate::rng;
+use crate::scene::SurfaceSpec;
+use rand::RngExt;
+use rayon::prelude::*;
+use std::f64::consts::PI;
+
+/// Spectral cut: modes with π²(ℓx²kx² + ℓy²ky²) above this are dropped.
+const SPECTRAL_CUT: f64 = 18.0;
+
+/// A periodic Gaussian random heightfield.
+#[derive(Debug, Clone)]
+pub struct Heightfield {
+    kx_max: i32,
+    /// For each ky in 0..=ky_max, the range of `kx`/`c` entries with that ky.
+    row_start: Vec<usize>,
+    kx: Vec<i32>,
+    c_re: Vec<f64>,
+    c_im: Vec<f64>,
+    alpha_x: f64,
+    alpha_y: f64,
+    sigma: f64,
+}
+
+/// One standard normal deviate (Box–Muller; the generator is a deterministic stream).
+fn normal(r: &mut impl rand::Rng) -> f64 {
+    let u1: f64 = 1.0 - r.random::<f64>(); // (0, 1]
+    let u2: f64 = r.random();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+}
+
+impl Heightfield {
+    /// Synthesises the field of `spec` from `seed`.
+    pub fn gaussian(spec: &SurfaceSpec, seed: u64) -> Self {
+        let (ax, ay) = (spec.alpha_x, spec.alpha_y);
+        let l = spec.correlation_length;
+        let lx = l * (ay / ax).sqrt();
+        let ly = l * (ax / ay).sqrt();
+        let kx_max = ((SPECTRAL_CUT.sqrt() / (PI * lx)).floor() as i32).max(1);
+        let ky_max = ((SPECTRAL_CUT.sqrt() / (PI * ly)).floor() as i32).max(1);
+        let mut rows: Vec<Vec<(i32, f64, f64, f64)>> = vec![Vec::new(); ky_max as usize + 1];
+        for ky in 0..=ky_max {
+            // One stream per row keeps the realisation independent of the order of evaluation.
+            let mut r = rng::stream(seed, rng::tag::SPECTRUM, &[ky as u64]);
+            for kx in -kx_max..=kx_max {
+                let e = PI * PI * ((lx * kx as f64).powi(2) + (ly * ky as f64).powi(2));
+                // Half plane: ky > 0, or ky == 0 and kx > 0. Draws are made for every kx so the
+                // stream position does not depend on the cut.
+                let (g1, g2) = (normal(&mut r), normal(&mut r));
+                let in_half = ky > 0 || kx > 0;
+                if !in_half || e > SPECTRAL_CUT {
+                    continue;
+                }
+                let s = (-e / 2.0).exp();
+                rows[ky as usize].push((kx, s * g1, s * g2, e));
+            }
+        }
+        // Tilt to match the requested anisotropy exactly, then scale.
+        let flat: Vec<(f64, f64, f64)> = rows
+            .iter()
+            .enumerate()
+            .flat_map(|(ky, row)| {
+                row.iter().map(move |&(kx, re, im, _)| {
+                    ((kx as f64).powi(2), (ky as f64).powi(2), re * re + im * im)
+                })
+            })
+            .collect();
+        let scale_k = (kx_max.max(ky_max) as f64).powi(2);
+        let sums = |beta: f64| {
+            let (mut sx, mut sy) = (0.0, 0.0);
+            for &(kx2, ky2, p) in &flat {
+                let w = p * (2.0 * beta * (kx2 - ky2) / scale_k).exp();
+                sx += w * kx2;
+                sy += w * ky2;
+            }
+            (sx, sy)
+        };
+        let target = (ax / ay).powi(2);
+        let (mut lo, mut hi) = (-20.0f64, 20.0f64);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            let (sx, sy) = sums(mid);
+            if sx / sy < target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let beta = 0.5 * (lo + hi);
+        let (sx, _) = sums(beta);
+        // α_x² = Σ |C|² 4π² kx²  ⇒  scale² = αx² / (4π² Σ w kx²).
+        let scale = ax / (2.0 * PI * sx.sqrt());
+        let mut row_start = Vec::with_capacity(rows.len() + 1);
+        let (mut kxs, mut c_re, mut c_im) = (Vec::new(), Vec::new(), Vec::new());
+        let mut var = 0.0;
+        for (ky, row) in rows.iter().enumerate() {
+            row_start.push(kxs.len());
+            for &(kx, re, im, _) in row {
+                let f = scale * (beta * ((kx as f64).powi(2) - (ky as f64).powi(2)) / scale_k).exp();
+                kxs.push(kx);
+                c_re.push(re * f);
+                c_im.push(im * f);
+                var += (re * re + im * im) * f * f / 2.0;
+            }
+        }
+        row_start.push(kxs.len());
+        let mut hf = Self {
+            kx_max,
+            row_start,
+            kx: kxs,
+            c_re,
+            c_im,
+            alpha_x: 0.0,
+            alpha_y: 0.0,
+            sigma: var.sqrt(),
+        };
+        let (fx, fy) = hf.field_alphas();
+        hf.alpha_x = fx;
+        hf.alpha_y = fy;
+        hf
+    }
+
+    /// Exact (αx, αy) of the continuous field from its coefficients.
+    fn field_alphas(&self) -> (f64, f64) {
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for ky in 0..self.row_start.len() - 1 {
+            for i in self.row_start[ky]..self.row_start[ky + 1] {
+                let p = self.c_re[i].powi(2) + self.c_im[i].powi(2);
+                sx += p * (self.kx[i] as f64).powi(2);
+                sy += p * (ky as f64).powi(2);
+            }
+        }
+        (2.0 * PI * sx.sqrt(), 2.0 * PI * sy.sqrt())
+    }
+
+    /// Number of Fourier modes.
+    pub fn modes(&self) -> usize {
+        self.kx.len()
+    }
+
+    /// √2·RMS slope along x of the continuous field.
+    pub fn alpha_x(&self) -> f64 {
+        self.alpha_x
+    }
+
+    /// √2·RMS slope along y of the continuous field.
+    pub fn alpha_y(&self) -> f64 {
+        self.alpha_y
+    }
+
+    /// RMS height of the continuous field.
+    pub fn sigma(&self) -> f64 {
+        self.sigma
+    }
+
+    /// Height and gradient (h, ∂h/∂x, ∂h/∂y) at (x, y).
+    pub fn eval(&self, x: f64, y: f64) -> (f64, f64, f64) {
+        let n = self.kx_max as usize;
+        // ex[n + k] = e^{2πi k x} for k in −n..=n, by recurrence from e^{2πi x}.
+        let mut ex = vec![(0.0, 0.0); 2 * n + 1];
+        let (s, c) = (2.0 * PI * x).sin_cos();
+        ex[n] = (1.0, 0.0);
+        for k in 1..=n {
+            let (pr, pi) = ex[n + k - 1];
+            let v = (pr * c - pi * s, pr * s + pi * c);
+            ex[n + k] = v;
+            ex[n - k] = (v.0, -v.1);
+        }
+        let (sy, cy) = (2.0 * PI * y).sin_cos();
+        let (mut eyr, mut eyi) = (1.0, 0.0);
+        let (mut h, mut gx, mut gy) = (0.0, 0.0, 0.0);
+        for ky in 0..self.row_start.len() - 1 {
+            // Row sums: Σ C e^{2πi kx x} and Σ C kx e^{2πi kx x}.
+            let (mut ar, mut ai, mut br, mut bi) = (0.0, 0.0, 0.0, 0.0);
+            for i in self.row_start[ky]..self.row_start[ky + 1] {
+                let (er, ei) = ex[(self.kx[i] + self.kx_max) as usize];
+                let (cr, ci) = (self.c_re[i], self.c_im[i]);
+                let (pr, pi) = (cr * er - ci * ei, cr * ei + ci * er);
+                ar += pr;
+                ai += pi;
+                let k = self.kx[i] as f64;
+                br += k * pr;
+                bi += k * pi;
+            }
+            // Multiply by e^{2πi ky y}; h = Re, ∂/∂x = Re(2πi kx ·) = −2π Im, same for y.
+            let (zr, zi) = (ar * eyr - ai * eyi, ar * eyi + ai * eyr);
+            let wi = br * eyi + bi * eyr;
+            h += zr;
+            gx -= 2.0 * PI * wi;
+            gy -= 2.0 * PI * ky as f64 * zi;
+            let t = eyr * cy - eyi * sy;
+            eyi = eyr * sy + eyi * cy;
+            eyr = t;
+        }
+        (h, gx, gy)
+    }
+
+    /// Height at (x, y).
+    pub fn height(&self, x: f64, y: f64) -> f64 {
+        self.eval(x, y).0
+    }
+
+    /// Heights at many points, in parallel (deterministic: each point is independent).
+    pub fn heights(&self, pts: &[[f64; 2]]) -> Vec<f64> {
+        pts.par_iter().with_min_len(256).map(|p| self.height(p[0], p[1])).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Pattern;
+
+    fn spec(ax: f64, ay: f64, l: f64) -> SurfaceSpec {
+        SurfaceSpec {
+            alpha_x: ax,
+            alpha_y: ay,
+            correlation_length: l,
+            points: 0,
+            pattern: Pattern::Uniform,
+        }
+    }
+
+    #[test]
+    fn field_is_periodic() {
+        let hf = Heightfield::gaussian(&spec(0.3, 0.3, 0.1), 3);
+        for &(x, y) in &[(0.1, 0.2), (0.77, 0.013), (0.5, 0.999)] {
+            let a = hf.height(x, y);
+            let b = hf.height(x + 1.0, y - 1.0);
+            assert!((a - b).abs() < 1e-12 * (1.0 + a.abs()), "{a} {b}");
+        }
+    }
+
+    #[test]
+    fn realised_alpha_is_exact_and_anisotropy_matches() {
+        for &(ax, ay) in &[(0.3, 0.3), (0.1, 0.4), (1.0, 0.05)] {
+            let hf = Heightfield::gaussian(&spec(ax, ay, 0.08), 11);
+            assert!((hf.alpha_x() / ax - 1.0).abs() < 1e-9, "{} vs {ax}", hf.alpha_x());
+            assert!((hf.alpha_y() / ay - 1.0).abs() < 1e-9, "{} vs {ay}", hf.alpha_y());
+        }
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences_and_spatial_slope_variance() {
+        let hf = Heightfield::gaussian(&spec(0.3, 0.2, 0.1), 5);
+        let (_, gx, gy) = hf.eval(0.31, 0.62);
+        let e = 1e-6;
+        let fx = (hf.height(0.31 + e, 0.62) - hf.height(0.31 - e, 0.62)) / (2.0 * e);
+        let fy = (hf.height(0.31, 0.62 + e) - hf.height(0.31, 0.62 - e)) / (2.0 * e);
+        assert!((gx - fx).abs() < 1e-6 && (gy - fy).abs() < 1e-6, "{gx} {fx} {gy} {fy}");
+        // A 200×200 grid average of ∂h/∂x² is the spatial mean up to the grid's aliasing of
+        // modes above 100 cycles (none here: kx_max = 13).
+        let n = 200;
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for j in 0..n {
+            for i in 0..n {
+                let (_, gx, gy) = hf.eval(i as f64 / n as f64, j as f64 / n as f64);
+                sx += gx * gx;
+                sy += gy * gy;
+            }
+        }
+        let ax = (2.0 * sx / (n * n) as f64).sqrt();
+        let ay = (2.0 * sy / (n * n) as f64).sqrt();
+        assert!((ax / 0.3 - 1.0).abs() < 1e-9, "{ax}");
+        assert!((ay / 0.2 - 1.0).abs() < 1e-9, "{ay}");
+    }
+
+    #[test]
+    fn heights_are_gaussian_with_the_stated_sigma() {
+        // σ = α ℓ / 2 in expectation; the realisation is within a few percent for ~1000 modes.
+        let hf = Heightfield::gaussian(&spec(0.3, 0.3, 0.05), 2);
+        assert!((hf.sigma() / (0.3 * 0.05 / 2.0) - 1.0).abs() < 0.1, "{}", hf.sigma());
+        assert!(hf.modes() > 800, "{}", hf.modes());
+    }
+}
