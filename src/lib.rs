@@ -10,7 +10,10 @@
 #![forbid(unsafe_code)]
 
 pub mod error;
+pub mod fresnel;
+pub mod gonio;
 pub mod mesh;
+pub mod pipeline;
 pub mod report;
 pub mod rng;
 pub mod scene;
@@ -18,3 +21,4 @@ pub mod table;
 
 pub use error::{Error, Result};
 pub mod surface;
+pub mod trace;

@@ -1,0 +1,191 @@
+//! The whole job: scene → heightfield → mesh → grid → beams → report.
+
+use crate::error::{Error, Result};
+use crate::gonio::Gonio;
+use crate::mesh::{Mesh, triangulate};
+use crate::report::{RunReport, SurfaceReport, Timing};
+use crate::scene::{Scene, SurfaceSpec};
+use crate::surface::Heightfield;
+use crate::surface::points;
+use crate::table::Binning;
+use crate::trace::Grid;
+use std::time::Instant;
+
+/// How to run (not part of the scene: it does not change the result).
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Worker threads; `None` uses every core. The result is the same for any value.
+    pub threads: Option<usize>,
+    /// Draw a progress bar on stderr (only drawn when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// A built surface: the continuous field, its mesh and the statistics of both.
+pub struct Surface {
+    pub field: Heightfield,
+    pub mesh: Mesh,
+    pub report: SurfaceReport,
+}
+
+/// Synthesises and triangulates the surface of `spec`.
+pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64)> {
+    let t0 = Instant::now();
+    let field = Heightfield::gaussian(spec, seed);
+    let pts = points::generate(spec.pattern, spec.points, seed);
+    let t1 = Instant::now();
+    let tri = triangulate(&pts)?;
+    let duplicates_merged = tri.duplicates_merged;
+    let t2 = Instant::now();
+    let heights = field.heights(&tri.points);
+    let mesh = Mesh::from_triangulation(tri, &heights);
+    let t3 = Instant::now();
+    let s = mesh.slope_stats();
+    let (hmin, hmax) = mesh.height_range();
+    let n = heights.len() as f64;
+    let mean = heights.iter().sum::<f64>() / n;
+    let rms = (heights.iter().map(|h| (h - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let report = SurfaceReport {
+        alpha_requested: ((spec.alpha_x.powi(2) + spec.alpha_y.powi(2)) / 2.0).sqrt(),
+        alpha_measured: s.alpha,
+        alpha_x_requested: spec.alpha_x,
+        alpha_y_requested: spec.alpha_y,
+        alpha_x_measured: s.alpha_x,
+        alpha_y_measured: s.alpha_y,
+        alpha_field: ((field.alpha_x().powi(2) + field.alpha_y().powi(2)) / 2.0).sqrt(),
+        points: mesh.vertices.len(),
+        points_requested: spec.points,
+        duplicates_merged,
+        triangles: mesh.triangles.len(),
+        modes: field.modes(),
+        points_per_correlation_length: (spec.points as f64).sqrt() * spec.correlation_length,
+        height_min: hmin,
+        height_max: hmax,
+        height_rms: rms,
+    };
+    let surface_s = (t1 - t0).as_secs_f64() + (t3 - t2).as_secs_f64();
+    let mesh_s = (t2 - t1).as_secs_f64();
+    Ok((Surface { field, mesh, report }, surface_s, mesh_s))
+}
+
+/// Rough peak memory of a run, bytes: triangulation (spade's DCEL and ghosts), mesh, grid, and
+/// the tallies.
+pub fn estimate_memory(scene: &Scene) -> u64 {
+    let p = scene.surface.points as u64;
+    let bins = (scene.table.theta_bins * scene.table.phi_bins) as u64;
+    let ch = scene.material.channels.len() as u64;
+    let tally = bins * (ch * 16 + 8);
+    let chunk_batch = 64 * crate::gonio::CHUNK * (8 + 8 * ch) * 2;
+    p * 600 + tally * (scene.beam.incident.len() as u64 + 1) + chunk_batch
+}
+
+/// Available memory in bytes (Linux MemAvailable; 8 GiB where that cannot be read).
+fn available_memory() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("MemAvailable:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        })
+        .map(|kib| kib * 1024)
+        .unwrap_or(8 << 30)
+}
+
+/// Fails with [`Error::TooLarge`] when the run would not fit in memory.
+pub fn check_memory(scene: &Scene) -> Result<()> {
+    let need = estimate_memory(scene);
+    let avail = available_memory();
+    if need > avail {
+        return Err(Error::TooLarge {
+            needed_mib: need >> 20,
+            available_mib: avail >> 20,
+            what: format!(
+                "{} points, {} x {} bins x {} channels x {} directions",
+                scene.surface.points,
+                scene.table.theta_bins,
+                scene.table.phi_bins,
+                scene.material.channels.len(),
+                scene.beam.incident.len()
+            ),
+            hint: "surface.points or the table resolution".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Runs `scene`. Returns the report and the mesh (for surface.ply).
+pub fn run(scene: &Scene, opts: &RunOptions) -> Result<(RunReport, Mesh)> {
+    check_memory(scene)?;
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = opts.threads {
+        builder = builder.num_threads(n);
+    }
+    let pool = builder
+        .build()
+        .map_err(|e| Error::field("--threads", opts.threads.unwrap_or(0), format!("could not start threads: {e}")))?;
+    pool.install(|| run_in_pool(scene, opts, pool.current_num_threads()))
+}
+
+fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunReport, Mesh)> {
+    let start = Instant::now();
+    let (surface, surface_s, mesh_s) = build_surface(&scene.surface, scene.seed)?;
+    let t_accel = Instant::now();
+    let grid = Grid::build(&surface.mesh);
+    let accel_s = t_accel.elapsed().as_secs_f64();
+    let binning = Binning::new(scene.table.theta_bins, scene.table.phi_bins);
+    let gonio = Gonio::new(
+        &surface.mesh,
+        &grid,
+        scene.effects.clone(),
+        scene.material.fresnel.clone(),
+        scene.material.channels.len(),
+        binning,
+        scene.seed,
+    );
+    let total = scene.beam.rays * scene.beam.incident.len() as u64;
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new(total);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} tracing [{bar:40}] {pos}/{len} rays {per_sec} eta {eta}")
+                .expect("static template")
+                .progress_chars("=> "),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let t_trace = Instant::now();
+    let mut incidents = Vec::with_capacity(scene.beam.incident.len());
+    for (k, inc) in scene.beam.incident.iter().enumerate() {
+        let before = k as u64 * scene.beam.rays;
+        let progress = |done: u64| {
+            if let Some(b) = &bar {
+                b.set_position(before + done);
+            }
+        };
+        incidents.push(gonio.run_incident(k, *inc, scene.beam.rays, &progress));
+    }
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let trace_s = t_trace.elapsed().as_secs_f64();
+    let segments: u64 = incidents.iter().map(|r| r.segments).sum();
+    let timing = Timing {
+        surface_s,
+        mesh_s,
+        accel_s,
+        trace_s,
+        total_s: start.elapsed().as_secs_f64(),
+        rays_per_s: total as f64 / trace_s.max(1e-9),
+        segments_per_s: segments as f64 / trace_s.max(1e-9),
+        threads,
+    };
+    let report = RunReport {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        scene: scene.clone(),
+        surface: surface.report,
+        timing,
+        incidents,
+    };
+    Ok((report, surface.mesh))
+}
