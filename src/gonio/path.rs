@@ -3,7 +3,7 @@
 use crate::fresnel;
 use crate::scene::{Effects, Fresnel};
 use crate::table::Binning;
-use crate::trace::{FacetRef, Grid, Outcome};
+use crate::trace::{FacetRef, Grid, LIFT, Outcome};
 use glam::DVec3;
 
 /// The most channels a path carries (weights live on the stack).
@@ -62,6 +62,7 @@ impl PathContext<'_> {
             p.y -= f.y;
             facet.shift[0] -= f.x as i64;
             facet.shift[1] -= f.y as i64;
+            p.z += LIFT;
             let (out, skipped) = self.grid.closest(p, r, Some(facet));
             st.segments += 1;
             st.edge_skips += u64::from(skipped);

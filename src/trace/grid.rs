@@ -153,7 +153,7 @@ impl Grid {
                     best.consider(&ray, facet, tr[0] + off, tr[1] + off, tr[2] + off, exclude);
                 }
             }
-            if best.found && best.t <= t_exit {
+            if best.settled_at() <= t_exit {
                 return (best.outcome(none), best.skipped);
             }
             if t_max_x < t_max_y {

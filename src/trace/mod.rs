@@ -5,13 +5,18 @@
 //! the brute-force oracle ([`brute::closest`]) decide hits with the same rule ([`Best::consider`]),
 //! so they can only differ in which candidates they look at.
 //!
-//! Hit rule (for a ray leaving a facet, rounding can put its origin a hair on the wrong side of
-//! a neighbouring facet that shares an edge or vertex):
+//! Hit rule. A ray that passes (within rounding) through a vertex or an edge touches several
+//! facets at the same t, some of them from behind; and a ray leaving a facet starts within
+//! rounding of its neighbours. So:
+//! - the facet just left (same index and same translation) is excluded, and the path lifts its
+//!   departure point by [`LIFT`] so that it starts strictly above the (single-valued) surface;
 //! - a front-face crossing (d·n < 0) counts from t > −[`T_TOL`];
-//! - a back-face crossing (d·n > 0) within |t| ≤ [`T_TOL`] is such a rounding artefact and is
-//!   skipped (and counted as an edge skip); a back-face crossing beyond it means the ray is under
-//!   the surface, and if it is the nearest crossing the ray has leaked;
-//! - the facet just left (same index and same translation) is excluded.
+//! - a back-face crossing (d·n > 0) means the ray is under the surface, unless a front-face
+//!   crossing lies no further than [`T_TOL`] beyond it (a tie at a shared edge or vertex, where
+//!   the front face wins); one within |t| ≤ [`T_TOL`] with no front face is rounding at the
+//!   departure and is skipped (counted as an edge skip).
+//! The nearest surviving front-face crossing is the hit; a surviving back-face crossing nearer
+//! than any front face is a leak.
 
 pub mod brute;
 pub mod grid;
@@ -21,9 +26,13 @@ use glam::DVec3;
 pub use grid::Grid;
 pub use triangle::WoopRay;
 
-/// Distance (torus units along a unit direction) within which a back-face crossing is taken for
-/// rounding at a shared edge. Facets are ~1/√points ≫ this in size.
+/// Distance (torus units along a unit direction) within which crossings count as the same point.
+/// Facets are ~1/√points ≫ this in size.
 pub const T_TOL: f64 = 1e-9;
+
+/// Height by which a path lifts the point it leaves a facet from, so that rounding cannot put
+/// it under a neighbouring facet (a heightfield has nothing above a point of its surface).
+pub const LIFT: f64 = 1e-12;
 
 /// A triangle copy: index into the mesh and the integer translation it is met at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,31 +59,31 @@ pub enum Outcome {
     Leaked,
 }
 
-/// Running best candidate for one ray.
+/// Running nearest candidates for one ray.
 #[derive(Debug, Clone, Copy)]
 pub struct Best {
-    pub t: f64,
+    /// Nearest front-face crossing.
+    pub t_front: f64,
     pub facet: FacetRef,
-    pub back: bool,
-    pub found: bool,
+    /// Nearest back-face crossing beyond T_TOL.
+    pub t_back: f64,
+    /// A back-face crossing within |t| ≤ T_TOL was seen.
     pub skipped: bool,
 }
 
 impl Default for Best {
     fn default() -> Self {
         Self {
-            t: f64::INFINITY,
+            t_front: f64::INFINITY,
             facet: FacetRef { tri: u32::MAX, shift: [0, 0] },
-            back: false,
-            found: false,
+            t_back: f64::INFINITY,
             skipped: false,
         }
     }
 }
 
 impl Best {
-    /// Tests triangle copy `facet` with corners `a, b, c` (translation applied) and keeps it if
-    /// it is the nearest acceptable crossing so far.
+    /// Tests triangle copy `facet` with corners `a, b, c` (translation applied).
     #[inline(always)]
     pub fn consider(&mut self, ray: &WoopRay, facet: FacetRef, a: DVec3, b: DVec3, c: DVec3, exclude: Option<FacetRef>) {
         if exclude == Some(facet) {
@@ -83,31 +92,38 @@ impl Best {
         let Some(t) = ray.intersect(a, b, c) else {
             return;
         };
-        if t >= self.t {
+        if t >= self.t_front && t >= self.t_back {
             return;
         }
         let dn = ray.d.dot((b - a).cross(c - a));
         if dn < 0.0 {
-            if t > -T_TOL {
-                *self = Best { t, facet, back: false, found: true, skipped: self.skipped };
+            if t > -T_TOL && t < self.t_front {
+                self.t_front = t;
+                self.facet = facet;
             }
         } else if dn > 0.0 {
             if t > T_TOL {
-                *self = Best { t, facet, back: true, found: true, skipped: self.skipped };
+                self.t_back = self.t_back.min(t);
             } else if t > -T_TOL {
                 self.skipped = true;
             }
         }
     }
 
+    /// Parameter beyond which no further crossing can change the outcome.
+    #[inline]
+    pub fn settled_at(&self) -> f64 {
+        self.t_front.min(self.t_back + T_TOL)
+    }
+
     /// The outcome once the search is complete; `none` is what a ray with no crossing does.
     pub fn outcome(&self, none: Outcome) -> Outcome {
-        if !self.found {
-            none
-        } else if self.back {
+        if self.t_front.is_finite() && self.t_front <= self.t_back + T_TOL {
+            Outcome::Hit(Hit { t: self.t_front, facet: self.facet })
+        } else if self.t_back.is_finite() {
             Outcome::Leaked
         } else {
-            Outcome::Hit(Hit { t: self.t, facet: self.facet })
+            none
         }
     }
 }

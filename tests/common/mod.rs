@@ -1,0 +1,50 @@
+//! Shared builders for the integration tests.
+#![allow(dead_code)]
+
+use microsurf::mesh::{Mesh, triangulate};
+use microsurf::scene::*;
+use microsurf::surface::{Heightfield, points};
+
+/// A surface spec with the given α and point count (correlation length 0.1, jittered).
+pub fn spec(alpha: f64, points: usize) -> SurfaceSpec {
+    SurfaceSpec {
+        alpha_x: alpha,
+        alpha_y: alpha,
+        correlation_length: 0.1,
+        points,
+        pattern: Pattern::Jittered,
+    }
+}
+
+/// The mesh of `spec` under `seed`.
+pub fn mesh(spec: &SurfaceSpec, seed: u64) -> Mesh {
+    let hf = Heightfield::gaussian(spec, seed);
+    let t = triangulate(&points::generate(spec.pattern, spec.points, seed)).unwrap();
+    let h = hf.heights(&t.points);
+    Mesh::from_triangulation(t, &h)
+}
+
+/// A scene with one incident direction, reflectance 1 on three channels.
+pub fn scene(surface: SurfaceSpec, effects: Effects, theta_deg: &[f64], rays: u64, bins: (usize, usize)) -> Scene {
+    Scene {
+        seed: 7,
+        surface,
+        effects,
+        material: Material {
+            channels: vec!["r".into(), "g".into(), "b".into()],
+            fresnel: Fresnel::None { reflectance: vec![1.0; 3] },
+        },
+        beam: Beam {
+            rays,
+            incident: theta_deg
+                .iter()
+                .map(|&t| Incident { theta_i_deg: t, phi_i_deg: 0.0 })
+                .collect(),
+        },
+        table: TableSpec { theta_bins: bins.0, phi_bins: bins.1 },
+    }
+}
+
+pub fn effects(shadowing: bool, masking: bool, max_bounces: u32) -> Effects {
+    Effects { shadowing, masking, max_bounces }
+}
