@@ -10,6 +10,7 @@
 #![forbid(unsafe_code)]
 
 pub mod error;
+pub mod io;
 pub mod mesh;
 pub mod report;
 pub mod rng;

@@ -1,0 +1,209 @@
+//! table.exr: the table as images, one layer per incident direction.
+//!
+//! A layer is named `theta_i={θi}_phi_i={φi}` (degrees as printed by `{}`), is `phi_bins` wide
+//! and `theta_bins` high (row = θo bin, column = φo bin, so pixel index = bin index), and holds
+//! f32 channels `<channel>.brdf` and `<channel>.stderr` (1/sr) and a u32 channel `rays`.
+//! Compression is ZIP (lossless).
+
+use super::{check_channels, finite};
+use crate::report::{IncidentResult, RunReport};
+use crate::{Error, Result};
+use ::exr::prelude::*;
+use std::io::{Seek, Write};
+
+const WHAT: &str = "table.exr";
+
+/// The layer name of an incident direction.
+pub fn layer_name(theta_i_deg: f64, phi_i_deg: f64) -> String {
+    format!("theta_i={theta_i_deg}_phi_i={phi_i_deg}")
+}
+
+/// Writes table.exr to `w`.
+pub fn write_table_exr<W: Write + Seek>(report: &RunReport, w: &mut W) -> Result<()> {
+    check_channels(report, WHAT)?;
+    let Some(first) = report.incidents.first() else {
+        return Err(encode(
+            "a table needs at least one incident direction".into(),
+        ));
+    };
+    let layers = report
+        .incidents
+        .iter()
+        .map(|r| layer(report, r))
+        .collect::<Result<Vec<_>>>()?;
+    let b = first.tally.binning;
+    let attributes =
+        ImageAttributes::new(IntegerBounds::from_dimensions((b.phi_bins, b.theta_bins)));
+    let image = Image::from_layers(attributes, layers);
+    image.write().to_buffered(&mut *w).map_err(|e| match e {
+        ::exr::error::Error::Io(e) => Error::io("writing", WHAT, e),
+        other => encode(other.to_string()),
+    })
+}
+
+fn layer(report: &RunReport, r: &IncidentResult) -> Result<Layer<AnyChannels<FlatSamples>>> {
+    let t = &r.tally;
+    let b = t.binning;
+    let (theta_i, phi_i) = (r.incident.theta_i_deg, r.incident.phi_i_deg);
+    finite(theta_i, WHAT, || "theta_i_deg".into())?;
+    finite(phi_i, WHAT, || "phi_i_deg".into())?;
+    let at = |c: &str, bin: usize| {
+        format!("bin {bin} of channel {c} at theta_i = {theta_i}°, phi_i = {phi_i}°")
+    };
+    let mut channels = Vec::with_capacity(2 * t.channels + 1);
+    for (c, name) in report.scene.material.channels.iter().enumerate() {
+        let brdf = (0..b.len())
+            .map(|bin| single(t.brdf(bin, c), || format!("brdf of {}", at(name, bin))))
+            .collect::<Result<Vec<f32>>>()?;
+        let stderr = (0..b.len())
+            .map(|bin| {
+                single(t.brdf_stderr(bin, c), || {
+                    format!("stderr of {}", at(name, bin))
+                })
+            })
+            .collect::<Result<Vec<f32>>>()?;
+        channels.push(AnyChannel::new(
+            text(&format!("{name}.brdf"))?,
+            FlatSamples::F32(brdf),
+        ));
+        channels.push(AnyChannel::new(
+            text(&format!("{name}.stderr"))?,
+            FlatSamples::F32(stderr),
+        ));
+    }
+    let rays = t
+        .rays
+        .iter()
+        .map(|&n| {
+            u32::try_from(n)
+                .map_err(|_| encode(format!("{n} rays in one bin do not fit a u32 channel")))
+        })
+        .collect::<Result<Vec<u32>>>()?;
+    channels.push(AnyChannel::new(text("rays")?, FlatSamples::U32(rays)));
+
+    let mut attributes = LayerAttributes::named(text(&layer_name(theta_i, phi_i))?);
+    attributes.software_name = Text::new_or_none(format!("microsurf {}", report.version));
+    Ok(Layer::new(
+        (b.phi_bins, b.theta_bins),
+        attributes,
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(channels.into()),
+    ))
+}
+
+/// `x` as a finite f32.
+fn single(x: f64, name: impl Fn() -> String) -> Result<f32> {
+    let x = finite(x, WHAT, &name)?;
+    let y = x as f32;
+    if y.is_finite() {
+        Ok(y)
+    } else {
+        Err(encode(format!(
+            "{} is {x}, beyond the range of f32",
+            name()
+        )))
+    }
+}
+
+/// An EXR text attribute (Latin-1 only).
+fn text(s: &str) -> Result<Text> {
+    Text::new_or_none(s)
+        .ok_or_else(|| encode(format!("the name {s:?} has characters EXR cannot store")))
+}
+
+fn encode(message: String) -> Error {
+    Error::Encode {
+        what: WHAT.into(),
+        message,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::fixtures;
+    use std::io::Cursor;
+
+    fn read_back(report: &RunReport) -> Image<Layers<AnyChannels<FlatSamples>>> {
+        let mut buf = Cursor::new(Vec::new());
+        write_table_exr(report, &mut buf).unwrap();
+        buf.set_position(0);
+        read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .all_layers()
+            .all_attributes()
+            .from_buffered(buf)
+            .unwrap()
+    }
+
+    #[test]
+    fn layers_and_channels_are_named_and_sized_as_the_table() {
+        let image = read_back(&fixtures::report());
+        let names: Vec<String> = image
+            .layer_data
+            .iter()
+            .map(|l| l.attributes.layer_name.as_ref().unwrap().to_string())
+            .collect();
+        assert_eq!(names, ["theta_i=30_phi_i=0", "theta_i=60_phi_i=90"]);
+        for l in &image.layer_data {
+            assert_eq!(l.size, Vec2(4, 2), "width = phi bins, height = theta bins");
+            let channels: Vec<String> = l
+                .channel_data
+                .list
+                .iter()
+                .map(|c| c.name.to_string())
+                .collect();
+            assert_eq!(
+                channels,
+                ["g.brdf", "g.stderr", "r.brdf", "r.stderr", "rays"]
+            );
+        }
+    }
+
+    #[test]
+    fn pixels_hold_the_bin_values() {
+        let report = fixtures::report();
+        let image = read_back(&report);
+        let layer = &image.layer_data[1];
+        let t = &report.incidents[1].tally;
+        let channel = |name: &str| {
+            &layer
+                .channel_data
+                .list
+                .iter()
+                .find(|c| c.name.to_string() == name)
+                .unwrap()
+                .sample_data
+        };
+        // Bin 6 is θo row 1, φo column 2: pixel (x = 2, y = 1) at index 1 × 4 + 2.
+        let FlatSamples::F32(brdf) = channel("r.brdf") else {
+            panic!("r.brdf is not f32")
+        };
+        assert!(t.brdf(6, 0) > 0.0);
+        assert_eq!(brdf[6], t.brdf(6, 0) as f32);
+        let FlatSamples::F32(stderr) = channel("g.stderr") else {
+            panic!("g.stderr is not f32")
+        };
+        assert_eq!(stderr[6], t.brdf_stderr(6, 1) as f32);
+        let FlatSamples::U32(rays) = channel("rays") else {
+            panic!("rays is not u32")
+        };
+        let expected: Vec<u32> = t.rays.iter().map(|&n| n as u32).collect();
+        assert_eq!(rays, &expected);
+    }
+
+    #[test]
+    fn non_finite_values_and_empty_tables_are_refused() {
+        let mut report = fixtures::report();
+        report.incidents[0].tally.sum_w[0] = f64::NAN;
+        let err = write_table_exr(&report, &mut Cursor::new(Vec::new())).unwrap_err();
+        assert!(
+            matches!(&err, Error::Encode { what, .. } if what == WHAT),
+            "{err}"
+        );
+        report.incidents.clear();
+        assert!(write_table_exr(&report, &mut Cursor::new(Vec::new())).is_err());
+    }
+}

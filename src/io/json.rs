@@ -1,0 +1,271 @@
+//! run.json: the run's identity, resolved scene, surface statistics, timing and per-direction
+//! counters and albedos.
+//!
+//! Keys: `version`, `seed`, `scene`, `surface`, `timing`, and `incident` (one object per incident
+//! direction with `theta_i_deg`, `phi_i_deg`, `launched`, `escaped`, `terminated`, `leaked`,
+//! `invalid`, `albedo`, `albedo_stderr`, `albedo_by_bounce`, `segments`, `edge_skips`).
+
+use crate::report::{IncidentResult, RunReport, SurfaceReport, Timing};
+use crate::scene::Scene;
+use crate::{Error, Result};
+use serde::Serialize;
+use serde_json::Value;
+use std::io::Write;
+
+const WHAT: &str = "run.json";
+
+#[derive(Serialize)]
+struct RunJson<'a> {
+    version: &'a str,
+    seed: u64,
+    scene: &'a Scene,
+    surface: &'a SurfaceReport,
+    timing: &'a Timing,
+    incident: Vec<IncidentJson>,
+}
+
+#[derive(Serialize)]
+struct IncidentJson {
+    theta_i_deg: f64,
+    phi_i_deg: f64,
+    launched: u64,
+    escaped: u64,
+    terminated: u64,
+    leaked: u64,
+    invalid: u64,
+    /// Directional albedo per channel.
+    albedo: Vec<f64>,
+    albedo_stderr: Vec<f64>,
+    /// Energy fraction (first channel) leaving after exactly 1, 2, … bounces.
+    albedo_by_bounce: Vec<f64>,
+    segments: u64,
+    edge_skips: u64,
+}
+
+impl IncidentJson {
+    fn new(r: &IncidentResult) -> Self {
+        let t = &r.tally;
+        let c = t.counters;
+        Self {
+            theta_i_deg: r.incident.theta_i_deg,
+            phi_i_deg: r.incident.phi_i_deg,
+            launched: c.launched,
+            escaped: c.escaped,
+            terminated: c.terminated,
+            leaked: c.leaked,
+            invalid: c.invalid,
+            albedo: t.albedo(),
+            albedo_stderr: t.albedo_stderr(),
+            albedo_by_bounce: t.albedo_by_bounce(),
+            segments: r.segments,
+            edge_skips: t.edge_skips,
+        }
+    }
+}
+
+/// The run.json document of `report`. An [`Error::Encode`] naming the key when any number in it
+/// is not finite (serde_json would silently write `null`).
+pub fn run_json_value(report: &RunReport) -> Result<Value> {
+    to_checked_value(&document(report))
+}
+
+/// Writes run.json (pretty-printed, keys in schema order, with a final newline) to `w`.
+pub fn write_run_json<W: Write>(report: &RunReport, w: &mut W) -> Result<()> {
+    let doc = document(report);
+    to_checked_value(&doc)?;
+    serde_json::to_writer_pretty(&mut *w, &doc).map_err(|e| {
+        if e.is_io() {
+            Error::io("writing", WHAT, e.into())
+        } else {
+            Error::Encode {
+                what: WHAT.into(),
+                message: e.to_string(),
+            }
+        }
+    })?;
+    writeln!(w).map_err(|e| Error::io("writing", WHAT, e))
+}
+
+fn document(report: &RunReport) -> RunJson<'_> {
+    RunJson {
+        version: &report.version,
+        seed: report.scene.seed,
+        scene: &report.scene,
+        surface: &report.surface,
+        timing: &report.timing,
+        incident: report.incidents.iter().map(IncidentJson::new).collect(),
+    }
+}
+
+fn to_checked_value(doc: &RunJson<'_>) -> Result<Value> {
+    let value = serde_json::to_value(doc).map_err(|e| Error::Encode {
+        what: WHAT.into(),
+        message: e.to_string(),
+    })?;
+    // The schema has no optional values (absent options are skipped), so a null can only be a
+    // number serde_json could not represent.
+    let mut path = String::new();
+    if find_null(&value, &mut path) {
+        return Err(Error::Encode {
+            what: WHAT.into(),
+            message: format!("{path} is not a finite number"),
+        });
+    }
+    Ok(value)
+}
+
+/// True when `v` holds a null; `path` is then its location (`incident[1].albedo[0]`).
+fn find_null(v: &Value, path: &mut String) -> bool {
+    match v {
+        Value::Null => true,
+        Value::Array(items) => items.iter().enumerate().any(|(i, x)| {
+            let len = path.len();
+            path.push_str(&format!("[{i}]"));
+            let found = find_null(x, path);
+            if !found {
+                path.truncate(len);
+            }
+            found
+        }),
+        Value::Object(map) => map.iter().any(|(k, x)| {
+            let len = path.len();
+            if !path.is_empty() {
+                path.push('.');
+            }
+            path.push_str(k);
+            let found = find_null(x, path);
+            if !found {
+                path.truncate(len);
+            }
+            found
+        }),
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::fixtures;
+
+    fn keys(v: &Value) -> Vec<&str> {
+        let mut k: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        k.sort_unstable();
+        k
+    }
+
+    fn written(report: &RunReport) -> Value {
+        let mut buf = Vec::new();
+        write_run_json(report, &mut buf).unwrap();
+        assert!(buf.ends_with(b"}\n"));
+        let text = std::str::from_utf8(&buf).unwrap();
+        assert!(
+            text.starts_with("{\n  \"version\": "),
+            "keys in schema order"
+        );
+        serde_json::from_slice(&buf).unwrap()
+    }
+
+    #[test]
+    fn top_level_and_incident_keys_are_exact() {
+        let v = written(&fixtures::report());
+        assert_eq!(
+            keys(&v),
+            ["incident", "scene", "seed", "surface", "timing", "version"]
+        );
+        let inc = v["incident"].as_array().unwrap();
+        assert_eq!(inc.len(), 2);
+        assert_eq!(
+            keys(&inc[0]),
+            [
+                "albedo",
+                "albedo_by_bounce",
+                "albedo_stderr",
+                "edge_skips",
+                "escaped",
+                "invalid",
+                "launched",
+                "leaked",
+                "phi_i_deg",
+                "segments",
+                "terminated",
+                "theta_i_deg"
+            ]
+        );
+        assert_eq!(keys(&v["surface"]).len(), 16);
+        assert!(v["timing"]["rays_per_s"].is_f64());
+        assert_eq!(v["scene"]["material"]["fresnel"], "schlick");
+        assert_eq!(v["scene"]["surface"]["pattern"], "jittered");
+    }
+
+    #[test]
+    fn counters_are_integers_that_add_up() {
+        let v = written(&fixtures::report());
+        assert_eq!(v["seed"].as_u64(), Some(42));
+        assert_eq!(v["version"], "0.1.0");
+        for inc in v["incident"].as_array().unwrap() {
+            let n = |k: &str| {
+                inc[k]
+                    .as_u64()
+                    .unwrap_or_else(|| panic!("{k} = {} is not an integer", inc[k]))
+            };
+            assert_eq!(n("launched"), 100);
+            assert_eq!(
+                n("escaped") + n("terminated") + n("leaked") + n("invalid"),
+                n("launched")
+            );
+            assert_eq!(n("edge_skips"), 3);
+            assert!(n("segments") >= 250);
+        }
+    }
+
+    #[test]
+    fn albedos_match_the_tally() {
+        let report = fixtures::report();
+        let v = written(&report);
+        let t = &report.incidents[0].tally;
+        let albedo: Vec<f64> = serde_json::from_value(v["incident"][0]["albedo"].clone()).unwrap();
+        assert_eq!(albedo, t.albedo());
+        assert_eq!(albedo.len(), 2);
+        assert!(
+            (albedo[1] - 0.3).abs() < 1e-15,
+            "60 of 100 paths at weight 0.5"
+        );
+        let by_bounce: Vec<f64> =
+            serde_json::from_value(v["incident"][0]["albedo_by_bounce"].clone()).unwrap();
+        assert_eq!(by_bounce.len(), 3);
+        assert!((by_bounce.iter().sum::<f64>() - albedo[0]).abs() < 1e-12);
+        assert_eq!(
+            v["incident"][0]["albedo_stderr"].as_array().unwrap().len(),
+            2
+        );
+    }
+
+    #[test]
+    fn large_seeds_are_exact() {
+        let mut report = fixtures::report();
+        report.scene.seed = u64::MAX - 1;
+        let v = written(&report);
+        assert_eq!(v["seed"].as_u64(), Some(u64::MAX - 1));
+        assert_eq!(v["scene"]["seed"].as_u64(), Some(u64::MAX - 1));
+    }
+
+    #[test]
+    fn non_finite_numbers_are_refused_by_name() {
+        let mut report = fixtures::report();
+        report.surface.alpha_measured = f64::INFINITY;
+        let err = write_run_json(&report, &mut Vec::new())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("surface.alpha_measured"), "{err}");
+
+        let mut report = fixtures::report();
+        report.incidents[1].tally.albedo_w[1] = f64::NAN;
+        let err = run_json_value(&report).unwrap_err().to_string();
+        assert!(err.contains("incident[1].albedo"), "{err}");
+
+        let mut report = fixtures::report();
+        report.scene.beam.incident[0].phi_i_deg = f64::NAN;
+        assert!(matches!(run_json_value(&report), Err(Error::Encode { .. })));
+    }
+}

@@ -1,0 +1,303 @@
+//! Writing a run directory: run.json, table.csv, table.exr and (when asked) surface.ply.
+//!
+//! [`write_run_dir`] is the entry point; each format lives in its own file and writes to any
+//! [`std::io::Write`], so the formats can also be produced on their own (for example to stdout).
+//! No output ever holds a non-finite number: a NaN or infinity anywhere in the report is an
+//! [`Error::Encode`] and nothing is installed.
+
+pub mod atomic;
+pub mod csv;
+pub mod exr;
+pub mod json;
+pub mod ply;
+
+use crate::mesh::Mesh;
+use crate::report::RunReport;
+use crate::{Error, Result};
+use std::path::Path;
+
+/// Writes the run directory `out` atomically: every file goes into a fresh temporary sibling
+/// directory, is synced, and the directory is renamed into place.
+///
+/// An existing `out` is replaced only when it is an empty directory or a previous run directory
+/// (it holds `run.json`); anything else is an [`Error::OutputDir`] and is left untouched. The
+/// parent directory is created if needed. On any error the temporary directory is removed, so
+/// nothing half-written is left behind and a previous run stays as it was.
+///
+/// Files: `run.json`, `table.csv`, `table.exr`, and `surface.ply` when `mesh` is given.
+pub fn write_run_dir(report: &RunReport, mesh: Option<&Mesh>, out: &Path) -> Result<()> {
+    let stage = atomic::Staging::create(out)?;
+    stage.write_file("run.json", |w| json::write_run_json(report, w))?;
+    stage.write_file("table.csv", |w| csv::write_table_csv(report, w))?;
+    stage.write_file("table.exr", |w| exr::write_table_exr(report, w))?;
+    if let Some(mesh) = mesh {
+        stage.write_file("surface.ply", |w| ply::write_surface_ply(mesh, w))?;
+    }
+    stage.commit()
+}
+
+/// `x` if it is finite, else an [`Error::Encode`] for output `what` naming the value.
+pub(crate) fn finite(x: f64, what: &str, name: impl FnOnce() -> String) -> Result<f64> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(Error::Encode {
+            what: what.into(),
+            message: format!("{} is {x}, not a finite number", name()),
+        })
+    }
+}
+
+/// Checks that every tally has one weight per channel name of the scene's material.
+pub(crate) fn check_channels(report: &RunReport, what: &str) -> Result<()> {
+    let names = report.scene.material.channels.len();
+    for r in &report.incidents {
+        if r.tally.channels != names {
+            return Err(Error::Encode {
+                what: what.into(),
+                message: format!(
+                    "the tally for theta_i = {}°, phi_i = {}° has {} channels but the material names {names}",
+                    r.incident.theta_i_deg, r.incident.phi_i_deg, r.tally.channels
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Small hand-built reports and meshes shared by the tests of this module.
+#[cfg(test)]
+pub(crate) mod fixtures {
+    use crate::mesh::Mesh;
+    use crate::report::{IncidentResult, RunReport, SurfaceReport, Timing};
+    use crate::scene::*;
+    use crate::table::{Binning, Tally};
+    use glam::DVec3;
+
+    /// Two incident directions, a 2 × 4 binning (θo edges 0°, 45°, 90°), channels "r" and "g",
+    /// 100 launched paths each.
+    pub fn report() -> RunReport {
+        let incident = vec![
+            Incident {
+                theta_i_deg: 30.0,
+                phi_i_deg: 0.0,
+            },
+            Incident {
+                theta_i_deg: 60.0,
+                phi_i_deg: 90.0,
+            },
+        ];
+        let scene = Scene {
+            seed: 42,
+            surface: SurfaceSpec {
+                alpha_x: 0.3,
+                alpha_y: 0.3,
+                correlation_length: 0.05,
+                points: 1000,
+                pattern: Pattern::Jittered,
+            },
+            effects: Effects {
+                shadowing: true,
+                masking: true,
+                max_bounces: 3,
+            },
+            material: Material {
+                channels: vec!["r".into(), "g".into()],
+                fresnel: Fresnel::Schlick { f0: vec![0.9, 0.5] },
+            },
+            beam: Beam {
+                rays: 100,
+                incident: incident.clone(),
+            },
+            table: TableSpec {
+                theta_bins: 2,
+                phi_bins: 4,
+            },
+        };
+        let incidents = incident
+            .iter()
+            .enumerate()
+            .map(|(i, &inc)| {
+                let mut tally = Tally::new(Binning::new(2, 4), 2, 3);
+                tally.counters.launched = 100;
+                for k in 0..60u32 {
+                    let bin = (k as usize * 3 + i) % 8;
+                    tally.add_escaped(bin, 1 + k % 3, &[0.9 - 0.001 * k as f64, 0.5]);
+                }
+                tally.counters.terminated = 38;
+                tally.counters.leaked = 1;
+                tally.counters.invalid = 1;
+                tally.edge_skips = 3;
+                IncidentResult {
+                    incident: inc,
+                    tally,
+                    segments: 250 + i as u64,
+                }
+            })
+            .collect();
+        RunReport {
+            version: "0.1.0".into(),
+            scene,
+            surface: SurfaceReport {
+                alpha_requested: 0.3,
+                alpha_measured: 0.29,
+                alpha_x_requested: 0.3,
+                alpha_y_requested: 0.3,
+                alpha_x_measured: 0.28,
+                alpha_y_measured: 0.3,
+                alpha_field: 0.295,
+                points: 998,
+                points_requested: 1000,
+                duplicates_merged: 2,
+                triangles: 1996,
+                modes: 64,
+                points_per_correlation_length: 1.58,
+                height_min: -0.1,
+                height_max: 0.12,
+                height_rms: 0.03,
+            },
+            timing: Timing {
+                trace_s: 0.5,
+                total_s: 1.0,
+                rays_per_s: 400.0,
+                threads: 2,
+                ..Timing::default()
+            },
+            incidents,
+        }
+    }
+
+    /// A one-vertex torus: two triangles covering the unit square, both crossing the border.
+    pub fn one_vertex_torus() -> Mesh {
+        Mesh {
+            vertices: vec![DVec3::new(0.25, 0.25, 0.0)],
+            triangles: vec![[0, 0, 0], [0, 0, 0]],
+            shifts: vec![[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]]],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::fs;
+    use std::path::PathBuf;
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    fn setup() -> (tempfile::TempDir, PathBuf) {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("run");
+        (tmp, out)
+    }
+
+    #[test]
+    fn writes_every_file_and_the_mesh_only_when_given() {
+        let (tmp, out) = setup();
+        let report = fixtures::report();
+        write_run_dir(&report, Some(&fixtures::one_vertex_torus()), &out).unwrap();
+        assert_eq!(
+            names(&out),
+            ["run.json", "surface.ply", "table.csv", "table.exr"]
+        );
+        write_run_dir(&report, None, &out).unwrap();
+        assert_eq!(names(&out), ["run.json", "table.csv", "table.exr"]);
+        assert_eq!(names(tmp.path()), ["run"]);
+    }
+
+    #[test]
+    fn creates_a_missing_parent() {
+        let (tmp, _) = setup();
+        let out = tmp.path().join("a").join("b").join("run");
+        write_run_dir(&fixtures::report(), None, &out).unwrap();
+        assert!(out.join("run.json").is_file());
+    }
+
+    #[test]
+    fn replaces_a_previous_run_directory_and_an_empty_one() {
+        let (tmp, out) = setup();
+        fs::create_dir(&out).unwrap();
+        write_run_dir(&fixtures::report(), None, &out).unwrap();
+        fs::write(out.join("stale.txt"), "from an older run").unwrap();
+        let mut report = fixtures::report();
+        report.scene.seed = 7;
+        write_run_dir(&report, None, &out).unwrap();
+        assert_eq!(names(&out), ["run.json", "table.csv", "table.exr"]);
+        assert!(
+            fs::read_to_string(out.join("run.json"))
+                .unwrap()
+                .contains("\"seed\": 7")
+        );
+        assert_eq!(names(tmp.path()), ["run"]);
+    }
+
+    #[test]
+    fn refuses_a_foreign_directory_and_leaves_it_untouched() {
+        let (tmp, out) = setup();
+        fs::create_dir(&out).unwrap();
+        fs::write(out.join("thesis.tex"), "precious").unwrap();
+        let err = write_run_dir(&fixtures::report(), None, &out).unwrap_err();
+        assert!(
+            matches!(&err, Error::OutputDir { path, .. } if path == &out),
+            "{err}"
+        );
+        let msg = err.to_string();
+        assert!(
+            msg.contains("not a microsurf run directory") && msg.contains("will not be replaced"),
+            "{msg}"
+        );
+        assert_eq!(names(&out), ["thesis.tex"]);
+        assert_eq!(
+            fs::read_to_string(out.join("thesis.tex")).unwrap(),
+            "precious"
+        );
+        assert_eq!(names(tmp.path()), ["run"]);
+    }
+
+    #[test]
+    fn refuses_a_plain_file() {
+        let (tmp, out) = setup();
+        fs::write(&out, "not a directory").unwrap();
+        assert!(matches!(
+            write_run_dir(&fixtures::report(), None, &out),
+            Err(Error::OutputDir { .. })
+        ));
+        assert_eq!(fs::read_to_string(&out).unwrap(), "not a directory");
+        assert_eq!(names(tmp.path()), ["run"]);
+    }
+
+    #[test]
+    fn a_failed_write_leaves_no_temporary_directory() {
+        let (tmp, out) = setup();
+        let mut report = fixtures::report();
+        report.timing.trace_s = f64::NAN;
+        let err = write_run_dir(&report, None, &out).unwrap_err();
+        assert!(matches!(err, Error::Encode { .. }), "{err}");
+        assert!(names(tmp.path()).is_empty(), "{:?}", names(tmp.path()));
+    }
+
+    #[test]
+    fn a_failure_after_some_files_keeps_the_previous_run() {
+        let (tmp, out) = setup();
+        write_run_dir(&fixtures::report(), None, &out).unwrap();
+        let before = fs::read(out.join("run.json")).unwrap();
+        // run.json is fine (albedo sums are separate) but the table has a NaN bin.
+        let mut report = fixtures::report();
+        report.scene.seed = 9;
+        report.incidents[1].tally.sum_w[5] = f64::NAN;
+        let err = write_run_dir(&report, None, &out).unwrap_err();
+        assert!(
+            matches!(&err, Error::Encode { what, .. } if what == "table.csv"),
+            "{err}"
+        );
+        assert_eq!(fs::read(out.join("run.json")).unwrap(), before);
+        assert_eq!(names(tmp.path()), ["run"]);
+    }
+}
