@@ -12,13 +12,14 @@
 pub mod error;
 pub mod fresnel;
 pub mod gonio;
+pub mod io;
 pub mod mesh;
 pub mod pipeline;
 pub mod report;
 pub mod rng;
 pub mod scene;
+pub mod surface;
 pub mod table;
+pub mod trace;
 
 pub use error::{Error, Result};
-pub mod surface;
-pub mod trace;
