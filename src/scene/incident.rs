@@ -1,0 +1,168 @@
+//! Incident directions: the product `theta_i_deg` × `phi_i_deg` (θ-major) or an explicit
+//! `incident` list; every angle in range, no direction repeated, and the total ray count bounded.
+
+use super::raw::{NumOrList, RawBeam, RawIncident};
+use super::validate::{MAX_INCIDENT, MAX_RAYS, MAX_TOTAL_RAYS, fmt_num, integer, number};
+use super::{Beam, Incident};
+use crate::{Error, Result};
+
+/// Validates `[beam]`.
+pub(super) fn beam(raw: RawBeam) -> Result<Beam> {
+    let rays = integer("beam.rays", raw.rays, 1_000_000, 1, MAX_RAYS)?;
+    let incident = match (&raw.incident, &raw.theta_i_deg, &raw.phi_i_deg) {
+        (Some(list), None, None) => explicit_incident(list)?,
+        (Some(_), _, _) => {
+            return Err(Error::field(
+                "beam.incident",
+                "(a list)",
+                "either beam.incident or beam.theta_i_deg / beam.phi_i_deg, not both",
+            ));
+        }
+        (None, theta, phi) => {
+            let theta = match theta {
+                None => vec![0.0, 30.0, 60.0],
+                Some(v) => angles("beam.theta_i_deg", v, 90.0)?,
+            };
+            let phi = match phi {
+                None => vec![0.0],
+                Some(v) => angles("beam.phi_i_deg", v, 360.0)?,
+            };
+            if theta
+                .len()
+                .checked_mul(phi.len())
+                .is_none_or(|n| n > MAX_INCIDENT)
+            {
+                return Err(Error::field(
+                    "beam.theta_i_deg",
+                    format!(
+                        "({} angles, with {} in beam.phi_i_deg)",
+                        theta.len(),
+                        phi.len()
+                    ),
+                    format!("at most {MAX_INCIDENT} incident directions (theta × phi) in all"),
+                ));
+            }
+            theta
+                .iter()
+                .flat_map(|&t| {
+                    phi.iter().map(move |&p| Incident {
+                        theta_i_deg: t,
+                        phi_i_deg: p,
+                    })
+                })
+                .collect()
+        }
+    };
+    let total = u128::from(rays) * incident.len() as u128;
+    if total > u128::from(MAX_TOTAL_RAYS) {
+        return Err(Error::field(
+            "beam.rays",
+            rays,
+            format!(
+                "beam.rays × incident directions at most 10^12 (here {} directions, {total} rays \
+                 in all)",
+                incident.len()
+            ),
+        ));
+    }
+    Ok(Beam { rays, incident })
+}
+
+/// A non-empty list of distinct finite angles in [0, `end`) degrees.
+fn angles(field: &str, value: &NumOrList, end: f64) -> Result<Vec<f64>> {
+    let expected =
+        format!("a number or a non-empty list, each a finite angle in [0, {end}) degrees");
+    let values = match value {
+        NumOrList::One(v) => vec![*v],
+        NumOrList::Many(v) if v.is_empty() => return Err(Error::field(field, "[]", expected)),
+        NumOrList::Many(v) => v.clone(),
+    };
+    if values.len() > MAX_INCIDENT {
+        return Err(Error::field(
+            field,
+            format!("({} angles)", values.len()),
+            format!("at most {MAX_INCIDENT} angles"),
+        ));
+    }
+    let many = matches!(value, NumOrList::Many(_));
+    let name = |i: usize| {
+        if many {
+            format!("{field}[{i}]")
+        } else {
+            field.to_owned()
+        }
+    };
+    let out = values
+        .into_iter()
+        .enumerate()
+        .map(|(i, v)| number(&name(i), v, (0.0..end).contains(&v), &expected))
+        .collect::<Result<Vec<f64>>>()?;
+    if let Some((_, later)) = first_repeat(out.len(), |i| (out[i], 0.0)) {
+        return Err(Error::field(
+            name(later),
+            fmt_num(out[later]),
+            "distinct angles: this one is already listed (incident directions must not repeat)",
+        ));
+    }
+    Ok(out)
+}
+
+/// The first (earlier, later) pair of indices with equal keys, in sorted order, if any.
+fn first_repeat(n: usize, key: impl Fn(usize) -> (f64, f64)) -> Option<(usize, usize)> {
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        let (ka, kb) = (key(a), key(b));
+        ka.0.total_cmp(&kb.0)
+            .then(ka.1.total_cmp(&kb.1))
+            .then(a.cmp(&b))
+    });
+    order
+        .windows(2)
+        .find(|w| key(w[0]) == key(w[1]))
+        .map(|w| (w[0], w[1]))
+}
+
+fn explicit_incident(list: &[RawIncident]) -> Result<Vec<Incident>> {
+    if list.is_empty() || list.len() > MAX_INCIDENT {
+        return Err(Error::field(
+            "beam.incident",
+            format!("({} directions)", list.len()),
+            format!("1 to {MAX_INCIDENT} incident directions"),
+        ));
+    }
+    let mut out = Vec::with_capacity(list.len());
+    for (i, d) in list.iter().enumerate() {
+        let theta_i_deg = number(
+            &format!("beam.incident[{i}].theta_i_deg"),
+            d.theta_i_deg,
+            (0.0..90.0).contains(&d.theta_i_deg),
+            "a finite angle in [0, 90) degrees",
+        )?;
+        let phi_i_deg = number(
+            &format!("beam.incident[{i}].phi_i_deg"),
+            d.phi_i_deg,
+            (0.0..360.0).contains(&d.phi_i_deg),
+            "a finite angle in [0, 360) degrees",
+        )?;
+        out.push(Incident {
+            theta_i_deg,
+            phi_i_deg,
+        });
+    }
+    let key = |i: usize| (out[i].theta_i_deg, out[i].phi_i_deg);
+    if let Some((earlier, later)) = first_repeat(out.len(), key) {
+        let d = out[later];
+        return Err(Error::field(
+            format!("beam.incident[{later}]"),
+            format!(
+                "{{ theta_i_deg = {}, phi_i_deg = {} }}",
+                fmt_num(d.theta_i_deg),
+                fmt_num(d.phi_i_deg)
+            ),
+            format!(
+                "an incident direction not already listed (it repeats beam.incident[{earlier}])"
+            ),
+        ));
+    }
+    Ok(out)
+}

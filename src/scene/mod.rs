@@ -1,0 +1,551 @@
+//! Scenes: the TOML a user writes, validated into the resolved [`Scene`] the simulator runs.
+//!
+//! The resolved scene serialises to the `scene` object of run.json; that object uses the same
+//! field names as the TOML, so it can be read back as a scene (run.json lists the incident
+//! directions as `beam.incident`, which a scene file may use instead of `theta_i_deg` ×
+//! `phi_i_deg`). The schema, defaults and accepted ranges are in SCENE_REFERENCE.md.
+//!
+//! - `raw.rs`: the TOML schema as written (serde, unknown keys rejected).
+//! - `validate.rs`: defaults, ranges and cross-field rules, raw → [`Scene`].
+//! - `incident.rs`: incident directions (product or list) and the ray budget.
+//! - `presets.rs`: named conductors.
+
+mod incident;
+mod presets;
+mod raw;
+mod validate;
+
+pub use presets::{CONDUCTOR_PRESETS, ConductorPreset, conductor_preset};
+pub use validate::{
+    MAX_ALPHA, MAX_BOUNCES, MAX_CHANNELS, MAX_CORRELATION_LENGTH, MAX_INCIDENT, MAX_PHI_BINS,
+    MAX_POINTS, MAX_RAYS, MAX_THETA_BINS, MAX_TOTAL_RAYS,
+};
+
+use crate::{Error, Result};
+use serde::Serialize;
+use std::path::Path;
+
+/// The default scene's TOML text (examples/scenes/default.toml), embedded in the library.
+pub const DEFAULT_SCENE_TOML: &str = include_str!("../../examples/scenes/default.toml");
+
+/// How sample points are laid on the unit torus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Pattern {
+    /// Independent uniform points.
+    Uniform,
+    /// One uniform point per cell of a near-square stratification with exactly `points` cells.
+    Jittered,
+}
+
+/// The random surface.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SurfaceSpec {
+    /// Beckmann α along x: √2 × RMS slope ∂h/∂x.
+    pub alpha_x: f64,
+    /// Beckmann α along y.
+    pub alpha_y: f64,
+    /// Correlation length of the Gaussian autocorrelation exp(−r²/ℓ²), torus units.
+    /// For anisotropic surfaces this is the geometric mean √(ℓx ℓy).
+    pub correlation_length: f64,
+    /// Number of sample points (vertices before duplicates are merged).
+    pub points: usize,
+    /// How the sample points are laid out.
+    pub pattern: Pattern,
+}
+
+/// Which physical effects are simulated.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Effects {
+    /// Trace the beam's first hit (true) or light facets by projected area without occlusion.
+    pub shadowing: bool,
+    /// Trace reflected rays against the surface (true) or let them leave after one bounce.
+    pub masking: bool,
+    /// Reflections allowed before a path that hits the surface again is terminated.
+    pub max_bounces: u32,
+}
+
+/// The facet reflectance model, one value per channel.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "fresnel", rename_all = "lowercase")]
+pub enum Fresnel {
+    /// A constant reflectance per channel.
+    None {
+        /// Reflectance in [0, 1], one per channel.
+        reflectance: Vec<f64>,
+    },
+    /// Schlick's approximation with normal-incidence reflectance `f0` per channel.
+    Schlick {
+        /// Reflectance at normal incidence in [0, 1], one per channel.
+        f0: Vec<f64>,
+    },
+    /// A conductor with complex index of refraction n + ik per channel.
+    Conductor {
+        /// The canonical preset name `eta` and `k` came from, if any.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        preset: Option<String>,
+        /// Real part n > 0, one per channel.
+        eta: Vec<f64>,
+        /// Extinction coefficient k >= 0, one per channel.
+        k: Vec<f64>,
+    },
+}
+
+/// Facet material: channel names and Fresnel model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Material {
+    /// Channel names, 1 to 32, distinct, of `[A-Za-z0-9_-]`.
+    pub channels: Vec<String>,
+    /// The reflectance model; its values have one entry per channel.
+    #[serde(flatten)]
+    pub fresnel: Fresnel,
+}
+
+/// One incident direction, in degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Incident {
+    /// Polar angle from +z toward the light, in [0, 90).
+    pub theta_i_deg: f64,
+    /// Azimuth from +x, counter-clockwise, in [0, 360).
+    pub phi_i_deg: f64,
+}
+
+/// The parallel beam: rays per incident direction and the list of incident directions.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Beam {
+    /// Rays launched per incident direction.
+    pub rays: u64,
+    /// Distinct incident directions, in the order they are traced and reported.
+    pub incident: Vec<Incident>,
+}
+
+/// Resolution of the outgoing-direction table: uniform bins in θo ∈ [0°, 90°] and φo ∈ [0°, 360°).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct TableSpec {
+    /// Bins in θo over [0°, 90°].
+    pub theta_bins: usize,
+    /// Bins in φo over [0°, 360°).
+    pub phi_bins: usize,
+}
+
+/// A validated scene.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Scene {
+    /// The one seed every random stream of the run derives from.
+    pub seed: u64,
+    /// The random surface.
+    pub surface: SurfaceSpec,
+    /// Which effects are simulated.
+    pub effects: Effects,
+    /// Facet material.
+    pub material: Material,
+    /// The incident beam.
+    pub beam: Beam,
+    /// Outgoing-direction table resolution.
+    pub table: TableSpec,
+}
+
+impl Scene {
+    /// Parses and validates a scene from TOML text. `origin` (a path, or `"<default>"`) names
+    /// the text in syntax errors.
+    ///
+    /// Syntax errors, wrong types and unknown keys are [`Error::SceneSyntax`] with the toml
+    /// crate's message (key and line); missing, out-of-range or conflicting values are
+    /// [`Error::InvalidField`].
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Scene> {
+        let raw: raw::RawScene = toml::from_str(text).map_err(|e| Error::SceneSyntax {
+            origin: origin.to_owned(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
+        validate::resolve(raw)
+    }
+
+    /// Reads and validates a scene file.
+    pub fn load(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io("reading", path, e))?;
+        Scene::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The built-in default scene ([`DEFAULT_SCENE_TOML`]).
+    ///
+    /// # Panics
+    ///
+    /// Never: the embedded text is a valid scene (tested).
+    pub fn default_scene() -> Scene {
+        Scene::from_toml_str(DEFAULT_SCENE_TOML, "<default>")
+            .expect("the embedded default scene is valid")
+    }
+
+    /// Number of spectral channels each path carries.
+    pub fn channel_count(&self) -> usize {
+        self.material.channels.len()
+    }
+
+    /// The scene as TOML that [`Scene::from_toml_str`] reads back to an equal scene: every
+    /// value explicit, `alpha` when isotropic, a conductor preset by name, and the incident
+    /// directions as `theta_i_deg` × `phi_i_deg` when they form that product (otherwise as
+    /// a `[[beam.incident]]` list).
+    pub fn to_toml_string(&self) -> String {
+        match toml::to_string(&raw::RawScene::from(self)) {
+            Ok(text) => format!("# microsurf scene (resolved)\n{text}"),
+            // The raw structs hold only integers, floats, strings and lists of them, which
+            // TOML can always represent; keep the error visible rather than panic.
+            Err(e) => format!("# this scene could not be written as TOML: {e}\n"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Scene> {
+        Scene::from_toml_str(text, "test.toml")
+    }
+
+    fn error(text: &str) -> String {
+        match parse(text) {
+            Ok(scene) => panic!("accepted: {scene:?}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    const MINIMAL: &str = "[surface]\nalpha = 0.3\n";
+
+    #[test]
+    fn default_scene_parses() {
+        let scene = Scene::default_scene();
+        assert_eq!(scene.surface.alpha_x, 0.3);
+        assert_eq!(scene.surface.alpha_y, 0.3);
+        assert_eq!(scene.surface.points, 262_144);
+        assert_eq!(scene.beam.rays, 500_000);
+        assert_eq!(scene.beam.incident.len(), 4);
+        assert_eq!(scene.channel_count(), 3);
+        assert_eq!(
+            scene.table,
+            TableSpec {
+                theta_bins: 45,
+                phi_bins: 90
+            }
+        );
+    }
+
+    #[test]
+    fn minimal_scene_gets_the_documented_defaults() {
+        let scene = parse(MINIMAL).unwrap();
+        assert_eq!(scene.seed, 1);
+        assert_eq!(
+            scene.surface,
+            SurfaceSpec {
+                alpha_x: 0.3,
+                alpha_y: 0.3,
+                correlation_length: 0.05,
+                points: 262_144,
+                pattern: Pattern::Jittered,
+            }
+        );
+        assert_eq!(
+            scene.effects,
+            Effects {
+                shadowing: true,
+                masking: true,
+                max_bounces: 32
+            }
+        );
+        assert_eq!(scene.material.channels, ["r", "g", "b"]);
+        assert_eq!(
+            scene.material.fresnel,
+            Fresnel::None {
+                reflectance: vec![1.0; 3]
+            }
+        );
+        assert_eq!(scene.beam.rays, 1_000_000);
+        let theta: Vec<f64> = scene.beam.incident.iter().map(|d| d.theta_i_deg).collect();
+        assert_eq!(theta, [0.0, 30.0, 60.0]);
+        assert!(scene.beam.incident.iter().all(|d| d.phi_i_deg == 0.0));
+        assert_eq!(
+            scene.table,
+            TableSpec {
+                theta_bins: 45,
+                phi_bins: 90
+            }
+        );
+    }
+
+    #[test]
+    fn without_masking_max_bounces_defaults_to_one() {
+        let scene = parse(&format!("{MINIMAL}[effects]\nmasking = false\n")).unwrap();
+        assert_eq!(scene.effects.max_bounces, 1);
+        assert!(!scene.effects.masking);
+    }
+
+    #[test]
+    fn incident_directions_are_theta_major() {
+        let scene = parse(&format!(
+            "{MINIMAL}[beam]\ntheta_i_deg = [10, 20]\nphi_i_deg = [0, 90, 180]\n"
+        ))
+        .unwrap();
+        let pairs: Vec<(f64, f64)> = scene
+            .beam
+            .incident
+            .iter()
+            .map(|d| (d.theta_i_deg, d.phi_i_deg))
+            .collect();
+        assert_eq!(
+            pairs,
+            [
+                (10., 0.),
+                (10., 90.),
+                (10., 180.),
+                (20., 0.),
+                (20., 90.),
+                (20., 180.)
+            ]
+        );
+    }
+
+    #[test]
+    fn numbers_broadcast_to_every_channel() {
+        let scene = parse(&format!(
+            "{MINIMAL}[material]\nchannels = [\"a\", \"b\", \"c\", \"d\"]\nfresnel = \"schlick\"\nf0 = 0.04\n"
+        ))
+        .unwrap();
+        assert_eq!(
+            scene.material.fresnel,
+            Fresnel::Schlick { f0: vec![0.04; 4] }
+        );
+        assert_eq!(scene.channel_count(), 4);
+    }
+
+    #[test]
+    fn conductor_preset_keeps_its_name_and_values() {
+        let scene = parse(&format!(
+            "{MINIMAL}[material]\nfresnel = \"conductor\"\npreset = \"aluminum\"\n"
+        ))
+        .unwrap();
+        let al = conductor_preset("aluminium").unwrap();
+        assert_eq!(
+            scene.material.fresnel,
+            Fresnel::Conductor {
+                preset: Some("aluminium".into()),
+                eta: al.eta.to_vec(),
+                k: al.k.to_vec(),
+            }
+        );
+    }
+
+    #[test]
+    fn conductor_with_explicit_eta_and_k() {
+        let scene = parse(&format!(
+            "{MINIMAL}[material]\nchannels = [\"x\"]\nfresnel = \"conductor\"\neta = [0.2]\nk = 3\n"
+        ))
+        .unwrap();
+        assert_eq!(
+            scene.material.fresnel,
+            Fresnel::Conductor {
+                preset: None,
+                eta: vec![0.2],
+                k: vec![3.0]
+            }
+        );
+    }
+
+    #[test]
+    fn conductor_needs_eta_and_k_without_a_preset() {
+        let e = error(&format!(
+            "{MINIMAL}[material]\nfresnel = \"conductor\"\neta = 1\n"
+        ));
+        assert!(e.contains("material.k") && e.contains("required"), "{e}");
+    }
+
+    #[test]
+    fn preset_with_other_values_is_rejected() {
+        let e = error(&format!(
+            "{MINIMAL}[material]\nfresnel = \"conductor\"\npreset = \"gold\"\neta = 1\n"
+        ));
+        assert!(e.contains("material.eta") && e.contains("preset"), "{e}");
+    }
+
+    #[test]
+    fn schlick_needs_f0() {
+        let e = error(&format!("{MINIMAL}[material]\nfresnel = \"schlick\"\n"));
+        assert!(e.contains("material.f0") && e.contains("required"), "{e}");
+    }
+
+    #[test]
+    fn missing_surface_is_an_error() {
+        let e = error("seed = 3\n");
+        assert!(e.contains("surface") && e.contains("alpha"), "{e}");
+        let e = error("[surface]\npoints = 10\n");
+        assert!(e.contains("surface.alpha") && e.contains("required"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_values_name_the_field_and_the_range() {
+        let cases = [
+            (
+                "[surface]\nalpha = 5.5\n",
+                "surface.alpha = 5.5: a finite number > 0 and <= 5",
+            ),
+            ("[surface]\nalpha = inf\n", "surface.alpha = inf"),
+            (
+                "[surface]\nalpha = 0.3\ncorrelation_length = 0.6\n",
+                "surface.correlation_length = 0.6",
+            ),
+            (
+                "[surface]\nalpha = 0.3\npattern = \"grid\"\n",
+                "surface.pattern = \"grid\"",
+            ),
+            ("seed = -1\n[surface]\nalpha = 0.3\n", "seed = -1"),
+            (
+                &format!("{MINIMAL}[effects]\nmax_bounces = 2000\n"),
+                "effects.max_bounces = 2000: an integer from 1 to 1024",
+            ),
+            (
+                &format!("{MINIMAL}[beam]\nphi_i_deg = 360\n"),
+                "beam.phi_i_deg = 360",
+            ),
+            (
+                &format!("{MINIMAL}[beam]\ntheta_i_deg = [0, 30, 30]\n"),
+                "beam.theta_i_deg[2] = 30: distinct angles",
+            ),
+            (
+                &format!("{MINIMAL}[beam]\ntheta_i_deg = []\n"),
+                "beam.theta_i_deg = []",
+            ),
+            (
+                &format!(
+                    "{MINIMAL}[beam]\nrays = 100000000000\ntheta_i_deg = [0, 10, 20, 30, 40, 50, 60, 70, 80, 85, 89]\n"
+                ),
+                "beam.rays = 100000000000: beam.rays × incident directions at most 10^12",
+            ),
+            (
+                &format!("{MINIMAL}[table]\ntheta_bins = 1801\n"),
+                "table.theta_bins = 1801: an integer from 1 to 1800",
+            ),
+            (
+                &format!("{MINIMAL}[material]\nfresnel = \"conductor\"\neta = 0\nk = 1\n"),
+                "material.eta = 0",
+            ),
+            (
+                &format!("{MINIMAL}[material]\nfresnel = \"conductor\"\neta = 1\nk = [1, -1, 1]\n"),
+                "material.k[1] = -1",
+            ),
+            (
+                &format!("{MINIMAL}[material]\nchannels = []\n"),
+                "material.channels",
+            ),
+        ];
+        for (text, expected) in cases {
+            let e = error(text);
+            assert!(
+                e.contains(expected),
+                "{text:?}\n  gave {e:?}\n  want {expected:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn large_seeds_are_written_as_strings() {
+        let scene = parse(&format!("seed = \"18446744073709551615\"\n{MINIMAL}")).unwrap();
+        assert_eq!(scene.seed, u64::MAX);
+        assert_eq!(parse(&scene.to_toml_string()).unwrap(), scene);
+    }
+
+    #[test]
+    fn explicit_incident_list_is_accepted_and_checked() {
+        let scene = parse(&format!(
+            "{MINIMAL}[beam]\nincident = [{{ theta_i_deg = 30, phi_i_deg = 0 }}, {{ theta_i_deg = 0, phi_i_deg = 90 }}]\n"
+        ))
+        .unwrap();
+        assert_eq!(
+            scene.beam.incident,
+            [
+                Incident {
+                    theta_i_deg: 30.0,
+                    phi_i_deg: 0.0
+                },
+                Incident {
+                    theta_i_deg: 0.0,
+                    phi_i_deg: 90.0
+                }
+            ]
+        );
+        assert_eq!(parse(&scene.to_toml_string()).unwrap(), scene);
+        let e = error(&format!(
+            "{MINIMAL}[beam]\nincident = [{{ theta_i_deg = 30, phi_i_deg = 0 }}, {{ theta_i_deg = 30, phi_i_deg = 0 }}]\n"
+        ));
+        assert!(
+            e.contains("beam.incident[1]") && e.contains("repeats beam.incident[0]"),
+            "{e}"
+        );
+        let e = error(&format!(
+            "{MINIMAL}[beam]\ntheta_i_deg = 0\nincident = [{{ theta_i_deg = 30, phi_i_deg = 0 }}]\n"
+        ));
+        assert!(e.contains("beam.incident") && e.contains("not both"), "{e}");
+    }
+
+    #[test]
+    fn to_toml_round_trips_non_default_values() {
+        let text = r#"
+            seed = 42
+            [surface]
+            alpha_x = 0.12345678901234567
+            alpha_y = 1e-3
+            correlation_length = 0.1
+            points = 1000
+            pattern = "uniform"
+            [effects]
+            shadowing = false
+            masking = false
+            [material]
+            channels = ["450nm", "550nm"]
+            fresnel = "schlick"
+            f0 = [0.04, 0.9]
+            [beam]
+            rays = 12345
+            theta_i_deg = [89.5, 0.1]
+            phi_i_deg = [359.9, 1e-9]
+            [table]
+            theta_bins = 7
+            phi_bins = 3
+        "#;
+        let scene = parse(text).unwrap();
+        let back = parse(&scene.to_toml_string()).unwrap();
+        assert_eq!(back, scene);
+    }
+
+    #[test]
+    fn run_json_scene_object_reads_back_as_a_scene() {
+        // run.json's `scene` is the derived Serialize of Scene; written as TOML it must parse.
+        for text in [
+            DEFAULT_SCENE_TOML,
+            &format!("{MINIMAL}[material]\nfresnel = \"conductor\"\npreset = \"copper\"\n"),
+        ] {
+            let scene = parse(text).unwrap();
+            let table = toml::Table::try_from(&scene).unwrap();
+            let back = parse(&toml::to_string(&table).unwrap()).unwrap();
+            assert_eq!(back, scene);
+        }
+    }
+
+    #[test]
+    fn load_names_the_file_in_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.toml");
+        std::fs::write(&path, "[surface\n").unwrap();
+        let e = Scene::load(&path).unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("line 1"), "{e}");
+        let e = Scene::load(&dir.path().join("absent.toml")).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::Io {
+                    action: "reading",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+}

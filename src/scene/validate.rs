@@ -1,0 +1,477 @@
+//! Raw scene → resolved [`Scene`]: defaults, ranges and cross-field rules.
+//!
+//! Every rejection is an [`Error::InvalidField`] naming the dotted field, the value as given
+//! and what is accepted. Numbers must be finite (TOML allows `nan` and `inf` literals).
+//! `[beam]` is checked in `incident.rs`.
+
+use super::presets::{PRESET_NAMES, conductor_preset};
+use super::raw::{NumOrList, RawEffects, RawMaterial, RawScene, RawSeed, RawSurface, RawTable};
+use super::{Effects, Fresnel, Material, Pattern, Scene, SurfaceSpec, TableSpec};
+use crate::{Error, Result};
+
+/// Largest accepted `surface.alpha` (and `alpha_x`, `alpha_y`).
+pub const MAX_ALPHA: f64 = 5.0;
+/// Largest accepted `surface.correlation_length`, in torus units.
+pub const MAX_CORRELATION_LENGTH: f64 = 0.5;
+/// Largest accepted `surface.points`.
+pub const MAX_POINTS: u64 = 50_000_000;
+/// Largest accepted `effects.max_bounces`.
+pub const MAX_BOUNCES: u64 = 1024;
+/// Most channels in `material.channels`.
+pub const MAX_CHANNELS: usize = 32;
+/// Largest accepted `beam.rays` (per incident direction).
+pub const MAX_RAYS: u64 = 100_000_000_000;
+/// Largest accepted total: `beam.rays` × number of incident directions.
+pub const MAX_TOTAL_RAYS: u64 = 1_000_000_000_000;
+/// Most incident directions in one scene.
+pub const MAX_INCIDENT: usize = 100_000;
+/// Largest accepted `table.theta_bins`.
+pub const MAX_THETA_BINS: u64 = 1800;
+/// Largest accepted `table.phi_bins`.
+pub const MAX_PHI_BINS: u64 = 3600;
+
+const MISSING: &str = "(missing)";
+const ALPHA_RANGE: &str = "a finite number > 0 and <= 5";
+const UNIT_RANGE: &str = "finite and in [0, 1]";
+
+/// Validates a parsed scene file and fills in defaults.
+pub(crate) fn resolve(raw: RawScene) -> Result<Scene> {
+    let seed = seed(raw.seed)?;
+    let surface = surface(raw.surface)?;
+    let effects = effects(raw.effects.unwrap_or_default())?;
+    let material = material(raw.material.unwrap_or_default())?;
+    let beam = super::incident::beam(raw.beam.unwrap_or_default())?;
+    let table = table(raw.table.unwrap_or_default())?;
+    Ok(Scene {
+        seed,
+        surface,
+        effects,
+        material,
+        beam,
+        table,
+    })
+}
+
+fn seed(raw: Option<RawSeed>) -> Result<u64> {
+    const EXPECTED: &str = "an integer from 0 to 18446744073709551615 (write seeds above 9223372036854775807 as a decimal string)";
+    match raw {
+        None => Ok(1),
+        Some(RawSeed::Int(v)) => u64::try_from(v).map_err(|_| Error::field("seed", v, EXPECTED)),
+        Some(RawSeed::Text(s)) => s
+            .parse::<u64>()
+            .map_err(|_| Error::field("seed", format!("{s:?}"), EXPECTED)),
+    }
+}
+
+fn surface(raw: Option<RawSurface>) -> Result<SurfaceSpec> {
+    let Some(raw) = raw else {
+        return Err(Error::field(
+            "surface",
+            MISSING,
+            "a [surface] table with alpha (or alpha_x and alpha_y)",
+        ));
+    };
+    let alpha = |field: &str, v: f64| number(field, v, v > 0.0 && v <= MAX_ALPHA, ALPHA_RANGE);
+    let (alpha_x, alpha_y) = match (raw.alpha, raw.alpha_x, raw.alpha_y) {
+        (Some(a), None, None) => {
+            let a = alpha("surface.alpha", a)?;
+            (a, a)
+        }
+        (None, Some(ax), Some(ay)) => {
+            (alpha("surface.alpha_x", ax)?, alpha("surface.alpha_y", ay)?)
+        }
+        (Some(_), Some(v), _) | (Some(_), None, Some(v)) => {
+            let field = if raw.alpha_x.is_some() {
+                "surface.alpha_x"
+            } else {
+                "surface.alpha_y"
+            };
+            return Err(Error::field(
+                field,
+                fmt_num(v),
+                "not together with surface.alpha: give surface.alpha alone (isotropic) or \
+                 surface.alpha_x and surface.alpha_y (anisotropic)",
+            ));
+        }
+        (None, Some(_), None) => {
+            return Err(Error::field(
+                "surface.alpha_y",
+                MISSING,
+                "required with surface.alpha_x: a finite number > 0 and <= 5",
+            ));
+        }
+        (None, None, Some(_)) => {
+            return Err(Error::field(
+                "surface.alpha_x",
+                MISSING,
+                "required with surface.alpha_y: a finite number > 0 and <= 5",
+            ));
+        }
+        (None, None, None) => {
+            return Err(Error::field(
+                "surface.alpha",
+                MISSING,
+                "required: surface.alpha (isotropic), or surface.alpha_x and surface.alpha_y; \
+                 each a finite number > 0 and <= 5",
+            ));
+        }
+    };
+    let correlation_length = match raw.correlation_length {
+        None => 0.05,
+        Some(v) => number(
+            "surface.correlation_length",
+            v,
+            v > 0.0 && v <= MAX_CORRELATION_LENGTH,
+            "a finite number > 0 and <= 0.5 (torus units)",
+        )?,
+    };
+    let points = integer("surface.points", raw.points, 1 << 18, 1, MAX_POINTS)? as usize;
+    let pattern = match raw.pattern.as_deref() {
+        None | Some("jittered") => Pattern::Jittered,
+        Some("uniform") => Pattern::Uniform,
+        Some(other) => {
+            return Err(Error::field(
+                "surface.pattern",
+                format!("{other:?}"),
+                "one of \"uniform\", \"jittered\"",
+            ));
+        }
+    };
+    Ok(SurfaceSpec {
+        alpha_x,
+        alpha_y,
+        correlation_length,
+        points,
+        pattern,
+    })
+}
+
+fn effects(raw: RawEffects) -> Result<Effects> {
+    let shadowing = raw.shadowing.unwrap_or(true);
+    let masking = raw.masking.unwrap_or(true);
+    let default_bounces = if masking { 32 } else { 1 };
+    let max_bounces = integer(
+        "effects.max_bounces",
+        raw.max_bounces,
+        default_bounces,
+        1,
+        MAX_BOUNCES,
+    )?;
+    if !masking && max_bounces > 1 {
+        return Err(Error::field(
+            "effects.max_bounces",
+            max_bounces,
+            "1 when effects.masking = false (without masking a reflected ray cannot be traced \
+             to a second hit)",
+        ));
+    }
+    Ok(Effects {
+        shadowing,
+        masking,
+        // At most MAX_BOUNCES (1024), so it fits.
+        max_bounces: max_bounces as u32,
+    })
+}
+
+fn material(raw: RawMaterial) -> Result<Material> {
+    let channels = channels(raw.channels.clone())?;
+    let n = channels.len();
+    let mode = raw.fresnel.as_deref().unwrap_or("none");
+    if !matches!(mode, "none" | "schlick" | "conductor") {
+        return Err(Error::field(
+            "material.fresnel",
+            format!("{mode:?}"),
+            "one of \"none\", \"schlick\", \"conductor\"",
+        ));
+    }
+    let foreign = [
+        (
+            "material.reflectance",
+            raw.reflectance.as_ref().map(fmt_list),
+            "none",
+        ),
+        ("material.f0", raw.f0.as_ref().map(fmt_list), "schlick"),
+        (
+            "material.preset",
+            raw.preset.as_ref().map(|p| format!("{p:?}")),
+            "conductor",
+        ),
+        ("material.eta", raw.eta.as_ref().map(fmt_list), "conductor"),
+        ("material.k", raw.k.as_ref().map(fmt_list), "conductor"),
+    ];
+    for (field, value, owner) in foreign {
+        if let Some(value) = value.filter(|_| owner != mode) {
+            return Err(Error::field(
+                field,
+                value,
+                format!(
+                    "only with fresnel = \"{owner}\", not with fresnel = \"{mode}\" \
+                     (reflectance belongs to \"none\", f0 to \"schlick\", eta, k and preset to \
+                     \"conductor\")"
+                ),
+            ));
+        }
+    }
+    let unit = |v: f64| (0.0..=1.0).contains(&v);
+    let fresnel = match mode {
+        "none" => Fresnel::None {
+            reflectance: match &raw.reflectance {
+                None => vec![1.0; n],
+                Some(v) => per_channel("material.reflectance", v, n, unit, UNIT_RANGE)?,
+            },
+        },
+        "schlick" => {
+            let Some(f0) = &raw.f0 else {
+                return Err(Error::field(
+                    "material.f0",
+                    MISSING,
+                    "required with fresnel = \"schlick\": a number or one per channel, each \
+                     finite and in [0, 1]",
+                ));
+            };
+            Fresnel::Schlick {
+                f0: per_channel("material.f0", f0, n, unit, UNIT_RANGE)?,
+            }
+        }
+        _ => conductor(&raw, n)?,
+    };
+    Ok(Material { channels, fresnel })
+}
+
+fn conductor(raw: &RawMaterial, n: usize) -> Result<Fresnel> {
+    let eta_ok = |v: f64| v > 0.0;
+    let k_ok = |v: f64| v >= 0.0;
+    let eta = |v: &NumOrList| per_channel("material.eta", v, n, eta_ok, "finite and > 0");
+    let k = |v: &NumOrList| per_channel("material.k", v, n, k_ok, "finite and >= 0");
+    let Some(name) = &raw.preset else {
+        let required = |field: &str, each: &str| {
+            Error::field(
+                field,
+                MISSING,
+                format!(
+                    "required with fresnel = \"conductor\" unless material.preset is given: a \
+                     number or one per channel, each {each}"
+                ),
+            )
+        };
+        let eta = eta(raw
+            .eta
+            .as_ref()
+            .ok_or_else(|| required("material.eta", "finite and > 0"))?)?;
+        let k = k(raw
+            .k
+            .as_ref()
+            .ok_or_else(|| required("material.k", "finite and >= 0"))?)?;
+        return Ok(Fresnel::Conductor {
+            preset: None,
+            eta,
+            k,
+        });
+    };
+    let Some(preset) = conductor_preset(name) else {
+        return Err(Error::field(
+            "material.preset",
+            format!("{name:?}"),
+            PRESET_NAMES,
+        ));
+    };
+    if n != 3 {
+        return Err(Error::field(
+            "material.preset",
+            format!("{name:?}"),
+            format!(
+                "a preset needs exactly 3 channels (r, g, b order), but material.channels has {n}"
+            ),
+        ));
+    }
+    // run.json writes a preset's eta and k next to its name: accept them back when they are
+    // the preset's own values.
+    for (field, given, own) in [
+        ("material.eta", &raw.eta, &preset.eta),
+        ("material.k", &raw.k, &preset.k),
+    ] {
+        if let Some(given) = given
+            && !matches!(given, NumOrList::Many(v) if v[..] == own[..])
+        {
+            return Err(Error::field(
+                field,
+                fmt_list(given),
+                format!(
+                    "omitted with material.preset (the preset \"{}\" gives eta and k), or \
+                     exactly the preset's values {}",
+                    preset.name,
+                    fmt_values(own)
+                ),
+            ));
+        }
+    }
+    Ok(Fresnel::Conductor {
+        preset: Some(preset.name.to_owned()),
+        eta: preset.eta.to_vec(),
+        k: preset.k.to_vec(),
+    })
+}
+
+fn channels(raw: Option<Vec<String>>) -> Result<Vec<String>> {
+    let Some(channels) = raw else {
+        return Ok(vec!["r".to_owned(), "g".to_owned(), "b".to_owned()]);
+    };
+    if channels.is_empty() || channels.len() > MAX_CHANNELS {
+        return Err(Error::field(
+            "material.channels",
+            format!("({} names)", channels.len()),
+            "a list of 1 to 32 channel names",
+        ));
+    }
+    for (i, name) in channels.iter().enumerate() {
+        let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+        if name.is_empty() || !name.chars().all(valid) {
+            return Err(Error::field(
+                format!("material.channels[{i}]"),
+                format!("{name:?}"),
+                "a non-empty name of letters A-Z a-z, digits 0-9, '_' or '-' (channel names \
+                 become EXR channel names and CSV values)",
+            ));
+        }
+        if channels[..i].contains(name) {
+            return Err(Error::field(
+                format!("material.channels[{i}]"),
+                format!("{name:?}"),
+                "distinct channel names: this one is already listed",
+            ));
+        }
+    }
+    Ok(channels)
+}
+
+fn table(raw: RawTable) -> Result<TableSpec> {
+    Ok(TableSpec {
+        theta_bins: integer("table.theta_bins", raw.theta_bins, 45, 1, MAX_THETA_BINS)? as usize,
+        phi_bins: integer("table.phi_bins", raw.phi_bins, 90, 1, MAX_PHI_BINS)? as usize,
+    })
+}
+
+/// `v` when finite and `ok`, with −0 made +0.
+pub(super) fn number(field: &str, v: f64, ok: bool, expected: &str) -> Result<f64> {
+    if v.is_finite() && ok {
+        Ok(v + 0.0)
+    } else {
+        Err(Error::field(field, fmt_num(v), expected))
+    }
+}
+
+/// An integer in `min..=max`, `default` when absent.
+pub(super) fn integer(
+    field: &str,
+    v: Option<i64>,
+    default: u64,
+    min: u64,
+    max: u64,
+) -> Result<u64> {
+    let Some(v) = v else {
+        return Ok(default);
+    };
+    match u64::try_from(v) {
+        Ok(u) if (min..=max).contains(&u) => Ok(u),
+        _ => Err(Error::field(
+            field,
+            v,
+            format!("an integer from {min} to {max}"),
+        )),
+    }
+}
+
+/// One value per channel: a number broadcast to all, or a list of exactly `n`.
+fn per_channel(
+    field: &str,
+    value: &NumOrList,
+    n: usize,
+    ok: impl Fn(f64) -> bool,
+    each: &str,
+) -> Result<Vec<f64>> {
+    let expected = format!("a number or one per channel, each {each}");
+    match value {
+        NumOrList::One(v) => Ok(vec![number(field, *v, ok(*v), &expected)?; n]),
+        NumOrList::Many(values) if values.len() != n => Err(Error::field(
+            field,
+            fmt_list(value),
+            format!(
+                "one number, or one value per channel: {n} values for the {n} channels of \
+                 material.channels, not {}",
+                values.len()
+            ),
+        )),
+        NumOrList::Many(values) => values
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| number(&format!("{field}[{i}]"), v, ok(v), &expected))
+            .collect(),
+    }
+}
+
+/// A number as a user would write it: `1`, `0.3`, `1e-20`, `nan`, `inf`.
+pub(super) fn fmt_num(v: f64) -> String {
+    if v.is_nan() {
+        "nan".to_owned()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.to_owned()
+    } else if v == v.trunc() && v.abs() < 1e15 {
+        format!("{v}")
+    } else {
+        format!("{v:?}")
+    }
+}
+
+fn fmt_values(values: &[f64]) -> String {
+    const SHOWN: usize = 8;
+    let mut parts: Vec<String> = values.iter().take(SHOWN).map(|&v| fmt_num(v)).collect();
+    if values.len() > SHOWN {
+        parts.push(format!("… ({} values)", values.len()));
+    }
+    format!("[{}]", parts.join(", "))
+}
+
+fn fmt_list(value: &NumOrList) -> String {
+    match value {
+        NumOrList::One(v) => fmt_num(*v),
+        NumOrList::Many(v) => fmt_values(v),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_print_as_written() {
+        assert_eq!(fmt_num(1.0), "1");
+        assert_eq!(fmt_num(-10.0), "-10");
+        assert_eq!(fmt_num(0.3), "0.3");
+        assert_eq!(fmt_num(1e-20), "1e-20");
+        assert_eq!(fmt_num(f64::NAN), "nan");
+        assert_eq!(fmt_num(f64::NEG_INFINITY), "-inf");
+    }
+
+    #[test]
+    fn long_lists_are_shortened() {
+        let s = fmt_values(&[0.5; 20]);
+        assert!(s.starts_with("[0.5, 0.5"), "{s}");
+        assert!(s.contains("(20 values)"), "{s}");
+    }
+
+    #[test]
+    fn integers_outside_the_range_name_it() {
+        let e = integer("table.phi_bins", Some(-3), 90, 1, 3600).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "table.phi_bins = -3: an integer from 1 to 3600"
+        );
+        assert_eq!(integer("table.phi_bins", None, 90, 1, 3600).unwrap(), 90);
+    }
+
+    #[test]
+    fn negative_zero_becomes_zero() {
+        let v = number("x", -0.0, true, "").unwrap();
+        assert!(v.is_sign_positive());
+    }
+}
