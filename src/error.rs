@@ -46,7 +46,11 @@ pub enum Error {
 
 impl Error {
     /// Shorthand for [`Error::InvalidField`].
-    pub fn field(field: impl Into<String>, value: impl ToString, expected: impl Into<String>) -> Self {
+    pub fn field(
+        field: impl Into<String>,
+        value: impl ToString,
+        expected: impl Into<String>,
+    ) -> Self {
         Error::InvalidField {
             field: field.into(),
             value: value.to_string(),

@@ -25,7 +25,10 @@ impl C {
         C::new(self.re - o.re, self.im - o.im)
     }
     fn mul(self, o: C) -> C {
-        C::new(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re)
+        C::new(
+            self.re * o.re - self.im * o.im,
+            self.re * o.im + self.im * o.re,
+        )
     }
     fn scale(self, s: f64) -> C {
         C::new(self.re * s, self.im * s)
@@ -35,7 +38,10 @@ impl C {
     }
     fn div(self, o: C) -> C {
         let d = o.norm2();
-        C::new((self.re * o.re + self.im * o.im) / d, (self.im * o.re - self.re * o.im) / d)
+        C::new(
+            (self.re * o.re + self.im * o.im) / d,
+            (self.im * o.re - self.re * o.im) / d,
+        )
     }
     /// Principal square root (non-negative real part).
     fn sqrt(self) -> C {

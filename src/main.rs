@@ -1,19 +1,134 @@
-use microsurf::scene::*;
-fn main() {
-    let a: f64 = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(0.3);
-    let pts: usize = std::env::args().nth(2).map(|s| s.parse().unwrap()).unwrap_or(262144);
-    let scene = Scene {
-        seed: 1,
-        surface: SurfaceSpec { alpha_x: a, alpha_y: a, correlation_length: 0.05, points: pts, pattern: Pattern::Jittered },
-        effects: Effects { shadowing: true, masking: true, max_bounces: 32 },
-        material: Material { channels: vec!["r".into(), "g".into(), "b".into()], fresnel: Fresnel::None { reflectance: vec![1.0; 3] } },
-        beam: Beam { rays: 500_000, incident: [0.0, 30.0, 60.0, 75.0, 89.0].iter().map(|&t| Incident { theta_i_deg: t, phi_i_deg: 0.0 }).collect() },
-        table: TableSpec { theta_bins: 45, phi_bins: 90 },
-    };
-    let (r, _) = microsurf::pipeline::run(&scene, &microsurf::pipeline::RunOptions { threads: None, progress: true }).unwrap();
-    println!("{:?}", r.surface);
-    println!("{:?}", r.timing);
-    for i in &r.incidents {
-        println!("{} {:?} albedo {:?} bounce {:?} skips {} seg {}", i.incident.theta_i_deg, i.tally.counters, i.tally.albedo(), &i.tally.albedo_by_bounce()[..4], i.tally.edge_skips, i.segments);
+//! The `microsurf` command line.
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use microsurf::pipeline::{self, RunOptions};
+use microsurf::report::RunReport;
+use microsurf::scene::Scene;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// microsurf: a virtual gonioreflectometer for rough mirror surfaces.
+///
+/// With no arguments it runs the embedded default scene into ./microsurf-out.
+#[derive(Parser)]
+#[command(version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a scene and write a run directory (run.json, table.csv, table.exr).
+    Run {
+        /// The scene file (TOML); see the README for every field.
+        scene: PathBuf,
+        /// Output run directory (replaced if it holds a previous run).
+        #[arg(long, default_value = "microsurf-out")]
+        out: PathBuf,
+        /// Also write the surface mesh as surface.ply.
+        #[arg(long)]
+        ply: bool,
+        /// Worker threads (default: all cores). The result does not depend on it.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+        threads: Option<u16>,
+    },
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::from(2)
+        }
     }
+}
+
+fn real_main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        None => {
+            let scene = Scene::default_scene();
+            eprintln!(
+                "microsurf: no arguments, running the embedded default scene into ./microsurf-out"
+            );
+            run(&scene, Path::new("microsurf-out"), false, None)
+        }
+        Some(Command::Run {
+            scene,
+            out,
+            ply,
+            threads,
+        }) => {
+            let s = Scene::load(&scene)
+                .with_context(|| format!("loading scene {}", scene.display()))?;
+            run(&s, &out, ply, threads.map(usize::from))
+        }
+    }
+}
+
+fn run(scene: &Scene, out: &Path, ply: bool, threads: Option<usize>) -> Result<()> {
+    let opts = RunOptions {
+        threads,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let (report, mesh) = pipeline::run(scene, &opts)?;
+    microsurf::io::write_run_dir(&report, ply.then_some(&mesh), out)?;
+    print_summary(&report, out);
+    Ok(())
+}
+
+fn print_summary(r: &RunReport, out: &Path) {
+    let s = &r.surface;
+    println!(
+        "surface: {} points, {} triangles, alpha requested {:.4}, measured {:.4} (x {:.4}, y {:.4}), {:.1} points per correlation length",
+        s.points,
+        s.triangles,
+        s.alpha_requested,
+        s.alpha_measured,
+        s.alpha_x_measured,
+        s.alpha_y_measured,
+        s.points_per_correlation_length
+    );
+    println!(
+        "{:>8} {:>8} {:>24} {:>9} {:>9} {:>9} {:>9}  leaked/invalid",
+        "theta_i", "phi_i", "albedo (per channel)", "1 bounce", "2", "3", ">3"
+    );
+    for inc in &r.incidents {
+        let t = &inc.tally;
+        let albedo: Vec<String> = t.albedo().iter().map(|a| format!("{a:.4}")).collect();
+        let b = t.albedo_by_bounce();
+        let get = |i: usize| b.get(i).copied().unwrap_or(0.0);
+        let rest: f64 = b.iter().skip(3).sum();
+        println!(
+            "{:>8} {:>8} {:>24} {:>9.4} {:>9.4} {:>9.4} {:>9.4}  {}/{}",
+            inc.incident.theta_i_deg,
+            inc.incident.phi_i_deg,
+            albedo.join(" "),
+            get(0),
+            get(1),
+            get(2),
+            rest,
+            t.counters.leaked,
+            t.counters.invalid
+        );
+    }
+    let tm = &r.timing;
+    println!(
+        "timing: surface {:.2} s, mesh {:.2} s, grid {:.2} s, tracing {:.2} s on {} threads: {:.3} M rays/s, {:.3} M segments/s",
+        tm.surface_s,
+        tm.mesh_s,
+        tm.accel_s,
+        tm.trace_s,
+        tm.threads,
+        tm.rays_per_s / 1e6,
+        tm.segments_per_s / 1e6
+    );
+    println!("wrote {}", out.display());
 }

@@ -64,7 +64,15 @@ pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64
     };
     let surface_s = (t1 - t0).as_secs_f64() + (t3 - t2).as_secs_f64();
     let mesh_s = (t2 - t1).as_secs_f64();
-    Ok((Surface { field, mesh, report }, surface_s, mesh_s))
+    Ok((
+        Surface {
+            field,
+            mesh,
+            report,
+        },
+        surface_s,
+        mesh_s,
+    ))
 }
 
 /// Rough peak memory of a run, bytes: triangulation (spade's DCEL and ghosts), mesh, grid, and
@@ -120,9 +128,13 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<(RunReport, Mesh)> {
     if let Some(n) = opts.threads {
         builder = builder.num_threads(n);
     }
-    let pool = builder
-        .build()
-        .map_err(|e| Error::field("--threads", opts.threads.unwrap_or(0), format!("could not start threads: {e}")))?;
+    let pool = builder.build().map_err(|e| {
+        Error::field(
+            "--threads",
+            opts.threads.unwrap_or(0),
+            format!("could not start threads: {e}"),
+        )
+    })?;
     pool.install(|| run_in_pool(scene, opts, pool.current_num_threads()))
 }
 
@@ -146,9 +158,11 @@ fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunR
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(total);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} tracing [{bar:40}] {pos}/{len} rays {per_sec} eta {eta}")
-                .expect("static template")
-                .progress_chars("=> "),
+            indicatif::ProgressStyle::with_template(
+                "{spinner} tracing [{bar:40}] {pos}/{len} rays {per_sec} eta {eta}",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
         );
         Some(b)
     } else {

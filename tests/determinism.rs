@@ -8,14 +8,35 @@ use microsurf::scene::Fresnel;
 
 #[test]
 fn one_two_and_four_threads_give_identical_tables() {
-    let mut s = common::scene(common::spec(0.5, 8192), common::effects(true, true, 16), &[20.0, 70.0], 50_000, (18, 36));
-    s.material.fresnel = Fresnel::Conductor { preset: None, eta: vec![0.14, 0.37, 1.44], k: vec![3.98, 2.38, 1.6] };
+    let mut s = common::scene(
+        common::spec(0.5, 8192),
+        common::effects(true, true, 16),
+        &[20.0, 70.0],
+        50_000,
+        (18, 36),
+    );
+    s.material.fresnel = Fresnel::Conductor {
+        preset: None,
+        eta: vec![0.14, 0.37, 1.44],
+        k: vec![3.98, 2.38, 1.6],
+    };
     let mut outs = Vec::new();
     for threads in [1, 2, 4] {
-        let (r, _) = run(&s, &RunOptions { threads: Some(threads), progress: false }).unwrap();
+        let (r, _) = run(
+            &s,
+            &RunOptions {
+                threads: Some(threads),
+                progress: false,
+            },
+        )
+        .unwrap();
         let mut csv = Vec::new();
         write_table_csv(&r, &mut csv).unwrap();
-        let counters: Vec<_> = r.incidents.iter().map(|i| (i.tally.counters, i.segments, i.tally.by_bounce.clone())).collect();
+        let counters: Vec<_> = r
+            .incidents
+            .iter()
+            .map(|i| (i.tally.counters, i.segments, i.tally.by_bounce.clone()))
+            .collect();
         outs.push((csv, counters));
     }
     assert!(outs[0].0.len() > 10_000);

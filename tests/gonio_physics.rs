@@ -9,13 +9,25 @@ use microsurf::table::Binning;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 fn opts() -> RunOptions {
-    RunOptions { threads: None, progress: false }
+    RunOptions {
+        threads: None,
+        progress: false,
+    }
 }
 
 #[test]
 fn flat_mirror_reflects_into_one_bin() {
-    let mut s = common::scene(common::spec(1e-4, 16384), common::effects(true, true, 4), &[31.0], 100_000, (45, 90));
-    s.beam.incident = vec![Incident { theta_i_deg: 31.0, phi_i_deg: 2.0 }];
+    let mut s = common::scene(
+        common::spec(1e-4, 16384),
+        common::effects(true, true, 4),
+        &[31.0],
+        100_000,
+        (45, 90),
+    );
+    s.beam.incident = vec![Incident {
+        theta_i_deg: 31.0,
+        phi_i_deg: 2.0,
+    }];
     let (r, _) = run(&s, &opts()).unwrap();
     let t = &r.incidents[0].tally;
     // Mirror direction θo = 31°, φo = 182°: row 15 ([30°, 32°)), column 45 ([180°, 184°)).
@@ -31,7 +43,13 @@ fn furnace_conserves_energy() {
     // with weight 1 or is terminated, so albedo = 1 − terminated fraction exactly, and for
     // α ≤ 1 almost nothing survives 32 bounces.
     for &alpha in &[0.1, 0.5, 1.0] {
-        let s = common::scene(common::spec(alpha, 16384), common::effects(true, true, 32), &[0.0, 60.0, 85.0], 60_000, (9, 36));
+        let s = common::scene(
+            common::spec(alpha, 16384),
+            common::effects(true, true, 32),
+            &[0.0, 60.0, 85.0],
+            60_000,
+            (9, 36),
+        );
         let (r, _) = run(&s, &opts()).unwrap();
         for inc in &r.incidents {
             let t = &inc.tally;
@@ -42,9 +60,16 @@ fn furnace_conserves_energy() {
             let n = c.launched as f64;
             let term = c.terminated as f64 / n;
             for a in t.albedo() {
-                assert!((a - (1.0 - term)).abs() < 1e-12, "alpha {alpha}: albedo {a} vs 1 - {term}");
+                assert!(
+                    (a - (1.0 - term)).abs() < 1e-12,
+                    "alpha {alpha}: albedo {a} vs 1 - {term}"
+                );
             }
-            assert!(term < 1e-3, "alpha {alpha} θi {}: terminated {term}", inc.incident.theta_i_deg);
+            assert!(
+                term < 1e-3,
+                "alpha {alpha} θi {}: terminated {term}",
+                inc.incident.theta_i_deg
+            );
             let by_bounce: f64 = t.albedo_by_bounce().iter().sum();
             assert!((by_bounce - t.albedo()[0]).abs() < 1e-12);
         }
@@ -58,7 +83,13 @@ fn furnace_conserves_energy() {
 #[test]
 fn ndf_only_table_matches_the_mesh_half_vector_histogram() {
     let theta_i = 40.0f64;
-    let s = common::scene(common::spec(0.4, 4096), common::effects(false, false, 1), &[theta_i], 300_000, (18, 36));
+    let s = common::scene(
+        common::spec(0.4, 4096),
+        common::effects(false, false, 1),
+        &[theta_i],
+        300_000,
+        (18, 36),
+    );
     let (r, _) = run(&s, &opts()).unwrap();
     let t = &r.incidents[0].tally;
     let (surf, _, _) = build_surface(&s.surface, s.seed).unwrap();
@@ -101,8 +132,13 @@ fn ndf_only_table_matches_the_mesh_half_vector_histogram() {
     assert!(cells > 100, "too few cells to be a test: {cells}");
     assert!(pval > 0.01, "χ² = {chi2} on {dof} dof, p = {pval}");
     // The BRDF estimate carries the lighting weight Σ A max(0, wi·n)/cos θi.
-    let bin = (0..binning.len()).max_by(|&a, &b| p[a].total_cmp(&p[b])).unwrap();
+    let bin = (0..binning.len())
+        .max_by(|&a, &b| p[a].total_cmp(&p[b]))
+        .unwrap();
     let exact = p[bin] / wi.z / binning.projected_solid_angle(bin / 36);
     let est = t.brdf(bin, 0);
-    assert!((est - exact).abs() < 4.0 * t.brdf_stderr(bin, 0), "{est} vs {exact}");
+    assert!(
+        (est - exact).abs() < 4.0 * t.brdf_stderr(bin, 0),
+        "{est} vs {exact}"
+    );
 }

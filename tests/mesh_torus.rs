@@ -22,7 +22,8 @@ fn assert_torus(points: &[[f64; 2]]) -> usize {
                 [p[0] + sh[k][0] as f64, p[1] + sh[k][1] as f64]
             })
             .collect();
-        let a2 = (c[1][0] - c[0][0]) * (c[2][1] - c[0][1]) - (c[1][1] - c[0][1]) * (c[2][0] - c[0][0]);
+        let a2 =
+            (c[1][0] - c[0][0]) * (c[2][1] - c[0][1]) - (c[1][1] - c[0][1]) * (c[2][0] - c[0][0]);
         assert!(a2 > 0.0, "counter-clockwise");
         area += a2 / 2.0;
         for k in 0..3 {
@@ -73,7 +74,10 @@ fn duplicate_heavy_sets_are_tori_with_duplicates_merged() {
     assert_eq!(t.duplicates_merged, 4800);
     assert_eq!(assert_torus(&pts), 200);
     // Copies that differ by whole tiles are the same torus point.
-    let shifted: Vec<[f64; 2]> = base.iter().flat_map(|p| [*p, [p[0] + 1.0, p[1] - 2.0]]).collect();
+    let shifted: Vec<[f64; 2]> = base
+        .iter()
+        .flat_map(|p| [*p, [p[0] + 1.0, p[1] - 2.0]])
+        .collect();
     assert_eq!(assert_torus(&shifted), 200);
 }
 
@@ -85,14 +89,23 @@ fn all_duplicate_collinear_and_lattice_sets_are_tori() {
     assert_eq!(assert_torus(&row), 37);
     let col: Vec<[f64; 2]> = (0..20).map(|i| [0.25, i as f64 / 20.0]).collect();
     assert_eq!(assert_torus(&col), 20);
-    let diag: Vec<[f64; 2]> = (0..16).map(|i| [i as f64 / 16.0, i as f64 / 16.0]).collect();
+    let diag: Vec<[f64; 2]> = (0..16)
+        .map(|i| [i as f64 / 16.0, i as f64 / 16.0])
+        .collect();
     assert_eq!(assert_torus(&diag), 16);
     // A regular lattice: every cell's corners are cocircular.
-    let grid: Vec<[f64; 2]> = (0..400).map(|i| [(i % 20) as f64 / 20.0, (i / 20) as f64 / 20.0]).collect();
+    let grid: Vec<[f64; 2]> = (0..400)
+        .map(|i| [(i % 20) as f64 / 20.0, (i / 20) as f64 / 20.0])
+        .collect();
     assert_eq!(assert_torus(&grid), 400);
     // Slivers: two nearly coincident rows.
     let slivers: Vec<[f64; 2]> = (0..60)
-        .map(|i| [(i / 2) as f64 / 30.0 + 1e-7 * (i % 2) as f64, 0.5 + 1e-7 * (i % 2) as f64])
+        .map(|i| {
+            [
+                (i / 2) as f64 / 30.0 + 1e-7 * (i % 2) as f64,
+                0.5 + 1e-7 * (i % 2) as f64,
+            ]
+        })
         .collect();
     assert_torus(&slivers);
 }

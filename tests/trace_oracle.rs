@@ -3,7 +3,7 @@
 mod common;
 
 use glam::DVec3;
-use microsurf::gonio::{direction, path::PathContext, path::End, path::PathStats};
+use microsurf::gonio::{direction, path::End, path::PathContext, path::PathStats};
 use microsurf::rng;
 use microsurf::scene::Fresnel;
 use microsurf::table::Binning;
@@ -12,14 +12,20 @@ use rand::RngExt;
 
 fn same(a: Outcome, b: Outcome) -> bool {
     match (a, b) {
-        (Outcome::Hit(x), Outcome::Hit(y)) => x.facet == y.facet && (x.t - y.t).abs() <= 1e-12 * (1.0 + x.t.abs()),
+        (Outcome::Hit(x), Outcome::Hit(y)) => {
+            x.facet == y.facet && (x.t - y.t).abs() <= 1e-12 * (1.0 + x.t.abs())
+        }
         _ => a == b,
     }
 }
 
 #[test]
 fn grid_matches_brute_force_on_beam_and_bounce_rays() {
-    for &(alpha, n, g) in &[(0.5, 800usize, None), (1.5, 500, Some(7)), (0.05, 300, Some(40))] {
+    for &(alpha, n, g) in &[
+        (0.5, 800usize, None),
+        (1.5, 500, Some(7)),
+        (0.05, 300, Some(40)),
+    ] {
         let mesh = common::mesh(&common::spec(alpha, n), 3);
         let grid = match g {
             Some(g) => Grid::with_cells(&mesh, g),
@@ -50,12 +56,18 @@ fn grid_matches_brute_force_on_beam_and_bounce_rays() {
                 let f = p.floor();
                 p.x -= f.x;
                 p.y -= f.y;
-                let ex = FacetRef { tri: t as u32, shift: [-f.x as i64, -f.y as i64] };
+                let ex = FacetRef {
+                    tri: t as u32,
+                    shift: [-f.x as i64, -f.y as i64],
+                };
                 (p, d, Some(ex))
             };
             let (a, _) = grid.closest(o, d, ex);
             let (b, _) = brute::closest(&mesh, o, d, ex);
-            assert!(same(a, b), "alpha {alpha} ray {i}: grid {a:?} brute {b:?} (z range {zmin}..{zmax})");
+            assert!(
+                same(a, b),
+                "alpha {alpha} ray {i}: grid {a:?} brute {b:?} (z range {zmin}..{zmax})"
+            );
             hits += matches!(a, Outcome::Hit(_)) as usize;
             assert!(!matches!(a, Outcome::Leaked), "leak on ray {i}");
         }
@@ -71,8 +83,16 @@ fn rays_at_vertices_and_shared_edges_never_leak() {
     let grid = Grid::build(&mesh);
     let normals: Vec<DVec3> = (0..mesh.triangles.len()).map(|t| mesh.normal(t)).collect();
     let effects = common::effects(true, true, 32);
-    let fresnel = Fresnel::None { reflectance: vec![1.0] };
-    let ctx = PathContext { grid: &grid, normals: &normals, effects: &effects, fresnel: &fresnel, binning: Binning::new(9, 36) };
+    let fresnel = Fresnel::None {
+        reflectance: vec![1.0],
+    };
+    let ctx = PathContext {
+        grid: &grid,
+        normals: &normals,
+        effects: &effects,
+        fresnel: &fresnel,
+        binning: Binning::new(9, 36),
+    };
     let (_, zmax) = mesh.height_range();
     let mut r = rng::stream(2, rng::tag::TEST, &[]);
     let (mut leaked, mut invalid, mut escaped) = (0, 0, 0);

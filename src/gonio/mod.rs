@@ -70,12 +70,27 @@ impl<'a> Gonio<'a> {
     ) -> Self {
         assert!((1..=MAX_CHANNELS).contains(&channels), "1..=32 channels");
         let normals = (0..mesh.triangles.len()).map(|t| mesh.normal(t)).collect();
-        Self { mesh, grid, normals, effects, fresnel, channels, binning, seed }
+        Self {
+            mesh,
+            grid,
+            normals,
+            effects,
+            fresnel,
+            channels,
+            binning,
+            seed,
+        }
     }
 
     /// Shoots `rays` rays from `inc` (incident direction number `index`, which selects the random
     /// streams). `progress` is called with the number of rays finished so far.
-    pub fn run_incident(&self, index: usize, inc: Incident, rays: u64, progress: &(dyn Fn(u64) + Sync)) -> IncidentResult {
+    pub fn run_incident(
+        &self,
+        index: usize,
+        inc: Incident,
+        rays: u64,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> IncidentResult {
         let wi = direction(inc.theta_i_deg.to_radians(), inc.phi_i_deg.to_radians());
         let lit = (!self.effects.shadowing).then(|| self.lit_facets(wi));
         let ctx = PathContext {
@@ -116,7 +131,11 @@ impl<'a> Gonio<'a> {
             progress(done);
             first = last;
         }
-        IncidentResult { incident: inc, tally, segments }
+        IncidentResult {
+            incident: inc,
+            tally,
+            segments,
+        }
     }
 
     fn lit_facets(&self, wi: DVec3) -> Lit {
@@ -127,10 +146,21 @@ impl<'a> Gonio<'a> {
             cdf.push(total);
         }
         // A_macro = 1 (the unit tile).
-        Lit { cdf, weight: total / wi.z }
+        Lit {
+            cdf,
+            weight: total / wi.z,
+        }
     }
 
-    fn run_chunk(&self, ctx: &PathContext, index: usize, chunk: u64, n: u64, wi: DVec3, lit: Option<&Lit>) -> ChunkOut {
+    fn run_chunk(
+        &self,
+        ctx: &PathContext,
+        index: usize,
+        chunk: u64,
+        n: u64,
+        wi: DVec3,
+        lit: Option<&Lit>,
+    ) -> ChunkOut {
         let mut r = rng::stream(self.seed, rng::tag::BEAM, &[index as u64, chunk]);
         let mut out = ChunkOut {
             counters: Counters::default(),
@@ -170,7 +200,10 @@ impl<'a> Gonio<'a> {
                     let s = r.random::<f64>().sqrt();
                     let v: f64 = r.random();
                     let p = a * (1.0 - s) + b * (s * (1.0 - v)) + c * (s * v);
-                    let facet = crate::trace::FacetRef { tri: t as u32, shift: [0, 0] };
+                    let facet = crate::trace::FacetRef {
+                        tri: t as u32,
+                        shift: [0, 0],
+                    };
                     ctx.bounce_loop(p, d, facet, w, &mut st)
                 }
             };

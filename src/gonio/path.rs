@@ -13,7 +13,10 @@ pub const MAX_CHANNELS: usize = 32;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum End {
     /// Left through `bin` after `bounces` reflections.
-    Escaped { bin: u32, bounces: u32 },
+    Escaped {
+        bin: u32,
+        bounces: u32,
+    },
     Terminated,
     Leaked,
     Invalid,
@@ -39,7 +42,14 @@ pub struct PathStats {
 impl PathContext<'_> {
     /// Traces a path that arrives at `p` on `facet` travelling along `d` (unit), with per-channel
     /// weights `w` (updated in place), through at most `max_bounces` reflections.
-    pub fn bounce_loop(&self, mut p: DVec3, mut d: DVec3, mut facet: FacetRef, w: &mut [f64], st: &mut PathStats) -> End {
+    pub fn bounce_loop(
+        &self,
+        mut p: DVec3,
+        mut d: DVec3,
+        mut facet: FacetRef,
+        w: &mut [f64],
+        st: &mut PathStats,
+    ) -> End {
         let max = self.effects.max_bounces;
         for b in 1..=max {
             let n = self.normals[facet.tri as usize];
@@ -51,7 +61,10 @@ impl PathContext<'_> {
             }
             if !self.effects.masking {
                 return if r.z > 0.0 {
-                    End::Escaped { bin: self.binning.bin_of(r) as u32, bounces: b }
+                    End::Escaped {
+                        bin: self.binning.bin_of(r) as u32,
+                        bounces: b,
+                    }
                 } else {
                     End::Terminated
                 };
@@ -68,7 +81,10 @@ impl PathContext<'_> {
             st.edge_skips += u64::from(skipped);
             match out {
                 Outcome::Escaped => {
-                    return End::Escaped { bin: self.binning.bin_of(r) as u32, bounces: b };
+                    return End::Escaped {
+                        bin: self.binning.bin_of(r) as u32,
+                        bounces: b,
+                    };
                 }
                 Outcome::Leaked => return End::Leaked,
                 Outcome::Hit(h) => {

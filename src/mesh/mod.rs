@@ -98,6 +98,8 @@ impl Mesh {
     pub fn height_range(&self) -> (f64, f64) {
         self.vertices
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v.z), hi.max(v.z)))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v.z), hi.max(v.z))
+            })
     }
 }

@@ -54,20 +54,28 @@ pub fn triangulate(points: &[[f64; 2]]) -> Result<Triangulation2d> {
     if points.is_empty() {
         return Err(Error::Triangulation("no points".into()));
     }
-    if let Some(p) = points.iter().find(|p| !p[0].is_finite() || !p[1].is_finite()) {
+    if let Some(p) = points
+        .iter()
+        .find(|p| !p[0].is_finite() || !p[1].is_finite())
+    {
         return Err(Error::Triangulation(format!(
             "point ({}, {}) is not finite",
             p[0], p[1]
         )));
     }
-    let mut q: Vec<(i64, i64)> = points.iter().map(|p| (quantize(p[1]), quantize(p[0]))).collect();
+    let mut q: Vec<(i64, i64)> = points
+        .iter()
+        .map(|p| (quantize(p[1]), quantize(p[0])))
+        .collect();
     q.sort_unstable();
     q.dedup();
     let duplicates_merged = points.len() - q.len();
     let ij: Vec<[i64; 2]> = q.iter().map(|&(y, x)| [x, y]).collect();
     let n = ij.len();
     if n > (u32::MAX / 4) as usize {
-        return Err(Error::Triangulation(format!("{n} points is more than supported")));
+        return Err(Error::Triangulation(format!(
+            "{n} points is more than supported"
+        )));
     }
     // Largest empty circle of n uniform points has radius ≈ √(ln n / (π n)); ghosts within three
     // such radii of the border cover every circumcircle of a triangle touching the tile.

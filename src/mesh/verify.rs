@@ -13,7 +13,11 @@ pub fn check_torus(
 ) -> Result<(), String> {
     let v = ij.len();
     if triangles.len() != 2 * v {
-        return Err(format!("{} triangles for {v} vertices (expected {})", triangles.len(), 2 * v));
+        return Err(format!(
+            "{} triangles for {v} vertices (expected {})",
+            triangles.len(),
+            2 * v
+        ));
     }
     let corner = |t: usize, k: usize| -> [i64; 2] {
         let p = ij[triangles[t][k] as usize];
@@ -27,7 +31,9 @@ pub fn check_torus(
         let cross = (b[0] - a[0]) as i128 * (c[1] - a[1]) as i128
             - (b[1] - a[1]) as i128 * (c[0] - a[0]) as i128;
         if cross <= 0 {
-            return Err(format!("triangle {t} is not counter-clockwise (2A = {cross})"));
+            return Err(format!(
+                "triangle {t} is not counter-clockwise (2A = {cross})"
+            ));
         }
         area2 += cross;
         for k in 0..3 {

@@ -114,7 +114,8 @@ impl Heightfield {
         for (ky, row) in rows.iter().enumerate() {
             row_start.push(kxs.len());
             for &(kx, re, im, _) in row {
-                let f = scale * (beta * ((kx as f64).powi(2) - (ky as f64).powi(2)) / scale_k).exp();
+                let f =
+                    scale * (beta * ((kx as f64).powi(2) - (ky as f64).powi(2)) / scale_k).exp();
                 kxs.push(kx);
                 c_re.push(re * f);
                 c_im.push(im * f);
@@ -220,7 +221,10 @@ impl Heightfield {
 
     /// Heights at many points, in parallel (deterministic: each point is independent).
     pub fn heights(&self, pts: &[[f64; 2]]) -> Vec<f64> {
-        pts.par_iter().with_min_len(256).map(|p| self.height(p[0], p[1])).collect()
+        pts.par_iter()
+            .with_min_len(256)
+            .map(|p| self.height(p[0], p[1]))
+            .collect()
     }
 }
 
@@ -253,8 +257,16 @@ mod tests {
     fn realised_alpha_is_exact_and_anisotropy_matches() {
         for &(ax, ay) in &[(0.3, 0.3), (0.1, 0.4), (1.0, 0.05)] {
             let hf = Heightfield::gaussian(&spec(ax, ay, 0.08), 11);
-            assert!((hf.alpha_x() / ax - 1.0).abs() < 1e-9, "{} vs {ax}", hf.alpha_x());
-            assert!((hf.alpha_y() / ay - 1.0).abs() < 1e-9, "{} vs {ay}", hf.alpha_y());
+            assert!(
+                (hf.alpha_x() / ax - 1.0).abs() < 1e-9,
+                "{} vs {ax}",
+                hf.alpha_x()
+            );
+            assert!(
+                (hf.alpha_y() / ay - 1.0).abs() < 1e-9,
+                "{} vs {ay}",
+                hf.alpha_y()
+            );
         }
     }
 
@@ -265,7 +277,10 @@ mod tests {
         let e = 1e-6;
         let fx = (hf.height(0.31 + e, 0.62) - hf.height(0.31 - e, 0.62)) / (2.0 * e);
         let fy = (hf.height(0.31, 0.62 + e) - hf.height(0.31, 0.62 - e)) / (2.0 * e);
-        assert!((gx - fx).abs() < 1e-6 && (gy - fy).abs() < 1e-6, "{gx} {fx} {gy} {fy}");
+        assert!(
+            (gx - fx).abs() < 1e-6 && (gy - fy).abs() < 1e-6,
+            "{gx} {fx} {gy} {fy}"
+        );
         // A 200×200 grid average of ∂h/∂x² is the spatial mean up to the grid's aliasing of
         // modes above 100 cycles (none here: kx_max = 13).
         let n = 200;
@@ -287,7 +302,11 @@ mod tests {
     fn heights_are_gaussian_with_the_stated_sigma() {
         // σ = α ℓ / 2 in expectation; the realisation is within a few percent for ~1000 modes.
         let hf = Heightfield::gaussian(&spec(0.3, 0.3, 0.05), 2);
-        assert!((hf.sigma() / (0.3 * 0.05 / 2.0) - 1.0).abs() < 0.1, "{}", hf.sigma());
+        assert!(
+            (hf.sigma() / (0.3 * 0.05 / 2.0) - 1.0).abs() < 0.1,
+            "{}",
+            hf.sigma()
+        );
         assert!(hf.modes() > 800, "{}", hf.modes());
     }
 }

@@ -71,7 +71,10 @@ mod tests {
             for pat in [Pattern::Uniform, Pattern::Jittered] {
                 let p = generate(pat, n, 5);
                 assert_eq!(p.len(), n);
-                assert!(p.iter().all(|q| (0.0..1.0).contains(&q[0]) && (0.0..1.0).contains(&q[1])));
+                assert!(
+                    p.iter()
+                        .all(|q| (0.0..1.0).contains(&q[0]) && (0.0..1.0).contains(&q[1]))
+                );
                 assert!(p.iter().all(|q| (q[0] / QUANTUM).fract() == 0.0));
             }
         }

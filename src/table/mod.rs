@@ -18,7 +18,10 @@ pub struct Binning {
 
 impl Binning {
     pub fn new(theta_bins: usize, phi_bins: usize) -> Self {
-        assert!(theta_bins > 0 && phi_bins > 0, "a binning needs at least one bin per axis");
+        assert!(
+            theta_bins > 0 && phi_bins > 0,
+            "a binning needs at least one bin per axis"
+        );
         Self {
             theta_bins,
             phi_bins,
@@ -52,13 +55,27 @@ impl Binning {
     /// θ edges of row `ti`, radians.
     pub fn theta_edges(&self, ti: usize) -> (f64, f64) {
         let w = FRAC_PI_2 / self.theta_bins as f64;
-        (ti as f64 * w, if ti + 1 == self.theta_bins { FRAC_PI_2 } else { (ti + 1) as f64 * w })
+        (
+            ti as f64 * w,
+            if ti + 1 == self.theta_bins {
+                FRAC_PI_2
+            } else {
+                (ti + 1) as f64 * w
+            },
+        )
     }
 
     /// φ edges of column `pi`, radians.
     pub fn phi_edges(&self, pi: usize) -> (f64, f64) {
         let w = TAU / self.phi_bins as f64;
-        (pi as f64 * w, if pi + 1 == self.phi_bins { TAU } else { (pi + 1) as f64 * w })
+        (
+            pi as f64 * w,
+            if pi + 1 == self.phi_bins {
+                TAU
+            } else {
+                (pi + 1) as f64 * w
+            },
+        )
     }
 
     /// Projected solid angle of one bin in row `ti`: (φ1 − φ0)(sin²θ1 − sin²θ0)/2.
@@ -159,9 +176,19 @@ impl Tally {
 
     /// Adds another tally of the same binning and channels.
     pub fn merge(&mut self, o: &Tally) {
-        assert_eq!(self.binning, o.binning, "merging tallies of different binnings");
-        assert_eq!(self.channels, o.channels, "merging tallies of different channels");
-        assert_eq!(self.by_bounce.len(), o.by_bounce.len(), "merging tallies of different max_bounces");
+        assert_eq!(
+            self.binning, o.binning,
+            "merging tallies of different binnings"
+        );
+        assert_eq!(
+            self.channels, o.channels,
+            "merging tallies of different channels"
+        );
+        assert_eq!(
+            self.by_bounce.len(),
+            o.by_bounce.len(),
+            "merging tallies of different max_bounces"
+        );
         add_all(&mut self.sum_w, &o.sum_w);
         add_all(&mut self.sum_w2, &o.sum_w2);
         for (a, b) in self.rays.iter_mut().zip(&o.rays) {
@@ -234,7 +261,9 @@ mod tests {
     #[test]
     fn projected_solid_angles_sum_to_pi() {
         let b = Binning::new(17, 23);
-        let total: f64 = (0..b.theta_bins).map(|t| b.projected_solid_angle(t) * b.phi_bins as f64).sum();
+        let total: f64 = (0..b.theta_bins)
+            .map(|t| b.projected_solid_angle(t) * b.phi_bins as f64)
+            .sum();
         assert!((total - std::f64::consts::PI).abs() < 1e-12, "{total}");
     }
 

@@ -29,11 +29,18 @@ pub fn closest(mesh: &Mesh, o: DVec3, d: DVec3, exclude: Option<FacetRef>) -> (O
             let off = DVec3::new(tx as f64, ty as f64, 0.0);
             for t in 0..mesh.triangles.len() {
                 let [a, b, c] = mesh.corners(t);
-                let facet = FacetRef { tri: t as u32, shift: [tx, ty] };
+                let facet = FacetRef {
+                    tri: t as u32,
+                    shift: [tx, ty],
+                };
                 best.consider(&ray, facet, a + off, b + off, c + off, exclude);
             }
         }
     }
-    let none = if d.z >= 0.0 { Outcome::Escaped } else { Outcome::Leaked };
+    let none = if d.z >= 0.0 {
+        Outcome::Escaped
+    } else {
+        Outcome::Leaked
+    };
     (best.outcome(none), best.skipped)
 }

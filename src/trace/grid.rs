@@ -56,8 +56,14 @@ impl Grid {
         let cells = |tr: &[DVec3; 3], f: &mut dyn FnMut(usize, i8, i8)| {
             let lo = tr[0].min(tr[1]).min(tr[2]);
             let hi = tr[0].max(tr[1]).max(tr[2]);
-            let (i0, i1) = (((lo.x - PAD) * gf).floor() as i64, ((hi.x + PAD) * gf).floor() as i64);
-            let (j0, j1) = (((lo.y - PAD) * gf).floor() as i64, ((hi.y + PAD) * gf).floor() as i64);
+            let (i0, i1) = (
+                ((lo.x - PAD) * gf).floor() as i64,
+                ((hi.x + PAD) * gf).floor() as i64,
+            );
+            let (j0, j1) = (
+                ((lo.y - PAD) * gf).floor() as i64,
+                ((hi.y + PAD) * gf).floor() as i64,
+            );
             let gi = g as i64;
             for j in j0..=j1 {
                 for i in i0..=i1 {
@@ -75,20 +81,39 @@ impl Grid {
         }
         let cell_start = count.clone();
         let mut fill = count;
-        let mut refs = vec![CellRef { tri: 0, sx: 0, sy: 0 }; cell_start[g * g] as usize];
+        let mut refs = vec![
+            CellRef {
+                tri: 0,
+                sx: 0,
+                sy: 0
+            };
+            cell_start[g * g] as usize
+        ];
         let mut cell_z = vec![[f64::INFINITY, f64::NEG_INFINITY]; g * g];
         for (t, tr) in tris.iter().enumerate() {
             let zlo = tr[0].z.min(tr[1].z).min(tr[2].z);
             let zhi = tr[0].z.max(tr[1].z).max(tr[2].z);
             cells(tr, &mut |c, sx, sy| {
-                refs[fill[c] as usize] = CellRef { tri: t as u32, sx, sy };
+                refs[fill[c] as usize] = CellRef {
+                    tri: t as u32,
+                    sx,
+                    sy,
+                };
                 fill[c] += 1;
                 cell_z[c][0] = cell_z[c][0].min(zlo);
                 cell_z[c][1] = cell_z[c][1].max(zhi);
             });
         }
         let (zmin, zmax) = mesh.height_range();
-        Self { g, tris, cell_start, refs, cell_z, zmin, zmax }
+        Self {
+            g,
+            tris,
+            cell_start,
+            refs,
+            cell_z,
+            zmin,
+            zmax,
+        }
     }
 
     /// Cells per axis.
@@ -131,7 +156,11 @@ impl Grid {
         let mut best = Best::default();
         let eps = 1e-12 * (1.0 + self.zmax.abs().max(self.zmin.abs()));
         let max_steps = MAX_TILES * 2 * g as u64 + 16;
-        let none = if d.z >= 0.0 { Outcome::Escaped } else { Outcome::Leaked };
+        let none = if d.z >= 0.0 {
+            Outcome::Escaped
+        } else {
+            Outcome::Leaked
+        };
         for _ in 0..max_steps {
             let t_exit = t_max_x.min(t_max_y);
             let z_in = o.z + d.z * t_enter;
@@ -139,7 +168,11 @@ impl Grid {
                 return (best.outcome(none), best.skipped);
             }
             let z_out = o.z + d.z * t_exit.min(1e300);
-            let (zlo, zhi) = if d.z >= 0.0 { (z_in, z_out) } else { (z_out, z_in) };
+            let (zlo, zhi) = if d.z >= 0.0 {
+                (z_in, z_out)
+            } else {
+                (z_out, z_in)
+            };
             let (cx, tx) = (ix.rem_euclid(g), ix.div_euclid(g));
             let (cy, ty) = (iy.rem_euclid(g), iy.div_euclid(g));
             let c = (cy * g + cx) as usize;

@@ -15,6 +15,7 @@
 //!   crossing lies no further than [`T_TOL`] beyond it (a tie at a shared edge or vertex, where
 //!   the front face wins); one within |t| ≤ [`T_TOL`] with no front face is rounding at the
 //!   departure and is skipped (counted as an edge skip).
+//!
 //! The nearest surviving front-face crossing is the hit; a surviving back-face crossing nearer
 //! than any front face is a leak.
 
@@ -75,7 +76,10 @@ impl Default for Best {
     fn default() -> Self {
         Self {
             t_front: f64::INFINITY,
-            facet: FacetRef { tri: u32::MAX, shift: [0, 0] },
+            facet: FacetRef {
+                tri: u32::MAX,
+                shift: [0, 0],
+            },
             t_back: f64::INFINITY,
             skipped: false,
         }
@@ -85,7 +89,15 @@ impl Default for Best {
 impl Best {
     /// Tests triangle copy `facet` with corners `a, b, c` (translation applied).
     #[inline(always)]
-    pub fn consider(&mut self, ray: &WoopRay, facet: FacetRef, a: DVec3, b: DVec3, c: DVec3, exclude: Option<FacetRef>) {
+    pub fn consider(
+        &mut self,
+        ray: &WoopRay,
+        facet: FacetRef,
+        a: DVec3,
+        b: DVec3,
+        c: DVec3,
+        exclude: Option<FacetRef>,
+    ) {
         if exclude == Some(facet) {
             return;
         }
@@ -119,7 +131,10 @@ impl Best {
     /// The outcome once the search is complete; `none` is what a ray with no crossing does.
     pub fn outcome(&self, none: Outcome) -> Outcome {
         if self.t_front.is_finite() && self.t_front <= self.t_back + T_TOL {
-            Outcome::Hit(Hit { t: self.t_front, facet: self.facet })
+            Outcome::Hit(Hit {
+                t: self.t_front,
+                facet: self.facet,
+            })
         } else if self.t_back.is_finite() {
             Outcome::Leaked
         } else {

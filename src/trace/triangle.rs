@@ -89,7 +89,11 @@ mod tests {
 
     #[test]
     fn hits_inside_misses_outside_and_reports_t() {
-        let (a, b, c) = (DVec3::new(0.0, 0.0, 0.0), DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0));
+        let (a, b, c) = (
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+        );
         let r = WoopRay::new(DVec3::new(0.2, 0.2, 2.0), DVec3::new(0.0, 0.0, -1.0));
         assert!((r.intersect(a, b, c).unwrap() - 2.0).abs() < 1e-15);
         let r = WoopRay::new(DVec3::new(0.7, 0.7, 2.0), DVec3::new(0.0, 0.0, -1.0));
@@ -103,13 +107,23 @@ mod tests {
     fn shared_edge_and_vertex_are_never_missed() {
         // Two triangles sharing the diagonal (0,0)-(1,1); a fan of six around (0.5, 0.5).
         let p = |x: f64, y: f64| DVec3::new(x, y, 0.1 * x - 0.05 * y);
-        let quad = [[p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0)], [p(0.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)]];
+        let quad = [
+            [p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0)],
+            [p(0.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)],
+        ];
         for i in 0..=1000 {
             let s = i as f64 / 1000.0;
             let target = p(s, s);
-            for d in [DVec3::new(0.3, -0.2, -1.0), DVec3::new(-0.9, 0.4, -0.1), DVec3::new(0.0, 0.0, -1.0)] {
+            for d in [
+                DVec3::new(0.3, -0.2, -1.0),
+                DVec3::new(-0.9, 0.4, -0.1),
+                DVec3::new(0.0, 0.0, -1.0),
+            ] {
                 let r = WoopRay::new(target - 3.0 * d, d);
-                let hits = quad.iter().filter(|t| r.intersect(t[0], t[1], t[2]).is_some()).count();
+                let hits = quad
+                    .iter()
+                    .filter(|t| r.intersect(t[0], t[1], t[2]).is_some())
+                    .count();
                 assert!(hits >= 1, "missed the shared edge at s = {s}");
             }
         }

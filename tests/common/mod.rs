@@ -25,26 +25,44 @@ pub fn mesh(spec: &SurfaceSpec, seed: u64) -> Mesh {
 }
 
 /// A scene with one incident direction, reflectance 1 on three channels.
-pub fn scene(surface: SurfaceSpec, effects: Effects, theta_deg: &[f64], rays: u64, bins: (usize, usize)) -> Scene {
+pub fn scene(
+    surface: SurfaceSpec,
+    effects: Effects,
+    theta_deg: &[f64],
+    rays: u64,
+    bins: (usize, usize),
+) -> Scene {
     Scene {
         seed: 7,
         surface,
         effects,
         material: Material {
             channels: vec!["r".into(), "g".into(), "b".into()],
-            fresnel: Fresnel::None { reflectance: vec![1.0; 3] },
+            fresnel: Fresnel::None {
+                reflectance: vec![1.0; 3],
+            },
         },
         beam: Beam {
             rays,
             incident: theta_deg
                 .iter()
-                .map(|&t| Incident { theta_i_deg: t, phi_i_deg: 0.0 })
+                .map(|&t| Incident {
+                    theta_i_deg: t,
+                    phi_i_deg: 0.0,
+                })
                 .collect(),
         },
-        table: TableSpec { theta_bins: bins.0, phi_bins: bins.1 },
+        table: TableSpec {
+            theta_bins: bins.0,
+            phi_bins: bins.1,
+        },
     }
 }
 
 pub fn effects(shadowing: bool, masking: bool, max_bounces: u32) -> Effects {
-    Effects { shadowing, masking, max_bounces }
+    Effects {
+        shadowing,
+        masking,
+        max_bounces,
+    }
 }
