@@ -51,6 +51,18 @@ fn bad_scenes_exit_2_naming_the_field_and_write_nothing() {
         assert!(err.contains(field), "case {i}: error does not name {field}: {err}");
         assert!(!dir.path().join(&out).exists(), "case {i} left an output directory");
     }
+    // Too large for any machine's memory: refused before any work starts.
+    let huge = SMALL
+        .replace("points = 2048", "points = 50000000")
+        .replace("theta_i_deg = [0, 45]", "theta_i_deg = [0, 10, 20, 30, 40, 50, 60, 70, 80]\nphi_i_deg = [0, 10, 20, 30, 40, 50, 60, 70, 80, 90]")
+        .replace("theta_bins = 9", "theta_bins = 1800")
+        .replace("phi_bins = 18", "phi_bins = 3600");
+    let scene = dir.path().join("huge.toml");
+    std::fs::write(&scene, huge).unwrap();
+    let (code, _, err) = microsurf(&["run", scene.to_str().unwrap(), "--out", "huge"], dir.path());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("too large") && err.contains("MiB"), "{err}");
+    assert!(!dir.path().join("huge").exists());
     let (code, _, err) = microsurf(&["run", "missing.toml", "--out", "o"], dir.path());
     assert_eq!(code, 2);
     assert!(err.contains("missing.toml"), "{err}");
