@@ -13,6 +13,8 @@ pub mod tag {
     pub const BEAM: u64 = 3;
     /// Test and oracle rays.
     pub const TEST: u64 = 4;
+    /// Path starts of a batch: indices (incident direction, batch).
+    pub const STARTS: u64 = 5;
 }
 
 /// SplitMix64 finaliser: a bijective mix of 64 bits.

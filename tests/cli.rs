@@ -35,21 +35,40 @@ phi_bins = 18
 fn bad_scenes_exit_2_naming_the_field_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let cases = [
-        (SMALL.replace("alpha = 0.4", "alpha = -0.4"), "surface.alpha"),
+        (
+            SMALL.replace("alpha = 0.4", "alpha = -0.4"),
+            "surface.alpha",
+        ),
         (SMALL.replace("alpha = 0.4", "alpha = nan"), "surface.alpha"),
         (SMALL.replace("rays = 20000", "rays = 0"), "beam.rays"),
-        (SMALL.replace("theta_i_deg = [0, 45]", "theta_i_deg = [0, 90]"), "beam.theta_i_deg"),
-        (SMALL.replace("phi_bins = 18", "phi_bins = 0"), "table.phi_bins"),
-        (SMALL.replace("points = 2048", "points = 2048\ncolour = 1"), "colour"),
+        (
+            SMALL.replace("theta_i_deg = [0, 45]", "theta_i_deg = [0, 90]"),
+            "beam.theta_i_deg",
+        ),
+        (
+            SMALL.replace("phi_bins = 18", "phi_bins = 0"),
+            "table.phi_bins",
+        ),
+        (
+            SMALL.replace("points = 2048", "points = 2048\ncolour = 1"),
+            "colour",
+        ),
     ];
     for (i, (text, field)) in cases.iter().enumerate() {
         let scene = dir.path().join(format!("bad{i}.toml"));
         std::fs::write(&scene, text).unwrap();
         let out = format!("out{i}");
-        let (code, _, err) = microsurf(&["run", scene.to_str().unwrap(), "--out", &out], dir.path());
+        let (code, _, err) =
+            microsurf(&["run", scene.to_str().unwrap(), "--out", &out], dir.path());
         assert_eq!(code, 2, "case {i}: {err}");
-        assert!(err.contains(field), "case {i}: error does not name {field}: {err}");
-        assert!(!dir.path().join(&out).exists(), "case {i} left an output directory");
+        assert!(
+            err.contains(field),
+            "case {i}: error does not name {field}: {err}"
+        );
+        assert!(
+            !dir.path().join(&out).exists(),
+            "case {i} left an output directory"
+        );
     }
     // Too large for any machine's memory: refused before any work starts.
     let huge = SMALL
@@ -59,7 +78,10 @@ fn bad_scenes_exit_2_naming_the_field_and_write_nothing() {
         .replace("phi_bins = 18", "phi_bins = 3600");
     let scene = dir.path().join("huge.toml");
     std::fs::write(&scene, huge).unwrap();
-    let (code, _, err) = microsurf(&["run", scene.to_str().unwrap(), "--out", "huge"], dir.path());
+    let (code, _, err) = microsurf(
+        &["run", scene.to_str().unwrap(), "--out", "huge"],
+        dir.path(),
+    );
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("too large") && err.contains("MiB"), "{err}");
     assert!(!dir.path().join("huge").exists());
@@ -73,7 +95,10 @@ fn bad_scenes_exit_2_naming_the_field_and_write_nothing() {
         .filter_map(|e| e.ok())
         .filter(|e| e.path().is_dir())
         .collect();
-    assert!(leftovers.is_empty(), "directories left behind: {leftovers:?}");
+    assert!(
+        leftovers.is_empty(),
+        "directories left behind: {leftovers:?}"
+    );
 }
 
 #[test]
@@ -81,27 +106,48 @@ fn a_scene_runs_into_a_complete_run_directory() {
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("small.toml");
     std::fs::write(&scene, SMALL).unwrap();
-    let (code, stdout, err) = microsurf(&["run", scene.to_str().unwrap(), "--out", "run", "--ply", "--threads", "2"], dir.path());
+    let (code, stdout, err) = microsurf(
+        &[
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            "run",
+            "--ply",
+            "--threads",
+            "2",
+        ],
+        dir.path(),
+    );
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("alpha requested 0.4000"), "{stdout}");
     let run = dir.path().join("run");
     for f in ["run.json", "table.csv", "table.exr", "surface.ply"] {
         assert!(run.join(f).is_file(), "{f} missing");
     }
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
     assert_eq!(json["seed"], 3);
     let inc = json["incident"].as_array().unwrap();
     assert_eq!(inc.len(), 2);
     for i in inc {
         let n = |k: &str| i[k].as_u64().unwrap();
         assert_eq!(n("launched"), 20000);
-        assert_eq!(n("escaped") + n("terminated") + n("leaked") + n("invalid"), n("launched"));
+        assert_eq!(
+            n("escaped") + n("terminated") + n("leaked") + n("invalid"),
+            n("launched")
+        );
         assert_eq!(n("leaked"), 0);
     }
     let csv = std::fs::read_to_string(run.join("table.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 9 * 18 * 3);
     // Running again replaces the previous run directory.
-    let (code, _, err) = microsurf(&["run", scene.to_str().unwrap(), "--out", "run"], dir.path());
+    let (code, _, err) = microsurf(
+        &["run", scene.to_str().unwrap(), "--out", "run"],
+        dir.path(),
+    );
     assert_eq!(code, 0, "{err}");
-    assert!(!run.join("surface.ply").exists(), "the previous run was not replaced");
+    assert!(
+        !run.join("surface.ply").exists(),
+        "the previous run was not replaced"
+    );
 }

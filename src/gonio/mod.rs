@@ -5,7 +5,12 @@
 //! tile and its first hit is traced. With it off, facets are lit in proportion to their area
 //! projected toward wi, with no occlusion: a facet is drawn with probability ∝ A·max(0, wi·n), a
 //! point uniformly on it, and the path weight is Σ A·max(0, wi·n) / (A_macro cos θi).
+//!
+//! Rays are drawn a batch (64 chunks of 8192) at a time: the batch's starts are an i.i.d. sample,
+//! sorted along a Morton curve (beam origins) or by facet (facets are stored in Morton order),
+//! and cut into chunks, so each chunk works on one patch of the surface and stays in cache.
 
+pub mod alias;
 pub mod path;
 
 use crate::mesh::Mesh;
@@ -13,7 +18,8 @@ use crate::report::IncidentResult;
 use crate::rng;
 use crate::scene::{Effects, Fresnel, Incident};
 use crate::table::{Binning, Counters, Tally};
-use crate::trace::{Grid, Outcome};
+use crate::trace::{FacetRef, Grid, Outcome};
+use alias::Alias;
 use glam::DVec3;
 use path::{End, MAX_CHANNELS, PathContext, PathStats};
 use rand::RngExt;
@@ -21,8 +27,8 @@ use rayon::prelude::*;
 
 /// Rays per work item. Fixed, so that the reduction order does not depend on threads.
 pub const CHUNK: u64 = 8192;
-/// Chunks traced in parallel before their results are folded into the tally.
-const BATCH: u64 = 64;
+/// Chunks whose starts are drawn and sorted together, then traced in parallel.
+pub const BATCH: u64 = 64;
 
 /// Direction toward (θ, φ) in radians.
 pub fn direction(theta: f64, phi: f64) -> DVec3 {
@@ -43,10 +49,19 @@ pub struct Gonio<'a> {
     seed: u64,
 }
 
-/// The facet lighting used when shadowing is off: a CDF over projected areas toward wi.
+/// The facet lighting used when shadowing is off: facets drawn ∝ projected area toward wi.
 struct Lit {
-    cdf: Vec<f64>,
+    alias: Alias,
     weight: f64,
+}
+
+/// Where one path starts: a beam origin (a, b) with shadowing; without, the facet in the high
+/// 32 bits of `key` (the low bits break ties) and (a, b) unused.
+#[derive(Debug, Clone, Copy)]
+struct Start {
+    key: u64,
+    a: f64,
+    b: f64,
 }
 
 /// Sparse per-chunk output: escaped paths in ray order, plus end counts.
@@ -101,17 +116,18 @@ impl<'a> Gonio<'a> {
             binning: self.binning,
         };
         let mut tally = Tally::new(self.binning, self.channels, self.effects.max_bounces);
-        let chunks = rays.div_ceil(CHUNK);
         let mut segments = 0;
         let mut done = 0;
-        let mut first = 0;
-        while first < chunks {
-            let last = (first + BATCH).min(chunks);
-            let outs: Vec<ChunkOut> = (first..last)
-                .into_par_iter()
-                .map(|c| {
-                    let n = CHUNK.min(rays - c * CHUNK);
-                    self.run_chunk(&ctx, index, c, n, wi, lit.as_ref())
+        let per_batch = BATCH * CHUNK;
+        for batch in 0..rays.div_ceil(per_batch) {
+            let n = per_batch.min(rays - batch * per_batch);
+            let starts = self.starts(index, batch, n, lit.as_ref());
+            let outs: Vec<ChunkOut> = starts
+                .par_chunks(CHUNK as usize)
+                .enumerate()
+                .map(|(c, s)| {
+                    let chunk = batch * BATCH + c as u64;
+                    self.run_chunk(&ctx, index, chunk, s, wi, lit.as_ref())
                 })
                 .collect();
             for o in &outs {
@@ -129,7 +145,6 @@ impl<'a> Gonio<'a> {
                 done += o.counters.launched;
             }
             progress(done);
-            first = last;
         }
         IncidentResult {
             incident: inc,
@@ -139,17 +154,40 @@ impl<'a> Gonio<'a> {
     }
 
     fn lit_facets(&self, wi: DVec3) -> Lit {
-        let mut cdf = Vec::with_capacity(self.mesh.triangles.len());
-        let mut total = 0.0;
-        for t in 0..self.mesh.triangles.len() {
-            total += (0.5 * self.mesh.cross(t).dot(wi)).max(0.0);
-            cdf.push(total);
-        }
+        let w: Vec<f64> = (0..self.mesh.triangles.len())
+            .map(|t| (0.5 * self.mesh.cross(t).dot(wi)).max(0.0))
+            .collect();
+        let total: f64 = w.iter().sum();
         // A_macro = 1 (the unit tile).
         Lit {
-            cdf,
+            alias: Alias::new(&w),
             weight: total / wi.z,
         }
+    }
+
+    /// The `n` path starts of batch `batch`, sorted for locality.
+    fn starts(&self, index: usize, batch: u64, n: u64, lit: Option<&Lit>) -> Vec<Start> {
+        let mut r = rng::stream(self.seed, rng::tag::STARTS, &[index as u64, batch]);
+        let mut v: Vec<Start> = (0..n)
+            .map(|i| {
+                let (a, b): (f64, f64) = (r.random(), r.random());
+                let key = match lit {
+                    None => {
+                        let q = |x: f64| ((x * 65536.0) as u32).min(65535);
+                        crate::mesh::periodic::morton(q(a), q(b)) as u64
+                    }
+                    Some(l) => l.alias.sample(a, b) as u64,
+                };
+                // The ray index breaks ties: the order is total, whatever the sort algorithm.
+                Start {
+                    key: key << 32 | i,
+                    a,
+                    b,
+                }
+            })
+            .collect();
+        v.par_sort_unstable_by_key(|s| s.key);
+        v
     }
 
     fn run_chunk(
@@ -157,31 +195,30 @@ impl<'a> Gonio<'a> {
         ctx: &PathContext,
         index: usize,
         chunk: u64,
-        n: u64,
+        starts: &[Start],
         wi: DVec3,
         lit: Option<&Lit>,
     ) -> ChunkOut {
         let mut r = rng::stream(self.seed, rng::tag::BEAM, &[index as u64, chunk]);
         let mut out = ChunkOut {
             counters: Counters::default(),
-            escapes: Vec::new(),
-            weights: Vec::new(),
+            escapes: Vec::with_capacity(starts.len()),
+            weights: Vec::with_capacity(starts.len() * self.channels),
             segments: 0,
             edge_skips: 0,
         };
-        let (_, zmax) = self.grid.height_range();
-        let (zmin, _) = self.grid.height_range();
+        let (zmin, zmax) = self.grid.height_range();
         let z_top = zmax + (1e-6 * (zmax - zmin)).max(1e-9);
         let d = -wi;
         let mut w = [0.0f64; MAX_CHANNELS];
         let w = &mut w[..self.channels];
         let mut st = PathStats::default();
-        for _ in 0..n {
+        for s in starts {
             out.counters.launched += 1;
             let end = match lit {
                 None => {
                     w.fill(1.0);
-                    let o = DVec3::new(r.random(), r.random(), z_top);
+                    let o = DVec3::new(s.a, s.b, z_top);
                     let (hit, skipped) = self.grid.closest(o, d, None);
                     st.segments += 1;
                     st.edge_skips += u64::from(skipped);
@@ -193,14 +230,12 @@ impl<'a> Gonio<'a> {
                 }
                 Some(lit) => {
                     w.fill(lit.weight);
-                    let total = *lit.cdf.last().expect("non-empty mesh");
-                    let u = r.random::<f64>() * total;
-                    let t = lit.cdf.partition_point(|&c| c <= u).min(lit.cdf.len() - 1);
+                    let t = (s.key >> 32) as usize;
                     let [a, b, c] = self.mesh.corners(t);
-                    let s = r.random::<f64>().sqrt();
+                    let su = r.random::<f64>().sqrt();
                     let v: f64 = r.random();
-                    let p = a * (1.0 - s) + b * (s * (1.0 - v)) + c * (s * v);
-                    let facet = crate::trace::FacetRef {
+                    let p = a * (1.0 - su) + b * (su * (1.0 - v)) + c * (su * v);
+                    let facet = FacetRef {
                         tri: t as u32,
                         shift: [0, 0],
                     };

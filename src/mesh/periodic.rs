@@ -19,6 +19,7 @@
 use super::verify;
 use crate::error::{Error, Result};
 use crate::surface::points::{QUANTA, QUANTUM, quantize};
+use rayon::prelude::*;
 use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
 
 /// A periodic triangulation of the plane coordinates only (no heights yet).
@@ -151,5 +152,41 @@ fn attempt_triangulation(ij: &[[i64; 2]], margin: f64, shear_bits: u32) -> Resul
         }
     }
     verify::check_torus(ij, &triangles, &shifts)?;
-    Ok((triangles, shifts))
+    Ok(spatial_order(ij, triangles, shifts))
+}
+
+/// Sorts triangles along a Morton (Z-order) curve of their centroids, so that triangles close
+/// on the surface are close in memory (the tracer's grid cells and ray chunks then touch few
+/// cache lines). Ties (never for distinct triangles of a torus) fall back to corner indices.
+fn spatial_order(ij: &[[i64; 2]], triangles: Vec<[u32; 3]>, shifts: Vec<[[i8; 2]; 3]>) -> Tris {
+    let mut keyed: Vec<(u32, [u32; 3], [[i8; 2]; 3])> = triangles
+        .into_iter()
+        .zip(shifts)
+        .map(|(t, s)| {
+            let c = |a: usize| -> i64 {
+                (0..3)
+                    .map(|k| ij[t[k] as usize][a] + s[k][a] as i64 * QUANTA)
+                    .sum::<i64>()
+                    / 3
+            };
+            // 16 bits per axis of the centroid in the tile.
+            let q = |v: i64| (v.clamp(0, QUANTA - 1) >> 10) as u32;
+            (morton(q(c(0)), q(c(1))), t, s)
+        })
+        .collect();
+    keyed.par_sort_unstable_by_key(|k| (k.0, k.1));
+    keyed.into_iter().map(|(_, t, s)| (t, s)).unzip()
+}
+
+/// Interleaves the low 16 bits of x and y (x in the even bits).
+pub fn morton(x: u32, y: u32) -> u32 {
+    fn spread(mut v: u32) -> u32 {
+        v &= 0xFFFF;
+        v = (v | (v << 8)) & 0x00FF_00FF;
+        v = (v | (v << 4)) & 0x0F0F_0F0F;
+        v = (v | (v << 2)) & 0x3333_3333;
+        v = (v | (v << 1)) & 0x5555_5555;
+        v
+    }
+    spread(x) | (spread(y) << 1)
 }

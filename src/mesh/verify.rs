@@ -1,6 +1,7 @@
 //! Exact checks that a set of triangles is a triangulation of the unit torus.
 
 use crate::surface::points::QUANTA;
+use rayon::prelude::*;
 
 /// Checks, in exact integer arithmetic on the quantised coordinates `ij`:
 /// F = 2V; every triangle counter-clockwise; every directed edge (a → b, shift d) appears once
@@ -54,15 +55,61 @@ pub fn check_torus(
             area2 as f64 / tile2 as f64
         ));
     }
-    edges.sort_unstable();
+    // Every directed edge has exactly one twin iff the sorted list of edges equals the sorted
+    // list of their twins and has no repeats.
+    let mut twins: Vec<(u32, u32, i8, i8)> = edges.iter().map(|e| (e.1, e.0, -e.2, -e.3)).collect();
+    edges.par_sort_unstable();
+    twins.par_sort_unstable();
     if let Some(w) = edges.windows(2).find(|w| w[0] == w[1]) {
         return Err(format!("directed edge {:?} appears twice", w[0]));
     }
-    for e in &edges {
+    if let Some((e, _)) = edges.iter().zip(&twins).find(|(e, t)| e != t) {
         let twin = (e.1, e.0, -e.2, -e.3);
-        if edges.binary_search(&twin).is_err() {
-            return Err(format!("directed edge {e:?} has no twin"));
-        }
+        let missing = if edges.binary_search(&twin).is_err() {
+            twin
+        } else {
+            *e
+        };
+        return Err(format!(
+            "directed edge {:?} has no twin",
+            (missing.1, missing.0, -missing.2, -missing.3)
+        ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::triangulate;
+    use crate::scene::Pattern;
+    use crate::surface::points::{QUANTUM, generate};
+
+    #[test]
+    fn broken_triangulations_are_rejected() {
+        let t = triangulate(&generate(Pattern::Uniform, 300, 1)).unwrap();
+        let ij: Vec<[i64; 2]> = t
+            .points
+            .iter()
+            .map(|p| [(p[0] / QUANTUM) as i64, (p[1] / QUANTUM) as i64])
+            .collect();
+        assert!(check_torus(&ij, &t.triangles, &t.shifts).is_ok());
+        // A triangle missing (and one doubled, to keep F = 2V).
+        let (mut tr, mut sh) = (t.triangles.clone(), t.shifts.clone());
+        tr[5] = tr[6];
+        sh[5] = sh[6];
+        assert!(check_torus(&ij, &tr, &sh).is_err());
+        // A corner shifted by a whole tile: edges lose their twins.
+        let mut sh = t.shifts.clone();
+        sh[7][0][0] += 1;
+        assert!(check_torus(&ij, &t.triangles, &sh).is_err());
+        // Orientation flipped.
+        let mut tr = t.triangles.clone();
+        let mut sh = t.shifts.clone();
+        tr[3].swap(1, 2);
+        sh[3].swap(1, 2);
+        assert!(check_torus(&ij, &tr, &sh).is_err());
+        // Wrong count.
+        assert!(check_torus(&ij, &t.triangles[1..], &t.shifts[1..]).is_err());
+    }
 }

@@ -216,15 +216,73 @@ impl Heightfield {
 
     /// Height at (x, y).
     pub fn height(&self, x: f64, y: f64) -> f64 {
-        self.eval(x, y).0
+        let mut scratch = Vec::new();
+        self.height_with(x, y, &mut scratch)
+    }
+
+    /// Height at (x, y) using `scratch` for the table of e^{2πi kx x} (no allocation once it
+    /// has grown). The row sums run over contiguous kx ranges in four independent lanes, which
+    /// the compiler vectorises; the result differs from [`Heightfield::eval`] only by rounding.
+    pub fn height_with(&self, x: f64, y: f64, scratch: &mut Vec<f64>) -> f64 {
+        let n = self.kx_max as usize;
+        let len = 2 * n + 1;
+        scratch.clear();
+        scratch.resize(2 * len, 0.0);
+        let (er, ei) = scratch.split_at_mut(len);
+        let (s, c) = (2.0 * PI * x).sin_cos();
+        er[n] = 1.0;
+        for k in 1..=n {
+            let (pr, pi) = (er[n + k - 1], ei[n + k - 1]);
+            let (vr, vi) = (pr * c - pi * s, pr * s + pi * c);
+            er[n + k] = vr;
+            ei[n + k] = vi;
+            er[n - k] = vr;
+            ei[n - k] = -vi;
+        }
+        let (sy, cy) = (2.0 * PI * y).sin_cos();
+        let (mut eyr, mut eyi) = (1.0, 0.0);
+        let mut h = 0.0;
+        for ky in 0..self.row_start.len() - 1 {
+            let (a, b) = (self.row_start[ky], self.row_start[ky + 1]);
+            if b > a {
+                let off = (self.kx[a] + self.kx_max) as usize;
+                let (cr, ci) = (&self.c_re[a..b], &self.c_im[a..b]);
+                let (xr, xi) = (&er[off..off + (b - a)], &ei[off..off + (b - a)]);
+                let (mut sr, mut si) = ([0.0f64; 4], [0.0f64; 4]);
+                let m = (b - a) / 4 * 4;
+                for j in (0..m).step_by(4) {
+                    for l in 0..4 {
+                        sr[l] += cr[j + l] * xr[j + l] - ci[j + l] * xi[j + l];
+                        si[l] += cr[j + l] * xi[j + l] + ci[j + l] * xr[j + l];
+                    }
+                }
+                let (mut ar, mut ai) =
+                    (sr[0] + sr[1] + sr[2] + sr[3], si[0] + si[1] + si[2] + si[3]);
+                for j in m..b - a {
+                    ar += cr[j] * xr[j] - ci[j] * xi[j];
+                    ai += cr[j] * xi[j] + ci[j] * xr[j];
+                }
+                h += ar * eyr - ai * eyi;
+            }
+            let t = eyr * cy - eyi * sy;
+            eyi = eyr * sy + eyi * cy;
+            eyr = t;
+        }
+        h
     }
 
     /// Heights at many points, in parallel (deterministic: each point is independent).
     pub fn heights(&self, pts: &[[f64; 2]]) -> Vec<f64> {
-        pts.par_iter()
-            .with_min_len(256)
-            .map(|p| self.height(p[0], p[1]))
-            .collect()
+        let mut out = vec![0.0; pts.len()];
+        out.par_chunks_mut(1024)
+            .zip(pts.par_chunks(1024))
+            .for_each(|(o, p)| {
+                let mut scratch = Vec::new();
+                for (h, q) in o.iter_mut().zip(p) {
+                    *h = self.height_with(q[0], q[1], &mut scratch);
+                }
+            });
+        out
     }
 }
 
@@ -240,6 +298,16 @@ mod tests {
             correlation_length: l,
             points: 0,
             pattern: Pattern::Uniform,
+        }
+    }
+
+    #[test]
+    fn fast_height_matches_the_full_evaluation() {
+        let hf = Heightfield::gaussian(&spec(0.5, 0.2, 0.03), 4);
+        for &(x, y) in &[(0.1, 0.2), (0.77, 0.013), (0.5, 0.999), (0.0, 0.0)] {
+            let (a, _, _) = hf.eval(x, y);
+            let b = hf.height(x, y);
+            assert!((a - b).abs() < 1e-13, "{a} {b}");
         }
     }
 

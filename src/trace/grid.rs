@@ -1,12 +1,13 @@
-//! A uniform grid over the unit torus with per-cell height bounds: the heightfield tracer.
+//! A two-level uniform grid over the unit torus with height bounds: the heightfield tracer.
 //!
 //! A ray is walked through the cells of the plane in order (2D DDA); a plane cell maps to the
 //! tile cell `(i mod G, j mod G)` at translation `(i div G, j div G)`, so a ray that leaves the
 //! tile through a side re-enters from the opposite side without any special case. Each cell lists
-//! the triangle copies whose (slightly padded) xy bounding box overlaps it, and a cell is only
-//! opened when the ray's height over the cell overlaps the cell's height range. The walk ends at
-//! the first cell whose exit lies beyond the nearest hit found, when an upward ray is above the
-//! highest vertex (escaped), or when a downward ray is below the lowest (leaked).
+//! the triangle copies that overlap it (padded), and is only opened when the ray's height over
+//! the cell overlaps the cell's height range. Cells are grouped in blocks of 8 × 8 with their own
+//! height range: a ray that passes over (or under) a whole block jumps to the block's exit. The
+//! walk ends at the first cell whose exit lies beyond the nearest hit found, when an upward ray
+//! is above the highest vertex (escaped), or when a downward ray is below the lowest (leaked).
 //!
 //! Triangle corners are stored with their shifts applied; corner x, y are multiples of 2⁻²⁶, so
 //! adding a translation is exact and triangles that share an edge evaluate it from identical
@@ -16,11 +17,13 @@ use super::{Best, FacetRef, Outcome, WoopRay};
 use crate::mesh::Mesh;
 use glam::DVec3;
 
-/// Padding of triangle bounding boxes when they are binned, in torus units: covers rounding in
-/// the DDA's accumulated cell boundaries.
+/// Padding of triangles when they are binned into cells, in torus units: covers rounding in
+/// the walk's cell boundaries (accumulated DDA steps and block jumps).
 const PAD: f64 = 1e-9;
 /// A walk that crosses this many tiles without an event ends (see [`Grid::closest`]).
 const MAX_TILES: u64 = 64;
+/// Cells per block side.
+const B: i64 = 8;
 
 #[derive(Debug, Clone, Copy)]
 struct CellRef {
@@ -29,31 +32,73 @@ struct CellRef {
     sy: i8,
 }
 
+/// A cell: its slice of `refs` and its height range.
+#[derive(Debug, Clone, Copy)]
+struct Cell {
+    start: u32,
+    end: u32,
+    zlo: f64,
+    zhi: f64,
+}
+
 /// Uniform grid acceleration structure over a periodic mesh.
 #[derive(Debug, Clone)]
 pub struct Grid {
     g: usize,
     tris: Vec<[DVec3; 3]>,
-    cell_start: Vec<u32>,
+    cells: Vec<Cell>,
     refs: Vec<CellRef>,
-    cell_z: Vec<[f64; 2]>,
+    /// Height range per block of B × B cells (empty when the grid is smaller than two blocks).
+    blocks: Vec<[f64; 2]>,
     zmin: f64,
     zmax: f64,
 }
 
+/// Whether the closed triangle `tr` (padded by PAD) overlaps the square [x0, x1] × [y0, y1]:
+/// bounding boxes overlap and no triangle edge separates the square (separating axis test).
+fn overlaps(tr: &[DVec3; 3], x0: f64, x1: f64, y0: f64, y1: f64) -> bool {
+    let area2 =
+        (tr[1].x - tr[0].x) * (tr[2].y - tr[0].y) - (tr[1].y - tr[0].y) * (tr[2].x - tr[0].x);
+    for k in 0..3 {
+        let (a, b) = (tr[k], tr[(k + 1) % 3]);
+        // Inward normal of edge a→b for a counter-clockwise triangle.
+        let (nx, ny) = if area2 >= 0.0 {
+            (-(b.y - a.y), b.x - a.x)
+        } else {
+            (b.y - a.y, -(b.x - a.x))
+        };
+        // Square corner furthest along the inward normal.
+        let cx = if nx >= 0.0 { x1 } else { x0 };
+        let cy = if ny >= 0.0 { y1 } else { y0 };
+        let len = (nx * nx + ny * ny).sqrt();
+        if nx * (cx - a.x) + ny * (cy - a.y) < -PAD * len {
+            return false;
+        }
+    }
+    true
+}
+
 impl Grid {
-    /// Builds a grid with about one cell per vertex.
+    /// Builds a grid with about one cell per vertex (a multiple of the block size when it has
+    /// at least two blocks per side).
     pub fn build(mesh: &Mesh) -> Self {
-        let g = ((mesh.vertices.len() as f64).sqrt().round() as usize).clamp(1, 8192);
-        Self::with_cells(mesh, g)
+        let s = (mesh.vertices.len() as f64).sqrt();
+        let g = if s >= 2.0 * B as f64 {
+            ((s / B as f64).round() as usize) * B as usize
+        } else {
+            s.round() as usize
+        };
+        Self::with_cells(mesh, g.clamp(1, 8192))
     }
 
     /// Builds a grid of `g × g` cells.
     pub fn with_cells(mesh: &Mesh, g: usize) -> Self {
+        assert!(g >= 1, "a grid needs at least one cell");
         let gf = g as f64;
+        let gi = g as i64;
         let tris: Vec<[DVec3; 3]> = (0..mesh.triangles.len()).map(|t| mesh.corners(t)).collect();
-        // Pass 1: count references per cell; pass 2: fill (CSR layout).
-        let cells = |tr: &[DVec3; 3], f: &mut dyn FnMut(usize, i8, i8)| {
+        // Calls f(cell, shift x, shift y) for every tile cell the triangle overlaps.
+        let visit = |tr: &[DVec3; 3], f: &mut dyn FnMut(usize, i8, i8)| {
             let lo = tr[0].min(tr[1]).min(tr[2]);
             let hi = tr[0].max(tr[1]).max(tr[2]);
             let (i0, i1) = (
@@ -64,22 +109,34 @@ impl Grid {
                 ((lo.y - PAD) * gf).floor() as i64,
                 ((hi.y + PAD) * gf).floor() as i64,
             );
-            let gi = g as i64;
             for j in j0..=j1 {
                 for i in i0..=i1 {
+                    let (x0, y0) = (i as f64 / gf, j as f64 / gf);
+                    let (x1, y1) = ((i + 1) as f64 / gf, (j + 1) as f64 / gf);
+                    if (i1 > i0 || j1 > j0) && !overlaps(tr, x0, x1, y0, y1) {
+                        continue;
+                    }
                     let c = (j.rem_euclid(gi) * gi + i.rem_euclid(gi)) as usize;
                     f(c, -i.div_euclid(gi) as i8, -j.div_euclid(gi) as i8);
                 }
             }
         };
+        // Pass 1: count references per cell; pass 2: fill (CSR layout).
         let mut count = vec![0u32; g * g + 1];
         for tr in &tris {
-            cells(tr, &mut |c, _, _| count[c + 1] += 1);
+            visit(tr, &mut |c, _, _| count[c + 1] += 1);
         }
         for c in 0..g * g {
             count[c + 1] += count[c];
         }
-        let cell_start = count.clone();
+        let mut cells: Vec<Cell> = (0..g * g)
+            .map(|c| Cell {
+                start: count[c],
+                end: count[c + 1],
+                zlo: f64::INFINITY,
+                zhi: f64::NEG_INFINITY,
+            })
+            .collect();
         let mut fill = count;
         let mut refs = vec![
             CellRef {
@@ -87,30 +144,43 @@ impl Grid {
                 sx: 0,
                 sy: 0
             };
-            cell_start[g * g] as usize
+            cells.last().map_or(0, |c| c.end as usize)
         ];
-        let mut cell_z = vec![[f64::INFINITY, f64::NEG_INFINITY]; g * g];
         for (t, tr) in tris.iter().enumerate() {
             let zlo = tr[0].z.min(tr[1].z).min(tr[2].z);
             let zhi = tr[0].z.max(tr[1].z).max(tr[2].z);
-            cells(tr, &mut |c, sx, sy| {
+            visit(tr, &mut |c, sx, sy| {
                 refs[fill[c] as usize] = CellRef {
                     tri: t as u32,
                     sx,
                     sy,
                 };
                 fill[c] += 1;
-                cell_z[c][0] = cell_z[c][0].min(zlo);
-                cell_z[c][1] = cell_z[c][1].max(zhi);
+                cells[c].zlo = cells[c].zlo.min(zlo);
+                cells[c].zhi = cells[c].zhi.max(zhi);
             });
+        }
+        let nb = if g as i64 % B == 0 && g as i64 >= 2 * B {
+            g / B as usize
+        } else {
+            0
+        };
+        let mut blocks = vec![[f64::INFINITY, f64::NEG_INFINITY]; nb * nb];
+        for (c, cell) in cells.iter().enumerate() {
+            if nb > 0 {
+                let (cx, cy) = (c % g, c / g);
+                let b = &mut blocks[(cy / B as usize) * nb + cx / B as usize];
+                b[0] = b[0].min(cell.zlo);
+                b[1] = b[1].max(cell.zhi);
+            }
         }
         let (zmin, zmax) = mesh.height_range();
         Self {
             g,
             tris,
-            cell_start,
+            cells,
             refs,
-            cell_z,
+            blocks,
             zmin,
             zmax,
         }
@@ -134,9 +204,9 @@ impl Grid {
     /// Bytes held by the structure.
     pub fn memory_bytes(&self) -> usize {
         self.tris.len() * std::mem::size_of::<[DVec3; 3]>()
-            + self.cell_start.len() * 4
+            + self.cells.len() * std::mem::size_of::<Cell>()
             + self.refs.len() * std::mem::size_of::<CellRef>()
-            + self.cell_z.len() * 16
+            + self.blocks.len() * 16
     }
 
     /// Nearest acceptable crossing of the ray `o + t d` (o.x, o.y in [0, 1)) with the periodic
@@ -150,8 +220,42 @@ impl Grid {
         let ray = WoopRay::new(o, d);
         let mut ix = ((o.x * gf).floor() as i64).clamp(0, g - 1);
         let mut iy = ((o.y * gf).floor() as i64).clamp(0, g - 1);
-        let (step_x, mut t_max_x, t_dx) = axis(o.x, d.x, ix, gf);
-        let (step_y, mut t_max_y, t_dy) = axis(o.y, d.y, iy, gf);
+        let step_x = if d.x > 0.0 {
+            1
+        } else if d.x < 0.0 {
+            -1
+        } else {
+            0
+        };
+        let step_y = if d.y > 0.0 {
+            1
+        } else if d.y < 0.0 {
+            -1
+        } else {
+            0
+        };
+        let (inv_x, inv_y) = (1.0 / d.x, 1.0 / d.y);
+        // Parameter at which the ray crosses the plane line x = i / G (or y = j / G).
+        let cross_x = |i: i64| (i as f64 / gf - o.x) * inv_x;
+        let cross_y = |j: i64| (j as f64 / gf - o.y) * inv_y;
+        let next_x = |i: i64| {
+            if step_x == 0 {
+                f64::INFINITY
+            } else {
+                cross_x(i + i64::from(step_x > 0))
+            }
+        };
+        let next_y = |j: i64| {
+            if step_y == 0 {
+                f64::INFINITY
+            } else {
+                cross_y(j + i64::from(step_y > 0))
+            }
+        };
+        let (mut t_max_x, mut t_max_y) = (next_x(ix), next_y(iy));
+        let (t_dx, t_dy) = ((1.0 / (gf * d.x)).abs(), (1.0 / (gf * d.y)).abs());
+        let nb = if self.blocks.is_empty() { 0 } else { g / B };
+        let mut block_checked = (i64::MIN, i64::MIN);
         let mut t_enter = 0.0f64;
         let mut best = Best::default();
         let eps = 1e-12 * (1.0 + self.zmax.abs().max(self.zmin.abs()));
@@ -161,24 +265,60 @@ impl Grid {
         } else {
             Outcome::Leaked
         };
+        let z_range = |t0: f64, t1: f64| {
+            let (za, zb) = (o.z + d.z * t0, o.z + d.z * t1.min(1e300));
+            if d.z >= 0.0 { (za, zb) } else { (zb, za) }
+        };
         for _ in 0..max_steps {
-            let t_exit = t_max_x.min(t_max_y);
             let z_in = o.z + d.z * t_enter;
             if (d.z > 0.0 && z_in > self.zmax + eps) || (d.z < 0.0 && z_in < self.zmin - eps) {
-                return (best.outcome(none), best.skipped);
+                break;
             }
-            let z_out = o.z + d.z * t_exit.min(1e300);
-            let (zlo, zhi) = if d.z >= 0.0 {
-                (z_in, z_out)
-            } else {
-                (z_out, z_in)
-            };
-            let (cx, tx) = (ix.rem_euclid(g), ix.div_euclid(g));
-            let (cy, ty) = (iy.rem_euclid(g), iy.div_euclid(g));
-            let c = (cy * g + cx) as usize;
-            let [czlo, czhi] = self.cell_z[c];
-            if zhi >= czlo - eps && zlo <= czhi + eps {
-                for r in &self.refs[self.cell_start[c] as usize..self.cell_start[c + 1] as usize] {
+            if nb > 0 {
+                let (bx, by) = (ix.div_euclid(B), iy.div_euclid(B));
+                if (bx, by) != block_checked {
+                    block_checked = (bx, by);
+                    let t_bx = if step_x == 0 {
+                        f64::INFINITY
+                    } else {
+                        cross_x((bx + i64::from(step_x > 0)) * B)
+                    };
+                    let t_by = if step_y == 0 {
+                        f64::INFINITY
+                    } else {
+                        cross_y((by + i64::from(step_y > 0)) * B)
+                    };
+                    let t_bexit = t_bx.min(t_by);
+                    let [bzlo, bzhi] =
+                        self.blocks[(by.rem_euclid(nb) * nb + bx.rem_euclid(nb)) as usize];
+                    let (zlo, zhi) = z_range(t_enter, t_bexit);
+                    if t_bexit.is_finite() && (zhi < bzlo - eps || zlo > bzhi + eps) {
+                        // Nothing in this block can be hit: continue at its exit.
+                        t_enter = t_bexit;
+                        if t_bx <= t_by {
+                            ix = (bx + step_x) * B + if step_x > 0 { 0 } else { B - 1 };
+                            let y = ((o.y + d.y * t_enter) * gf).floor() as i64;
+                            iy = y.clamp(by * B, by * B + B - 1);
+                        } else {
+                            iy = (by + step_y) * B + if step_y > 0 { 0 } else { B - 1 };
+                            let x = ((o.x + d.x * t_enter) * gf).floor() as i64;
+                            ix = x.clamp(bx * B, bx * B + B - 1);
+                        }
+                        t_max_x = next_x(ix);
+                        t_max_y = next_y(iy);
+                        if best.settled_at() <= t_enter {
+                            break;
+                        }
+                        continue;
+                    }
+                }
+            }
+            let t_exit = t_max_x.min(t_max_y);
+            let (zlo, zhi) = z_range(t_enter, t_exit);
+            let (tx, ty) = (ix.div_euclid(g), iy.div_euclid(g));
+            let cell = &self.cells[(iy.rem_euclid(g) * g + ix.rem_euclid(g)) as usize];
+            if zhi >= cell.zlo - eps && zlo <= cell.zhi + eps {
+                for r in &self.refs[cell.start as usize..cell.end as usize] {
                     let shift = [r.sx as i64 + tx, r.sy as i64 + ty];
                     let off = DVec3::new(shift[0] as f64, shift[1] as f64, 0.0);
                     let tr = &self.tris[r.tri as usize];
@@ -187,7 +327,7 @@ impl Grid {
                 }
             }
             if best.settled_at() <= t_exit {
-                return (best.outcome(none), best.skipped);
+                break;
             }
             if t_max_x < t_max_y {
                 ix += step_x;
@@ -203,17 +343,5 @@ impl Grid {
             }
         }
         (best.outcome(none), best.skipped)
-    }
-}
-
-/// DDA constants along one axis: step, parameter of the first boundary, parameter per cell.
-#[inline]
-fn axis(o: f64, d: f64, i: i64, gf: f64) -> (i64, f64, f64) {
-    if d > 0.0 {
-        (1, ((i + 1) as f64 / gf - o) / d, 1.0 / (gf * d))
-    } else if d < 0.0 {
-        (-1, (i as f64 / gf - o) / d, -1.0 / (gf * d))
-    } else {
-        (0, f64::INFINITY, f64::INFINITY)
     }
 }

@@ -1,0 +1,91 @@
+//! What each effect costs: one surface, one incident direction, the tracer run with effect
+//! sets switched on one after another. Prints the median over repeats of rays/s and ray
+//! segments/s, and each set's time relative to the NDF-only set.
+//!
+//! cargo bench --bench effects -- [POINTS] [RAYS] [REPEATS] [THREADS]
+//! (defaults: 1 000 000 points, 400 000 rays, 5 repeats, all cores; α = 0.3, θi = 45°)
+
+use microsurf::gonio::Gonio;
+use microsurf::pipeline::build_surface;
+use microsurf::scene::{Effects, Fresnel, Incident, Pattern, SurfaceSpec};
+use microsurf::table::Binning;
+use microsurf::trace::Grid;
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let arg = |i: usize, d: u64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
+    let points = arg(0, 1_000_000) as usize;
+    let rays = arg(1, 400_000);
+    let repeats = arg(2, 5) as usize;
+    let threads = arg(3, 0) as usize;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let spec = SurfaceSpec {
+        alpha_x: 0.3,
+        alpha_y: 0.3,
+        correlation_length: 0.05,
+        points,
+        pattern: Pattern::Jittered,
+    };
+    pool.install(|| {
+        let t0 = Instant::now();
+        let (surface, _, _) = build_surface(&spec, 1).unwrap();
+        let t1 = Instant::now();
+        let grid = Grid::build(&surface.mesh);
+        let t2 = Instant::now();
+        println!(
+            "surface: {points} points, {} triangles; surface+mesh {:.2} s, grid {:.2} s ({} cells/axis, {:.2} refs/cell, {} MiB), threads {}",
+            surface.mesh.triangles.len(),
+            (t1 - t0).as_secs_f64(),
+            (t2 - t1).as_secs_f64(),
+            grid.cells_per_axis(),
+            grid.refs_per_cell(),
+            grid.memory_bytes() >> 20,
+            rayon::current_num_threads()
+        );
+        let white = |n: usize| Fresnel::None { reflectance: vec![1.0; n] };
+        let gold = |n: usize| Fresnel::Conductor { preset: None, eta: vec![0.143; n], k: vec![3.98; n] };
+        let sets: Vec<(&str, Effects, Fresnel, usize)> = vec![
+            ("ndf only", Effects { shadowing: false, masking: false, max_bounces: 1 }, white(1), 1),
+            ("+shadowing", Effects { shadowing: true, masking: false, max_bounces: 1 }, white(1), 1),
+            ("+masking", Effects { shadowing: true, masking: true, max_bounces: 1 }, white(1), 1),
+            ("+bounces (32)", Effects { shadowing: true, masking: true, max_bounces: 32 }, white(1), 1),
+            ("+fresnel, 3 ch", Effects { shadowing: true, masking: true, max_bounces: 32 }, gold(3), 3),
+            ("+fresnel, 16 ch", Effects { shadowing: true, masking: true, max_bounces: 32 }, gold(16), 16),
+        ];
+        let inc = Incident { theta_i_deg: 45.0, phi_i_deg: 0.0 };
+        let mut base = 0.0;
+        println!("{:<18} {:>12} {:>12} {:>14} {:>10}", "effects", "median s", "M rays/s", "M segments/s", "x ndf-only");
+        for (name, eff, fr, ch) in sets {
+            let gonio = Gonio::new(&surface.mesh, &grid, eff, fr, ch, Binning::new(45, 90), 1);
+            let mut times = Vec::new();
+            let mut segs = 0;
+            for _ in 0..repeats {
+                let t = Instant::now();
+                let r = gonio.run_incident(0, inc, rays, &|_| {});
+                times.push(t.elapsed().as_secs_f64());
+                segs = r.segments;
+                assert_eq!(r.tally.counters.leaked + r.tally.counters.invalid, 0);
+            }
+            times.sort_by(f64::total_cmp);
+            let med = times[times.len() / 2];
+            if base == 0.0 {
+                base = med;
+            }
+            println!(
+                "{:<18} {:>12.4} {:>12.3} {:>14.3} {:>10.2}",
+                name,
+                med,
+                rays as f64 / med / 1e6,
+                segs as f64 / med / 1e6,
+                med / base
+            );
+        }
+    });
+}
