@@ -35,6 +35,21 @@ enum Command {
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: Option<u16>,
     },
+    /// What accuracy costs in time: run the scene at increasing ray counts (rays/64 … rays)
+    /// and write accuracy.csv (wall time, lobe error, albedo error, error against a reference).
+    Accuracy {
+        /// The scene file (TOML).
+        scene: PathBuf,
+        /// Output directory for accuracy.csv.
+        #[arg(long, default_value = "microsurf-accuracy")]
+        out: PathBuf,
+        /// Also vary the point count (points/256 … points, at the scene's ray count).
+        #[arg(long)]
+        points: bool,
+        /// Worker threads (default: all cores).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+        threads: Option<u16>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -70,6 +85,16 @@ fn real_main() -> Result<()> {
                 .with_context(|| format!("loading scene {}", scene.display()))?;
             run(&s, &out, ply, threads.map(usize::from))
         }
+        Some(Command::Accuracy {
+            scene,
+            out,
+            points,
+            threads,
+        }) => {
+            let s = Scene::load(&scene)
+                .with_context(|| format!("loading scene {}", scene.display()))?;
+            accuracy(&s, &out, points, threads.map(usize::from))
+        }
     }
 }
 
@@ -81,6 +106,39 @@ fn run(scene: &Scene, out: &Path, ply: bool, threads: Option<usize>) -> Result<(
     let (report, mesh) = pipeline::run(scene, &opts)?;
     microsurf::io::write_run_dir(&report, ply.then_some(&mesh), out)?;
     print_summary(&report, out);
+    Ok(())
+}
+
+fn accuracy(scene: &Scene, out: &Path, points: bool, threads: Option<usize>) -> Result<()> {
+    pipeline::check_memory(scene)?;
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n);
+    }
+    let pool = b.build()?;
+    let rows = pool.install(|| microsurf::accuracy::study(scene, 7, if points { 5 } else { 0 }))?;
+    microsurf::accuracy::write_csv_file(&rows, out)?;
+    println!(
+        "{:>7} {:>9} {:>11} {:>10} {:>12} {:>14} {:>12}",
+        "study", "points", "rays", "trace s", "lobe error", "albedo stderr", "vs reference"
+    );
+    for r in &rows {
+        let e = r
+            .ref_error
+            .map(|e| format!("{:.3} % ({})", 100.0 * e, r.reference))
+            .unwrap_or_else(|| "reference".into());
+        println!(
+            "{:>7} {:>9} {:>11} {:>10.3} {:>11.3} % {:>14.2e} {:>12}",
+            r.study,
+            r.points,
+            r.rays,
+            r.trace_s,
+            100.0 * r.rel_stderr,
+            r.albedo_stderr,
+            e
+        );
+    }
+    println!("wrote {}", out.join("accuracy.csv").display());
     Ok(())
 }
 
@@ -129,6 +187,14 @@ fn print_summary(r: &RunReport, out: &Path) {
         tm.threads,
         tm.rays_per_s / 1e6,
         tm.segments_per_s / 1e6
+    );
+    let err = microsurf::accuracy::lobe_rel_stderr(&r.incidents);
+    let t = |target: f64| microsurf::accuracy::time_for_error(err, tm.trace_s, target);
+    println!(
+        "accuracy: lobe standard error {:.3} % (energy-weighted); 1 % would take {:.1} s and 0.1 % {:.0} s of tracing",
+        100.0 * err,
+        t(0.01),
+        t(0.001)
     );
     println!("wrote {}", out.display());
 }

@@ -144,46 +144,9 @@ fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunR
     let t_accel = Instant::now();
     let grid = Grid::build(&surface.mesh);
     let accel_s = t_accel.elapsed().as_secs_f64();
-    let binning = Binning::new(scene.table.theta_bins, scene.table.phi_bins);
-    let gonio = Gonio::new(
-        &surface.mesh,
-        &grid,
-        scene.effects.clone(),
-        scene.material.fresnel.clone(),
-        scene.material.channels.len(),
-        binning,
-        scene.seed,
-    );
-    let total = scene.beam.rays * scene.beam.incident.len() as u64;
-    let bar = if opts.progress {
-        let b = indicatif::ProgressBar::new(total);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} tracing [{bar:40}] {pos}/{len} rays {per_sec} eta {eta}",
-            )
-            .expect("static template")
-            .progress_chars("=> "),
-        );
-        Some(b)
-    } else {
-        None
-    };
-    let t_trace = Instant::now();
-    let mut incidents = Vec::with_capacity(scene.beam.incident.len());
-    for (k, inc) in scene.beam.incident.iter().enumerate() {
-        let before = k as u64 * scene.beam.rays;
-        let progress = |done: u64| {
-            if let Some(b) = &bar {
-                b.set_position(before + done);
-            }
-        };
-        incidents.push(gonio.run_incident(k, *inc, scene.beam.rays, &progress));
-    }
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    let trace_s = t_trace.elapsed().as_secs_f64();
+    let (incidents, trace_s) = trace(scene, &surface.mesh, &grid, scene.beam.rays, opts.progress);
     let segments: u64 = incidents.iter().map(|r| r.segments).sum();
+    let total = scene.beam.rays * scene.beam.incident.len() as u64;
     let timing = Timing {
         surface_s,
         mesh_s,
@@ -202,4 +165,52 @@ fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunR
         incidents,
     };
     Ok((report, surface.mesh))
+}
+
+/// Traces `rays` rays for every incident direction of `scene` against a built surface.
+/// Returns the results and the tracing wall time in seconds.
+pub fn trace(
+    scene: &Scene,
+    mesh: &Mesh,
+    grid: &Grid,
+    rays: u64,
+    progress: bool,
+) -> (Vec<crate::report::IncidentResult>, f64) {
+    let binning = Binning::new(scene.table.theta_bins, scene.table.phi_bins);
+    let gonio = Gonio::new(
+        mesh,
+        grid,
+        scene.effects.clone(),
+        scene.material.fresnel.clone(),
+        scene.material.channels.len(),
+        binning,
+        scene.seed,
+    );
+    let total = rays * scene.beam.incident.len() as u64;
+    let bar = progress.then(|| {
+        let b = indicatif::ProgressBar::new(total);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} tracing [{bar:40}] {pos}/{len} rays {per_sec} eta {eta}",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
+        );
+        b
+    });
+    let t_trace = Instant::now();
+    let mut incidents = Vec::with_capacity(scene.beam.incident.len());
+    for (k, inc) in scene.beam.incident.iter().enumerate() {
+        let before = k as u64 * rays;
+        let progress = |done: u64| {
+            if let Some(b) = &bar {
+                b.set_position(before + done);
+            }
+        };
+        incidents.push(gonio.run_incident(k, *inc, rays, &progress));
+    }
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    (incidents, t_trace.elapsed().as_secs_f64())
 }

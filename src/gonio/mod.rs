@@ -11,6 +11,7 @@
 //! and cut into chunks, so each chunk works on one patch of the surface and stays in cache.
 
 pub mod alias;
+pub mod exact;
 pub mod path;
 
 use crate::mesh::Mesh;

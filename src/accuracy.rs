@@ -1,0 +1,227 @@
+//! What accuracy costs in time: error measures of a run and the accuracy-versus-time study.
+//!
+//! The lobe error of a table is energy-weighted: each bin's relative standard error σ_b/f_b
+//! counts with the bin's share of the reflected energy P_b = f_b Ω⊥_b,
+//! e_rel = √(Σ P_b (σ_b/f_b)² / Σ P_b) over bins with at least two paths (first channel, all
+//! incident directions). It falls as 1/√N with the ray count N, so a target error e* takes about
+//! t (e_rel/e*)² of tracing.
+
+use crate::error::Result;
+use crate::gonio::{direction, exact};
+use crate::pipeline::{build_surface, trace};
+use crate::report::IncidentResult;
+use crate::scene::Scene;
+use crate::table::Binning;
+use crate::trace::Grid;
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+/// Energy-weighted relative standard error over the lobe (see the module docs).
+pub fn lobe_rel_stderr(results: &[IncidentResult]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for r in results {
+        let t = &r.tally;
+        for b in 0..t.binning.len() {
+            let f = t.brdf(b, 0);
+            if t.rays[b] >= 2 && f > 0.0 {
+                let p = f * t.binning.projected_solid_angle(b / t.binning.phi_bins);
+                num += p * (t.brdf_stderr(b, 0) / f).powi(2);
+                den += p;
+            }
+        }
+    }
+    if den > 0.0 {
+        (num / den).sqrt()
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Energy-weighted relative RMS difference of `results` from `reference` (per incident
+/// direction, per bin, first channel), over bins where the reference is positive.
+pub fn lobe_rel_error(results: &[IncidentResult], reference: &[Vec<f64>]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for (r, refs) in results.iter().zip(reference) {
+        let t = &r.tally;
+        for (b, &fr) in refs.iter().enumerate() {
+            if fr > 0.0 {
+                let p = fr * t.binning.projected_solid_angle(b / t.binning.phi_bins);
+                num += p * ((t.brdf(b, 0) - fr) / fr).powi(2);
+                den += p;
+            }
+        }
+    }
+    if den > 0.0 {
+        (num / den).sqrt()
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Tracing time for a target lobe error, from a run's error and time (1/√N scaling).
+pub fn time_for_error(rel_stderr: f64, trace_s: f64, target: f64) -> f64 {
+    trace_s * (rel_stderr / target).powi(2)
+}
+
+/// One line of accuracy.csv.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AccuracyRow {
+    /// "rays" (ray count varied on one surface) or "points" (point count varied).
+    pub study: &'static str,
+    pub points: usize,
+    pub rays: u64,
+    pub trace_s: f64,
+    pub wall_s: f64,
+    pub rel_stderr: f64,
+    /// Albedo and its standard error, first channel, first incident direction.
+    pub albedo: f64,
+    pub albedo_stderr: f64,
+    /// Error against the reference; None for the run that is the reference.
+    pub ref_error: Option<f64>,
+    pub alpha_measured: f64,
+    /// What the reference is: "exact" (the mesh's NDF-only prediction) or "largest".
+    pub reference: &'static str,
+}
+
+/// Runs `scene` at `levels` ray counts rays/2^(levels−1), …, rays/2, rays on one surface, and
+/// with `points_levels > 0` also at point counts points/4^(k) for k = points_levels−1 … 0 at
+/// the scene's ray count. The reference is the exact NDF-only prediction when shadowing and
+/// masking are off and max_bounces = 1 (ray study only), and otherwise the largest run.
+pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<AccuracyRow>> {
+    let mut rows = Vec::new();
+    let (surface, _, _) = build_surface(&scene.surface, scene.seed)?;
+    let grid = Grid::build(&surface.mesh);
+    let exact_ok =
+        !scene.effects.shadowing && !scene.effects.masking && scene.effects.max_bounces == 1;
+    let binning = Binning::new(scene.table.theta_bins, scene.table.phi_bins);
+    let exact_ref: Option<Vec<Vec<f64>>> = exact_ok.then(|| {
+        scene
+            .beam
+            .incident
+            .iter()
+            .map(|i| {
+                let wi = direction(i.theta_i_deg.to_radians(), i.phi_i_deg.to_radians());
+                exact::ndf_only_brdf(&surface.mesh, wi, &scene.material.fresnel, 0, binning).0
+            })
+            .collect()
+    });
+    let mut runs = Vec::new();
+    for k in (0..levels).rev() {
+        let rays = (scene.beam.rays >> k).max(1);
+        let t = Instant::now();
+        let (res, trace_s) = trace(scene, &surface.mesh, &grid, rays, false);
+        runs.push((rays, res, trace_s, t.elapsed().as_secs_f64()));
+    }
+    let largest: Vec<Vec<f64>> = runs
+        .last()
+        .map(|(_, res, _, _)| {
+            res.iter()
+                .map(|r| (0..binning.len()).map(|b| r.tally.brdf(b, 0)).collect())
+                .collect()
+        })
+        .unwrap_or_default();
+    let n = runs.len();
+    for (i, (rays, res, trace_s, wall_s)) in runs.into_iter().enumerate() {
+        let (reference, err) = match &exact_ref {
+            Some(e) => ("exact", Some(lobe_rel_error(&res, e))),
+            None => (
+                "largest",
+                (i + 1 < n).then(|| lobe_rel_error(&res, &largest)),
+            ),
+        };
+        rows.push(AccuracyRow {
+            study: "rays",
+            points: surface.report.points,
+            rays,
+            trace_s,
+            wall_s,
+            rel_stderr: lobe_rel_stderr(&res),
+            albedo: res[0].tally.albedo()[0],
+            albedo_stderr: res[0].tally.albedo_stderr()[0],
+            ref_error: err,
+            alpha_measured: surface.report.alpha_measured,
+            reference,
+        });
+    }
+    if points_levels > 0 {
+        let mut runs = Vec::new();
+        for k in (0..points_levels).rev() {
+            let mut s = scene.clone();
+            s.surface.points = (scene.surface.points >> (2 * k)).max(3);
+            let t = Instant::now();
+            let (surf, _, _) = build_surface(&s.surface, s.seed)?;
+            let g = Grid::build(&surf.mesh);
+            let (res, trace_s) = trace(&s, &surf.mesh, &g, s.beam.rays, false);
+            runs.push((surf.report, res, trace_s, t.elapsed().as_secs_f64()));
+        }
+        let largest: Vec<Vec<f64>> = runs
+            .last()
+            .map(|(_, res, _, _)| {
+                res.iter()
+                    .map(|r| (0..binning.len()).map(|b| r.tally.brdf(b, 0)).collect())
+                    .collect()
+            })
+            .unwrap_or_default();
+        let n = runs.len();
+        for (i, (rep, res, trace_s, wall_s)) in runs.into_iter().enumerate() {
+            rows.push(AccuracyRow {
+                study: "points",
+                points: rep.points,
+                rays: scene.beam.rays,
+                trace_s,
+                wall_s,
+                rel_stderr: lobe_rel_stderr(&res),
+                albedo: res[0].tally.albedo()[0],
+                albedo_stderr: res[0].tally.albedo_stderr()[0],
+                ref_error: (i + 1 < n).then(|| lobe_rel_error(&res, &largest)),
+                alpha_measured: rep.alpha_measured,
+                reference: "largest",
+            });
+        }
+    }
+    Ok(rows)
+}
+
+/// Header of accuracy.csv.
+pub const CSV_HEADER: &str = "study,points,rays,trace_s,wall_s,rel_stderr,albedo,albedo_stderr,ref_error,reference,alpha_measured";
+
+/// Writes accuracy.csv rows (ref_error empty for the reference run itself).
+pub fn write_csv<W: Write>(rows: &[AccuracyRow], w: &mut W) -> std::io::Result<()> {
+    writeln!(w, "{CSV_HEADER}")?;
+    for r in rows {
+        let e = r.ref_error.map(|e| e.to_string()).unwrap_or_default();
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            r.study,
+            r.points,
+            r.rays,
+            r.trace_s,
+            r.wall_s,
+            r.rel_stderr,
+            r.albedo,
+            r.albedo_stderr,
+            e,
+            r.reference,
+            r.alpha_measured
+        )?;
+    }
+    Ok(())
+}
+
+/// Writes accuracy.csv into `dir` atomically (temp file + rename).
+pub fn write_csv_file(rows: &[AccuracyRow], dir: &Path) -> Result<()> {
+    let path = dir.join("accuracy.csv");
+    let tmp = dir.join(format!(".accuracy.csv.tmp-{}", std::process::id()));
+    let io = |e| crate::Error::io("writing", &path, e);
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(io)?);
+    write_csv(rows, &mut f).map_err(io)?;
+    f.into_inner()
+        .map_err(|e| io(e.into_error()))?
+        .sync_all()
+        .map_err(io)?;
+    std::fs::rename(&tmp, &path).map_err(io)?;
+    Ok(())
+}
