@@ -18,6 +18,7 @@ pub mod pipeline;
 pub mod report;
 pub mod rng;
 pub mod scene;
+pub mod stats;
 pub mod surface;
 pub mod table;
 pub mod trace;
