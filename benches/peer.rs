@@ -127,7 +127,7 @@ fn main() {
             segs.push((o, d, ex));
             let (hit, _) = grid.closest(o, d, ex);
             let Outcome::Hit(h) = hit else { break };
-            let mut p = o + d * h.t;
+            let mut p = h.p;
             let n = normals[h.facet.tri as usize];
             d = (d - 2.0 * d.dot(n) * n).normalize();
             let f = p.floor();

@@ -53,8 +53,15 @@ impl C {
 }
 
 /// Unpolarised Fresnel reflectance of a conductor with index `eta + i k` at `cos_i` ∈ [0, 1].
+///
+/// At exactly grazing incidence (cos θi = 0) every interface reflects everything; that limit is
+/// returned directly, since for η = 1, k = 0 the formula is 0/0 there. The result is clamped to
+/// [0, 1] (rounding can exceed 1 by an ulp for η < 1 near grazing).
 pub fn conductor(cos_i: f64, eta: f64, k: f64) -> f64 {
     let cos_i = cos_i.clamp(0.0, 1.0);
+    if cos_i == 0.0 {
+        return 1.0;
+    }
     let e = C::new(eta, k);
     let sin2_i = 1.0 - cos_i * cos_i;
     let sin2_t = C::new(sin2_i, 0.0).div(e.mul(e));
@@ -62,7 +69,8 @@ pub fn conductor(cos_i: f64, eta: f64, k: f64) -> f64 {
     let ci = C::new(cos_i, 0.0);
     let r_par = e.scale(cos_i).sub(cos_t).div(e.scale(cos_i).add(cos_t));
     let r_perp = ci.sub(e.mul(cos_t)).div(ci.add(e.mul(cos_t)));
-    (r_par.norm2() + r_perp.norm2()) / 2.0
+    let f = (r_par.norm2() + r_perp.norm2()) / 2.0;
+    if f.is_nan() { 1.0 } else { f.clamp(0.0, 1.0) }
 }
 
 /// Schlick's approximation F0 + (1 − F0)(1 − cos θ)⁵.

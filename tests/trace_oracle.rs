@@ -117,7 +117,7 @@ fn rays_at_vertices_and_shared_edges_never_leak() {
         let end = match hit {
             Outcome::Hit(h) => {
                 let mut w = [1.0];
-                ctx.bounce_loop(o - wi * h.t, -wi, h.facet, &mut w, &mut st)
+                ctx.bounce_loop(h.p, -wi, h.facet, &mut w, &mut st)
             }
             _ => End::Leaked,
         };

@@ -224,7 +224,7 @@ impl<'a> Gonio<'a> {
                     st.segments += 1;
                     st.edge_skips += u64::from(skipped);
                     match hit {
-                        Outcome::Hit(h) => ctx.bounce_loop(o + d * h.t, d, h.facet, w, &mut st),
+                        Outcome::Hit(h) => ctx.bounce_loop(h.p, d, h.facet, w, &mut st),
                         // A descending beam ray must meet the surface.
                         Outcome::Escaped | Outcome::Leaked => End::Leaked,
                     }

@@ -91,7 +91,7 @@ impl PathContext<'_> {
                     if b == max {
                         return End::Terminated;
                     }
-                    p += r * h.t;
+                    p = h.p;
                     facet = h.facet;
                     d = r;
                 }

@@ -491,7 +491,7 @@ mod tests {
             seed = 42
             [surface]
             alpha_x = 0.12345678901234567
-            alpha_y = 1e-3
+            alpha_y = 2e-3
             correlation_length = 0.1
             points = 1000
             pattern = "uniform"

@@ -11,6 +11,22 @@ use crate::{Error, Result};
 
 /// Largest accepted `surface.alpha` (and `alpha_x`, `alpha_y`).
 pub const MAX_ALPHA: f64 = 5.0;
+/// Largest accepted ratio alpha_x / alpha_y (and its inverse).
+pub const MAX_ANISOTROPY: f64 = 100.0;
+/// Most Fourier modes a heightfield may have.
+pub const MAX_MODES: f64 = 4e6;
+/// Most mode evaluations (modes × points) the height synthesis may take (about a minute).
+pub const MAX_SYNTHESIS: f64 = 5e10;
+
+/// Approximate number of Fourier modes of a heightfield: the half ellipse
+/// π²(ℓx²kx² + ℓy²ky²) ≤ 18 of integer wave vectors (see `surface`).
+pub fn spectral_modes(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> f64 {
+    let lx = correlation_length * (alpha_y / alpha_x).sqrt();
+    let ly = correlation_length * (alpha_x / alpha_y).sqrt();
+    let r = 18f64.sqrt() / std::f64::consts::PI;
+    std::f64::consts::FRAC_PI_2 * (r / lx).max(1.0) * (r / ly).max(1.0)
+}
+
 /// Largest accepted `surface.correlation_length`, in torus units.
 pub const MAX_CORRELATION_LENGTH: f64 = 0.5;
 /// Largest accepted `surface.points`.
@@ -125,7 +141,32 @@ fn surface(raw: Option<RawSurface>) -> Result<SurfaceSpec> {
             "a finite number > 0 and <= 0.5 (torus units)",
         )?,
     };
+    let ratio = alpha_x / alpha_y;
+    if !(1.0 / MAX_ANISOTROPY..=MAX_ANISOTROPY).contains(&ratio) {
+        return Err(Error::field(
+            "surface.alpha_x / surface.alpha_y",
+            format!("{alpha_x} / {alpha_y} = {ratio:e}"),
+            format!("an anisotropy ratio between 1/{MAX_ANISOTROPY} and {MAX_ANISOTROPY}"),
+        ));
+    }
     let points = integer("surface.points", raw.points, 1 << 18, 1, MAX_POINTS)? as usize;
+    let modes = spectral_modes(alpha_x, alpha_y, correlation_length);
+    if modes > MAX_MODES || modes * points as f64 > MAX_SYNTHESIS {
+        // Cost ∝ 1/ℓ²: the smallest ℓ that fits both limits.
+        let fit = (modes / MAX_MODES).max(modes * points as f64 / MAX_SYNTHESIS);
+        return Err(Error::field(
+            "surface.correlation_length",
+            correlation_length,
+            format!(
+                "a length the surface synthesis can afford: with {points} points it needs about \
+                 {modes:.3e} Fourier modes ({:.3e} mode evaluations; at most {MAX_MODES:e} modes \
+                 and {MAX_SYNTHESIS:e} evaluations are accepted), so correlation_length >= {:.3e} \
+                 or fewer points",
+                modes * points as f64,
+                correlation_length * fit.sqrt()
+            ),
+        ));
+    }
     let pattern = match raw.pattern.as_deref() {
         None | Some("jittered") => Pattern::Jittered,
         Some("uniform") => Pattern::Uniform,
@@ -239,10 +280,13 @@ fn material(raw: RawMaterial) -> Result<Material> {
 }
 
 fn conductor(raw: &RawMaterial, n: usize) -> Result<Fresnel> {
-    let eta_ok = |v: f64| v > 0.0;
-    let k_ok = |v: f64| v >= 0.0;
-    let eta = |v: &NumOrList| per_channel("material.eta", v, n, eta_ok, "finite and > 0");
-    let k = |v: &NumOrList| per_channel("material.k", v, n, k_ok, "finite and >= 0");
+    // Real conductors and dielectrics have n in ~[0.01, 50] and k in ~[0, 50]; far outside,
+    // η² under- or overflows in the Fresnel formula.
+    let eta_ok = |v: f64| (1e-3..=1e3).contains(&v);
+    let k_ok = |v: f64| (0.0..=1e3).contains(&v);
+    let eta =
+        |v: &NumOrList| per_channel("material.eta", v, n, eta_ok, "finite, >= 0.001 and <= 1000");
+    let k = |v: &NumOrList| per_channel("material.k", v, n, k_ok, "finite, >= 0 and <= 1000");
     let Some(name) = &raw.preset else {
         let required = |field: &str, each: &str| {
             Error::field(
@@ -257,11 +301,11 @@ fn conductor(raw: &RawMaterial, n: usize) -> Result<Fresnel> {
         let eta = eta(raw
             .eta
             .as_ref()
-            .ok_or_else(|| required("material.eta", "finite and > 0"))?)?;
+            .ok_or_else(|| required("material.eta", "finite, >= 0.001 and <= 1000"))?)?;
         let k = k(raw
             .k
             .as_ref()
-            .ok_or_else(|| required("material.k", "finite and >= 0"))?)?;
+            .ok_or_else(|| required("material.k", "finite, >= 0 and <= 1000"))?)?;
         return Ok(Fresnel::Conductor {
             preset: None,
             eta,

@@ -9,6 +9,10 @@ use glam::DVec3;
 /// `zmin` and `zmax` (plus one tile on each side). Meant for small meshes in tests.
 /// Returns the outcome and whether an edge skip happened.
 pub fn closest(mesh: &Mesh, o: DVec3, d: DVec3, exclude: Option<FacetRef>) -> (Outcome, bool) {
+    super::trace_with(o, d, exclude, |o, ex| walk(mesh, o, d, ex))
+}
+
+fn walk(mesh: &Mesh, o: DVec3, d: DVec3, exclude: Option<FacetRef>) -> Best {
     let (zmin, zmax) = mesh.height_range();
     // Parameter range in which the ray is inside the slab [zmin, zmax].
     let (t0, t1) = if d.z.abs() < 1e-300 {
@@ -18,7 +22,7 @@ pub fn closest(mesh: &Mesh, o: DVec3, d: DVec3, exclude: Option<FacetRef>) -> (O
         let tb = (zmax - o.z) / d.z;
         (ta.min(tb).max(0.0), ta.max(tb).max(0.0))
     };
-    let t1 = t1.min(64.0);
+    let t1 = t1.min(1000.0);
     let (p0, p1) = (o + d * t0, o + d * t1);
     let lo = p0.min(p1).floor();
     let hi = p0.max(p1).floor();
@@ -37,10 +41,5 @@ pub fn closest(mesh: &Mesh, o: DVec3, d: DVec3, exclude: Option<FacetRef>) -> (O
             }
         }
     }
-    let none = if d.z >= 0.0 {
-        Outcome::Escaped
-    } else {
-        Outcome::Leaked
-    };
-    (best.outcome(none), best.skipped)
+    best
 }

@@ -20,8 +20,8 @@ use glam::DVec3;
 /// Padding of triangles when they are binned into cells, in torus units: covers rounding in
 /// the walk's cell boundaries (accumulated DDA steps and block jumps).
 const PAD: f64 = 1e-9;
-/// A walk that crosses this many tiles without an event ends (see [`Grid::closest`]).
-const MAX_TILES: u64 = 64;
+/// A walk crosses at most this many tiles (see [`Grid::closest`]).
+const MAX_TILES: f64 = 100_000.0;
 /// Cells per block side.
 const B: i64 = 8;
 
@@ -212,14 +212,22 @@ impl Grid {
     /// Nearest acceptable crossing of the ray `o + t d` (o.x, o.y in [0, 1)) with the periodic
     /// mesh, excluding `exclude`. Returns the outcome and whether an edge skip happened.
     ///
-    /// A walk that crosses 64 tiles without a hit (only possible for rays within ~1e-3 of level)
-    /// ends as escaped when the ray is level or rising, and as leaked when it is falling.
+    /// The walk goes on until the ray is above the highest vertex (rising) or below the lowest
+    /// (falling), however far that is: a beam at θi = 89.9° along a lattice axis of a rough
+    /// surface can travel a hundred tiles before it meets a peak tall enough. Only a ray so close
+    /// to level that this takes more than 100 000 tiles is cut short: escaped when rising or
+    /// level, leaked when falling.
     pub fn closest(&self, o: DVec3, d: DVec3, exclude: Option<FacetRef>) -> (Outcome, bool) {
+        super::trace_with(o, d, exclude, |o, ex| self.walk(o, d, ex))
+    }
+
+    /// One walk: the nearest crossings of `o + t d` (any o; plane cells map onto the tile).
+    fn walk(&self, o: DVec3, d: DVec3, exclude: Option<FacetRef>) -> Best {
         let g = self.g as i64;
         let gf = self.g as f64;
         let ray = WoopRay::new(o, d);
-        let mut ix = ((o.x * gf).floor() as i64).clamp(0, g - 1);
-        let mut iy = ((o.y * gf).floor() as i64).clamp(0, g - 1);
+        let mut ix = (o.x * gf).floor() as i64;
+        let mut iy = (o.y * gf).floor() as i64;
         let step_x = if d.x > 0.0 {
             1
         } else if d.x < 0.0 {
@@ -259,12 +267,15 @@ impl Grid {
         let mut t_enter = 0.0f64;
         let mut best = Best::default();
         let eps = 1e-12 * (1.0 + self.zmax.abs().max(self.zmin.abs()));
-        let max_steps = MAX_TILES * 2 * g as u64 + 16;
-        let none = if d.z >= 0.0 {
-            Outcome::Escaped
+        let t_slab = if d.z > 0.0 {
+            (self.zmax - o.z) / d.z
+        } else if d.z < 0.0 {
+            (o.z - self.zmin) / -d.z
         } else {
-            Outcome::Leaked
+            f64::INFINITY
         };
+        let tiles = (t_slab.max(0.0) * d.x.hypot(d.y)).min(MAX_TILES);
+        let max_steps = ((tiles + 2.0) * 2.0 * gf) as u64 + 16;
         let z_range = |t0: f64, t1: f64| {
             let (za, zb) = (o.z + d.z * t0, o.z + d.z * t1.min(1e300));
             if d.z >= 0.0 { (za, zb) } else { (zb, za) }
@@ -342,6 +353,6 @@ impl Grid {
                 break;
             }
         }
-        (best.outcome(none), best.skipped)
+        best
     }
 }

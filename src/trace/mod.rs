@@ -10,14 +10,22 @@
 //! rounding of its neighbours. So:
 //! - the facet just left (same index and same translation) is excluded, and the path lifts its
 //!   departure point by [`LIFT`] so that it starts strictly above the (single-valued) surface;
-//! - a front-face crossing (d·n < 0) counts from t > −[`T_TOL`];
+//! - a front-face crossing (d·n < 0) counts from t > −[`T_TOL`]; so does a ray lying exactly
+//!   in a facet's plane (d·n = 0), as a grazing contact;
 //! - a back-face crossing (d·n > 0) means the ray is under the surface, unless a front-face
 //!   crossing lies no further than [`T_TOL`] beyond it (a tie at a shared edge or vertex, where
 //!   the front face wins); one within |t| ≤ [`T_TOL`] with no front face is rounding at the
-//!   departure and is skipped (counted as an edge skip).
+//!   departure and is skipped (counted as an edge skip); so is one through the facet's boundary
+//!   (a relative 1e-9 of an edge or vertex), which a ray running along the surface (tangent to a
+//!   facet, or along an edge) makes without ever being under it: only a crossing of a facet's
+//!   interior from behind proves the ray is under the surface. A crossing from behind at a
+//!   grazing angle (|d·n̂| ≤ [`GRAZE`]) is skipped too: a ray running along a facet's plane or an
+//!   edge has an ill-conditioned entry (its t is rounding-dominated), and what looks like an exit
+//!   from behind is the ray grazing the surface, not travelling under it.
 //!
-//! The nearest surviving front-face crossing is the hit; a surviving back-face crossing nearer
-//! than any front face is a leak.
+//! The nearest surviving front-face crossing is the hit; a surviving back-face crossing through
+//! a facet's interior at a clear angle, nearer than any front face, is a leak; one through a
+//! boundary or at a grazing angle is a graze, from which the ray is relaunched ([`trace_with`]).
 
 pub mod brute;
 pub mod grid;
@@ -30,6 +38,10 @@ pub use triangle::WoopRay;
 /// Distance (torus units along a unit direction) within which crossings count as the same point.
 /// Facets are ~1/√points ≫ this in size.
 pub const T_TOL: f64 = 1e-9;
+
+/// Cosine below which a crossing from behind counts as grazing the surface (≈ 0.006° from
+/// tangent).
+pub const GRAZE: f64 = 1e-4;
 
 /// Height by which a path lifts the point it leaves a facet from, so that rounding cannot put
 /// it under a neighbouring facet (a heightfield has nothing above a point of its surface).
@@ -45,8 +57,11 @@ pub struct FacetRef {
 /// A ray/surface hit.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hit {
+    /// Ray parameter of the hit (the hit point projected on the ray as given).
     pub t: f64,
     pub facet: FacetRef,
+    /// The hit point, in the frame of the ray's origin.
+    pub p: DVec3,
 }
 
 /// How a traced ray segment ends.
@@ -66,8 +81,10 @@ pub struct Best {
     /// Nearest front-face crossing.
     pub t_front: f64,
     pub facet: FacetRef,
-    /// Nearest back-face crossing beyond T_TOL.
+    /// Nearest back-face crossing beyond T_TOL through a facet's interior at a clear angle.
     pub t_back: f64,
+    /// Nearest back-face crossing beyond T_TOL through a facet's boundary or at a grazing angle.
+    pub t_graze: f64,
     /// A back-face crossing within |t| ≤ T_TOL was seen.
     pub skipped: bool,
 }
@@ -81,6 +98,7 @@ impl Default for Best {
                 shift: [0, 0],
             },
             t_back: f64::INFINITY,
+            t_graze: f64::INFINITY,
             skipped: false,
         }
     }
@@ -101,23 +119,33 @@ impl Best {
         if exclude == Some(facet) {
             return;
         }
-        let Some(t) = ray.intersect(a, b, c) else {
+        let Some(hit) = ray.intersect_full(a, b, c) else {
             return;
         };
+        let t = hit.t;
         if t >= self.t_front && t >= self.t_back {
             return;
         }
-        let dn = ray.d.dot((b - a).cross(c - a));
-        if dn < 0.0 {
+        let cr = (b - a).cross(c - a);
+        let dn = ray.d.dot(cr);
+        // dn = 0: the ray lies in the facet's plane and runs along the surface; it counts as a
+        // (grazing) front-face contact, whose mirror reflection leaves the direction unchanged
+        // and whose lift puts the ray strictly above the surface, so that its next crossing into
+        // the surface is a proper one.
+        if dn <= 0.0 {
             if t > -T_TOL && t < self.t_front {
                 self.t_front = t;
                 self.facet = facet;
             }
         } else if dn > 0.0 {
-            if t > T_TOL {
+            if t <= T_TOL {
+                if t > -T_TOL {
+                    self.skipped = true;
+                }
+            } else if hit.on_boundary() || dn <= GRAZE * cr.length() * ray.d.length() {
+                self.t_graze = self.t_graze.min(t);
+            } else {
                 self.t_back = self.t_back.min(t);
-            } else if t > -T_TOL {
-                self.skipped = true;
             }
         }
     }
@@ -125,20 +153,75 @@ impl Best {
     /// Parameter beyond which no further crossing can change the outcome.
     #[inline]
     pub fn settled_at(&self) -> f64 {
-        self.t_front.min(self.t_back + T_TOL)
+        self.t_front.min(self.t_back.min(self.t_graze) + T_TOL)
     }
 
-    /// The outcome once the search is complete; `none` is what a ray with no crossing does.
-    pub fn outcome(&self, none: Outcome) -> Outcome {
-        if self.t_front.is_finite() && self.t_front <= self.t_back + T_TOL {
-            Outcome::Hit(Hit {
-                t: self.t_front,
-                facet: self.facet,
-            })
+    /// What the search found.
+    pub fn resolve(&self) -> Found {
+        if self.t_front.is_finite() && self.t_front <= self.t_back.min(self.t_graze) + T_TOL {
+            Found::Hit(self.t_front, self.facet)
+        } else if self.t_graze < self.t_back {
+            Found::Graze(self.t_graze)
         } else if self.t_back.is_finite() {
-            Outcome::Leaked
+            Found::Leak
         } else {
-            none
+            Found::Nothing
         }
     }
+}
+
+/// What one walk of a ray found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Found {
+    Hit(f64, FacetRef),
+    /// The nearest event is a crossing from behind at a facet's boundary or at a grazing angle:
+    /// the ray ran along the surface (tangent to a facet or along an edge) to there.
+    Graze(f64),
+    Leak,
+    Nothing,
+}
+
+/// Most relaunches after grazing contacts before a ray is given up as leaked.
+const MAX_GRAZES: usize = 8;
+
+/// Traces `o + t d` with `walk` (one search for the nearest crossing), relaunching a ray that
+/// grazes the surface from its contact point, lifted by [`LIFT`] so that it runs strictly above
+/// the surface from there (a ray along an edge would otherwise slip into the surface through the
+/// edge's lower vertex without any crossing). Returns the outcome and whether a skip or graze
+/// happened.
+pub fn trace_with(
+    o: DVec3,
+    d: DVec3,
+    exclude: Option<FacetRef>,
+    walk: impl Fn(DVec3, Option<FacetRef>) -> Best,
+) -> (Outcome, bool) {
+    let none = if d.z >= 0.0 {
+        Outcome::Escaped
+    } else {
+        Outcome::Leaked
+    };
+    let (mut org, mut ex, mut skipped) = (o, exclude, false);
+    for _ in 0..=MAX_GRAZES {
+        let best = walk(org, ex);
+        skipped |= best.skipped;
+        match best.resolve() {
+            Found::Hit(t, facet) => {
+                let p = org + d * t;
+                let t = if org == o {
+                    t
+                } else {
+                    (p - o).dot(d) / d.length_squared()
+                };
+                return (Outcome::Hit(Hit { t, facet, p }), skipped);
+            }
+            Found::Graze(t) => {
+                org = org + d * t + DVec3::new(0.0, 0.0, LIFT);
+                ex = None;
+                skipped = true;
+            }
+            Found::Leak => return (Outcome::Leaked, skipped),
+            Found::Nothing => return (none, skipped),
+        }
+    }
+    (Outcome::Leaked, true)
 }

@@ -56,6 +56,12 @@ impl WoopRay {
     /// returned too (t may be negative): the caller decides what to accept.
     #[inline(always)]
     pub fn intersect(&self, a: DVec3, b: DVec3, c: DVec3) -> Option<f64> {
+        self.intersect_full(a, b, c).map(|h| h.t)
+    }
+
+    /// Like [`WoopRay::intersect`], with the edge functions of the hit.
+    #[inline(always)]
+    pub fn intersect_full(&self, a: DVec3, b: DVec3, c: DVec3) -> Option<WoopHit> {
         let a = a - self.o;
         let b = b - self.o;
         let c = c - self.o;
@@ -79,7 +85,31 @@ impl WoopRay {
         let az = self.sz * a[kz];
         let bz = self.sz * b[kz];
         let cz = self.sz * c[kz];
-        Some((u * az + v * bz + w * cz) / det)
+        Some(WoopHit {
+            t: (u * az + v * bz + w * cz) / det,
+            u,
+            v,
+            w,
+        })
+    }
+}
+
+/// A hit with its three (unnormalised) edge functions: their ratios are barycentric
+/// coordinates, and one of them near zero means the ray passes through an edge or vertex.
+#[derive(Debug, Clone, Copy)]
+pub struct WoopHit {
+    pub t: f64,
+    pub u: f64,
+    pub v: f64,
+    pub w: f64,
+}
+
+impl WoopHit {
+    /// True when the hit lies within a relative 1e-9 of the triangle's boundary.
+    #[inline]
+    pub fn on_boundary(&self) -> bool {
+        let (u, v, w) = (self.u.abs(), self.v.abs(), self.w.abs());
+        u.min(v).min(w) <= 1e-9 * (u + v + w)
     }
 }
 

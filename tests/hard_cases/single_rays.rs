@@ -75,8 +75,7 @@ impl<'a> Shooter<'a> {
             Outcome::Hit(h) => {
                 let mut w = [1.0];
                 let mut st = PathStats::default();
-                self.ctx()
-                    .bounce_loop(o + d * h.t, d, h.facet, &mut w, &mut st)
+                self.ctx().bounce_loop(h.p, d, h.facet, &mut w, &mut st)
             }
             Outcome::Escaped | Outcome::Leaked => End::Leaked,
         };
