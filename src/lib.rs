@@ -9,6 +9,7 @@
 //! `(wi, wo)`. θ is polar from +z, φ azimuth from +x. Radians in code, degrees in files.
 #![forbid(unsafe_code)]
 
+pub mod analytic;
 pub mod error;
 pub mod fresnel;
 pub mod gonio;
