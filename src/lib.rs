@@ -10,6 +10,7 @@
 #![forbid(unsafe_code)]
 
 pub mod accuracy;
+pub mod analytic;
 pub mod error;
 pub mod fresnel;
 pub mod gonio;
