@@ -39,6 +39,10 @@ pub enum Error {
     /// An output could not be encoded.
     #[error("writing {what}: {message}")]
     Encode { what: String, message: String },
+    /// A run directory, or one of its files, cannot be read back: `path` names the directory or
+    /// file and `message` what is wrong with it (with a line number where there is one).
+    #[error("{}: {message}", path.display())]
+    RunFile { path: PathBuf, message: String },
     /// The output directory cannot be used.
     #[error("output directory {}: {message}", path.display())]
     OutputDir { path: PathBuf, message: String },

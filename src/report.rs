@@ -2,10 +2,10 @@
 
 use crate::scene::{Incident, Scene};
 use crate::table::Tally;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Requested against measured surface statistics.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SurfaceReport {
     /// √((αx² + αy²)/2) = √⟨|∇h|²⟩ requested.
     pub alpha_requested: f64,

@@ -10,6 +10,7 @@ pub mod csv;
 pub mod exr;
 pub mod json;
 pub mod ply;
+pub mod read;
 
 use crate::mesh::Mesh;
 use crate::report::RunReport;

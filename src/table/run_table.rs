@@ -1,0 +1,111 @@
+//! The BRDF table of a finished run as the files hold it: values, standard errors and ray counts
+//! per bin and channel, plus each incident direction's counters and albedos.
+//!
+//! A [`Tally`] keeps the raw sums (Σw, Σw²) that a merge needs; table.csv keeps only the derived
+//! `brdf`, `stderr` and `rays`, so a tally cannot be rebuilt exactly from disk. [`RunTable`] is
+//! what both sources can give: [`RunTable::from_report`] derives it from a fresh run, and
+//! `io::read::read_run_dir` reads it back from a run directory. Everything that only looks at
+//! a finished table (the plots) takes a `RunTable`.
+
+use super::{Binning, Counters, Tally};
+use crate::report::{RunReport, SurfaceReport};
+use crate::scene::{Incident, Scene};
+
+/// One incident direction's table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IncidentTable {
+    pub incident: Incident,
+    pub counters: Counters,
+    /// Directional albedo per channel.
+    pub albedo: Vec<f64>,
+    /// Standard error of the albedo per channel.
+    pub albedo_stderr: Vec<f64>,
+    /// Energy fraction (first channel) leaving after exactly 1, 2, … bounces.
+    pub albedo_by_bounce: Vec<f64>,
+    /// BRDF (1/sr) per bin and channel, index bin × channels + channel.
+    pub brdf: Vec<f64>,
+    /// Standard error (1/sr) of `brdf`, same index.
+    pub stderr: Vec<f64>,
+    /// Paths that left through each bin.
+    pub rays: Vec<u64>,
+}
+
+impl IncidentTable {
+    /// The table of one tally.
+    pub fn from_tally(incident: Incident, t: &Tally) -> Self {
+        let n = t.binning.len();
+        let mut brdf = Vec::with_capacity(n * t.channels);
+        let mut stderr = Vec::with_capacity(n * t.channels);
+        for bin in 0..n {
+            for c in 0..t.channels {
+                brdf.push(t.brdf(bin, c));
+                stderr.push(t.brdf_stderr(bin, c));
+            }
+        }
+        Self {
+            incident,
+            counters: t.counters,
+            albedo: t.albedo(),
+            albedo_stderr: t.albedo_stderr(),
+            albedo_by_bounce: t.albedo_by_bounce(),
+            brdf,
+            stderr,
+            rays: t.rays.clone(),
+        }
+    }
+
+    /// Number of channels (the length of `albedo`).
+    pub fn channels(&self) -> usize {
+        self.albedo.len()
+    }
+
+    /// BRDF (1/sr) of bin `bin` (θ row × phi_bins + φ column), channel `c`.
+    pub fn brdf(&self, bin: usize, c: usize) -> f64 {
+        self.brdf[bin * self.channels() + c]
+    }
+
+    /// Standard error (1/sr) of [`IncidentTable::brdf`].
+    pub fn stderr(&self, bin: usize, c: usize) -> f64 {
+        self.stderr[bin * self.channels() + c]
+    }
+}
+
+/// A finished run's table, from memory or from disk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunTable {
+    pub version: String,
+    /// The resolved scene (its seed, material channels, beam and table resolution).
+    pub scene: Scene,
+    pub surface: SurfaceReport,
+    pub binning: Binning,
+    /// One table per incident direction, in the scene's order.
+    pub incidents: Vec<IncidentTable>,
+}
+
+impl RunTable {
+    /// The table of a fresh run.
+    pub fn from_report(r: &RunReport) -> Self {
+        Self {
+            version: r.version.clone(),
+            scene: r.scene.clone(),
+            surface: r.surface.clone(),
+            binning: Binning::new(r.scene.table.theta_bins, r.scene.table.phi_bins),
+            incidents: r
+                .incidents
+                .iter()
+                .map(|i| IncidentTable::from_tally(i.incident, &i.tally))
+                .collect(),
+        }
+    }
+
+    /// Channel names.
+    pub fn channels(&self) -> &[String] {
+        &self.scene.material.channels
+    }
+
+    /// True when the requested surface is isotropic (αx = αy), so the BRDF depends on the
+    /// outgoing azimuth only through φo − φi.
+    pub fn isotropic(&self) -> bool {
+        self.scene.surface.alpha_x == self.scene.surface.alpha_y
+    }
+}
