@@ -15,6 +15,7 @@ pub mod gonio;
 pub mod io;
 pub mod mesh;
 pub mod pipeline;
+pub mod plot;
 pub mod report;
 pub mod rng;
 pub mod scene;

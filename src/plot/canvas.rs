@@ -1,0 +1,424 @@
+//! What every picture shares: the embedded font and its text layout, an RGB canvas drawn with
+//! plotters, the atomic PNG writer, the colour map and value scales, and number formatting for tick labels.
+
+use crate::{Error, Result};
+use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::fs::{self, File};
+use std::io::Write;
+use std::path::Path;
+use std::sync::LazyLock;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// DejaVu Sans (Bitstream Vera licence, see assets/fonts/DejaVuSans-LICENSE.txt), embedded so
+/// that text never depends on the fonts installed on the machine.
+static FONT_TTF: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// A drawing area over an RGB buffer.
+pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+/// Errors while drawing; plotters' error types are turned into [`Error::Encode`].
+pub(crate) type DrawResult<T = ()> = std::result::Result<T, Box<dyn std::error::Error>>;
+
+/// Renders a `w` × `h` picture through `draw` onto a white canvas and writes it as a PNG to
+/// `path`, atomically.
+pub(crate) fn render_png(
+    path: &Path,
+    (w, h): (u32, u32),
+    draw: impl FnOnce(&Area) -> DrawResult,
+) -> Result<()> {
+    let what = path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into(),
+    );
+    let mut buf = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        draw(&root)
+            .and_then(|()| root.present().map_err(Into::into))
+            .map_err(|e| Error::Encode {
+                what: what.clone(),
+                message: e.to_string(),
+            })?;
+    }
+    let png = encode_png(&buf, w, h, &what)?;
+    write_atomic(path, &png)
+}
+
+/// PNG bytes of an RGB8 buffer.
+pub(crate) fn encode_png(rgb: &[u8], w: u32, h: u32, what: &str) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    let mut out = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut out)
+        .write_image(rgb, w, h, image::ExtendedColorType::Rgb8)
+        .map_err(|e| Error::Encode {
+            what: what.into(),
+            message: e.to_string(),
+        })?;
+    Ok(out)
+}
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Writes `bytes` to a fresh hidden sibling of `path`, syncs it and renames it over `path`, so a
+/// reader sees the old file or the complete new one. The temporary file is removed on failure.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path.file_name().ok_or_else(|| Error::OutputDir {
+        path: path.to_path_buf(),
+        message: "the path has no final name component".into(),
+    })?;
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let tmp = parent.join(format!(
+        ".{}.tmp-{}-{n}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = File::create(&tmp).map_err(|e| Error::io("creating", path, e))?;
+        f.write_all(bytes)
+            .map_err(|e| Error::io("writing", path, e))?;
+        f.sync_all().map_err(|e| Error::io("syncing", path, e))?;
+        fs::rename(&tmp, path).map_err(|e| Error::io("installing", path, e))
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// A text style: pixel size (the font's ascent-to-descent height) and colour.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Style {
+    pub size: f32,
+    pub color: RGBColor,
+}
+
+impl Style {
+    /// The same style in another colour.
+    pub fn color(self, c: &RGBColor) -> Self {
+        Self { color: *c, ..self }
+    }
+}
+
+/// Black text of the embedded font, `size` pixels high.
+pub(crate) fn font(size: f64) -> Style {
+    Style {
+        size: size as f32,
+        color: BLACK,
+    }
+}
+
+static GLYPHS: LazyLock<FontRef<'static>> = LazyLock::new(|| {
+    FontRef::try_from_slice(FONT_TTF).expect("the embedded font is a valid TrueType font")
+});
+
+/// Lays `s` out on one line with its top-left at (0, 0): calls `plot(x, y, coverage)` for every
+/// covered pixel and returns the (width, height) of the line.
+///
+/// Glyphs are placed at their advance widths plus kerning, each with its own bearings, from
+/// the font's ascent; plotters' own ab_glyph text drops the left bearings (letters after a
+/// stem drift apart) and rounds glyph tops, so all text is drawn here instead.
+fn layout(s: &str, st: &Style, mut plot: impl FnMut(i32, i32, f32)) -> (i32, i32) {
+    let font = &*GLYPHS;
+    let scaled = font.as_scaled(PxScale::from(st.size));
+    let ascent = scaled.ascent();
+    let mut pen = 0.0f32;
+    let mut prev = None;
+    for c in s.chars() {
+        let id = scaled.glyph_id(c);
+        if let Some(p) = prev {
+            pen += scaled.kern(p, id);
+        }
+        let glyph = id.with_scale_and_position(st.size, point(pen, ascent));
+        if let Some(o) = font.outline_glyph(glyph) {
+            let b = o.px_bounds();
+            o.draw(|x, y, cov| plot(b.min.x as i32 + x as i32, b.min.y as i32 + y as i32, cov));
+        }
+        pen += scaled.h_advance(id);
+        prev = Some(id);
+    }
+    (pen.ceil() as i32, (ascent - scaled.descent()).ceil() as i32)
+}
+
+/// (width, height) of `s` in `st`, pixels.
+pub(crate) fn measure(s: &str, st: &Style) -> (i32, i32) {
+    layout(s, st, |_, _, _| {})
+}
+
+/// Draws `s` with its top-left corner at `pos` (pixels of `area`); `rotated` turns it a
+/// quarter turn counter-clockwise (reading upward) about that corner's place, which becomes
+/// the bottom-left.
+fn draw(area: &Area, s: &str, (x0, y0): (i32, i32), st: &Style, rotated: bool) -> DrawResult {
+    let mut result = Ok(());
+    layout(s, st, |x, y, cov| {
+        if result.is_err() || cov <= 0.0 {
+            return;
+        }
+        let p = if rotated {
+            (x0 + y, y0 - x)
+        } else {
+            (x0 + x, y0 + y)
+        };
+        if let Err(e) = area.draw_pixel(p, &st.color.mix(cov.min(1.0) as f64)) {
+            result = Err(e);
+        }
+    });
+    result.map_err(Into::into)
+}
+
+/// Draws `s` with its top-left corner at `pos`.
+pub(crate) fn text(area: &Area, s: &str, pos: (i32, i32), st: &Style) -> DrawResult {
+    draw(area, s, pos, st, false)
+}
+
+/// Draws `s` centred horizontally on `x`, top at `y`.
+pub(crate) fn text_centred(area: &Area, s: &str, (x, y): (i32, i32), st: &Style) -> DrawResult {
+    let (w, _) = measure(s, st);
+    draw(area, s, (x - w / 2, y), st, false)
+}
+
+/// Draws `s` ending at `x` (right-aligned), top at `y`.
+pub(crate) fn text_right(area: &Area, s: &str, (x, y): (i32, i32), st: &Style) -> DrawResult {
+    let (w, _) = measure(s, st);
+    draw(area, s, (x - w, y), st, false)
+}
+
+/// Draws `s` reading upward, centred on `centre`.
+pub(crate) fn text_vertical(area: &Area, s: &str, (cx, cy): (i32, i32), st: &Style) -> DrawResult {
+    let (w, h) = measure(s, st);
+    draw(area, s, (cx - h / 2, cy + w / 2), st, true)
+}
+
+/// Colours of overlay curves, in order (Okabe–Ito, readable by colour-blind viewers).
+pub(crate) const PALETTE: [RGBColor; 7] = [
+    RGBColor(213, 94, 0),
+    RGBColor(0, 114, 178),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(120, 120, 120),
+];
+
+/// The colour of overlay `i`.
+pub(crate) fn palette(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// The viridis colour map at t ∈ [0, 1] (piecewise linear through 9 samples of the original).
+pub(crate) fn viridis(t: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 9] = [
+        (68.0, 1.0, 84.0),
+        (71.0, 44.0, 123.0),
+        (59.0, 81.0, 139.0),
+        (44.0, 113.0, 142.0),
+        (33.0, 144.0, 141.0),
+        (39.0, 173.0, 129.0),
+        (92.0, 200.0, 99.0),
+        (170.0, 220.0, 50.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = t * (STOPS.len() - 1) as f64;
+    let i = (x as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    let mix = |p: f64, q: f64| (p + (q - p) * f).round().clamp(0.0, 255.0) as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// A map from BRDF values to [0, 1]: linear over [0, max] or logarithmic over
+/// [max / 10^decades, max] (values below the range map to 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Scale {
+    pub log: bool,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl Scale {
+    /// A scale whose top is `max` rounded up to a readable value: a decade for log scales
+    /// (spanning `decades` decades), a "nice" number for linear ones.
+    pub fn new(max: f64, log: bool, decades: f64) -> Self {
+        let max = if max.is_finite() && max > 0.0 {
+            max
+        } else {
+            1.0
+        };
+        if log {
+            let hi = 10f64.powf(max.log10().ceil());
+            Self {
+                log,
+                lo: hi / 10f64.powf(decades.max(0.5)),
+                hi,
+            }
+        } else {
+            Self {
+                log,
+                lo: 0.0,
+                hi: nice_ceil(max),
+            }
+        }
+    }
+
+    /// Position of `v` in [0, 1] (clamped).
+    pub fn unit(&self, v: f64) -> f64 {
+        let t = if self.log {
+            if v <= self.lo || !v.is_finite() {
+                0.0
+            } else {
+                (v / self.lo).log10() / (self.hi / self.lo).log10()
+            }
+        } else {
+            (v - self.lo) / (self.hi - self.lo)
+        };
+        t.clamp(0.0, 1.0)
+    }
+
+    /// Tick values: every decade (log) or 4 to 6 round steps (linear).
+    pub fn ticks(&self) -> Vec<f64> {
+        if self.log {
+            let (a, b) = (
+                self.lo.log10().round() as i32,
+                self.hi.log10().round() as i32,
+            );
+            let step = ((b - a) as f64 / 6.0).ceil().max(1.0) as i32;
+            (a..=b)
+                .rev()
+                .step_by(step as usize)
+                .map(|k| 10f64.powi(k))
+                .collect()
+        } else {
+            let step = nice_step(self.hi - self.lo, 5);
+            let n = ((self.hi - self.lo) / step + 1e-9).floor() as usize;
+            (0..=n).map(|i| self.lo + i as f64 * step).collect()
+        }
+    }
+}
+
+/// The smallest of 1, 2, 2.5, 5 × 10^k that is ≥ x.
+pub(crate) fn nice_ceil(x: f64) -> f64 {
+    let e = 10f64.powf(x.log10().floor());
+    for m in [1.0, 2.0, 2.5, 5.0, 10.0] {
+        if m * e >= x * (1.0 - 1e-12) {
+            return m * e;
+        }
+    }
+    10.0 * e
+}
+
+/// A round step (1, 2 or 5 × 10^k) that divides `span` into about `n` parts.
+pub(crate) fn nice_step(span: f64, n: usize) -> f64 {
+    let raw = span / n as f64;
+    let e = 10f64.powf(raw.log10().floor());
+    for m in [1.0, 2.0, 5.0, 10.0] {
+        if m * e >= raw * (1.0 - 1e-12) {
+            return m * e;
+        }
+    }
+    10.0 * e
+}
+
+/// A short label for a tick value: `0.25`, `40`, `1e-3`, `1e4`.
+pub(crate) fn tick_label(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if !(1e-2..1e4).contains(&a) {
+        let k = a.log10();
+        if (k - k.round()).abs() < 1e-9 {
+            format!("{}1e{}", if v < 0.0 { "-" } else { "" }, k.round() as i32)
+        } else {
+            format!("{v:.1e}")
+        }
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+/// A number as a short label with the given significant digits (`0.3`, `1e-4`).
+pub(crate) fn short(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
+        let s = format!("{v:.2e}");
+        // 1.00e-4 -> 1e-4
+        match s.split_once('e') {
+            Some((m, e)) => {
+                let m = m.trim_end_matches('0').trim_end_matches('.');
+                format!("{m}e{e}")
+            }
+            None => s,
+        }
+    } else {
+        let s = format!("{v:.4}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_font_parses_and_lays_out_text() {
+        let style = font(20.0);
+        let (w, h) = measure("BRDF (1/sr)", &style);
+        assert!(w > 60 && w < 200 && (18..=26).contains(&h), "{w} x {h}");
+        // Bearings and kerning are honoured: "ii" is twice as wide as "i" and no pixel of a
+        // glyph lies left of the origin.
+        let (wi, _) = measure("i", &style);
+        assert_eq!(measure("ii", &style).0, 2 * wi);
+        let mut min_x = i32::MAX;
+        layout("θi", &style, |x, _, _| min_x = min_x.min(x));
+        assert!(min_x >= 0, "{min_x}");
+        let mut buf = vec![255u8; 200 * 50 * 3];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (200, 50)).into_drawing_area();
+            text(&root, "θo 90°", (5, 10), &style).unwrap();
+            text_vertical(&root, "up", (150, 25), &style).unwrap();
+            root.present().unwrap();
+        }
+        assert!(buf.iter().any(|&b| b < 100), "text drew no dark pixel");
+    }
+
+    #[test]
+    fn scales_map_and_tick_readably() {
+        let s = Scale::new(3.7, false, 0.0);
+        assert_eq!(s.hi, 5.0);
+        assert_eq!(s.ticks(), [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert_eq!(s.unit(2.5), 0.5);
+        let l = Scale::new(37.0, true, 4.0);
+        assert_eq!((l.lo, l.hi), (0.01, 100.0));
+        assert!((l.unit(1.0) - 0.5).abs() < 1e-12);
+        assert_eq!(l.unit(0.0), 0.0);
+        assert_eq!(l.ticks().len(), 5);
+        assert_eq!(tick_label(0.001), "1e-3");
+        assert_eq!(tick_label(2.5), "2.5");
+        assert_eq!(tick_label(10000.0), "1e4");
+        assert_eq!(short(1e-4), "1e-4");
+        assert_eq!(short(0.3), "0.3");
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+    }
+
+    #[test]
+    fn atomic_write_replaces_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.png");
+        write_atomic(&p, b"one").unwrap();
+        write_atomic(&p, b"two").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"two");
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+        let missing = dir.path().join("no").join("a.png");
+        assert!(write_atomic(&missing, b"x").is_err());
+    }
+}

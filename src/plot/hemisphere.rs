@@ -1,0 +1,261 @@
+//! hemisphere.png: the whole table of each incident direction as a false-colour map over the
+//! projected disk of outgoing directions.
+//!
+//! A pixel at (x, y) of the unit disk (x to the right, y up) shows the bin of the outgoing
+//! direction with sin θo cos φo = x, sin θo sin φo = y, so the centre is the normal, the rim the
+//! horizon, φo = 0° is to the right and φo = 90° at the top; equal areas of the disk are equal
+//! projected solid angles. Faint circles mark θo = 30° and 60°. A white ring marks the mirror
+//! direction (θi, φi + 180°) and a white cross the direction toward the light (θi, φi). The
+//! colour map is viridis, linear over [0, max] or logarithmic over `decades` decades below the
+//! panel's largest value (rounded up to a decade), with its colour bar beside each panel.
+
+use super::canvas::{
+    self, Area, DrawResult, Scale, font, text, text_centred, text_right, tick_label, viridis,
+};
+use crate::table::{Binning, IncidentTable, RunTable};
+use crate::{Error, Result};
+use glam::DVec3;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// How the maps are coloured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HemisphereOptions {
+    /// Logarithmic colour scale.
+    pub log_scale: bool,
+    /// Decades shown on a logarithmic scale.
+    pub decades: f64,
+}
+
+impl Default for HemisphereOptions {
+    fn default() -> Self {
+        Self {
+            log_scale: true,
+            decades: 4.0,
+        }
+    }
+}
+
+const PANEL_W: i32 = 440;
+const PANEL_H: i32 = 410;
+const TITLE_H: i32 = 44;
+const RADIUS: i32 = 150;
+/// Panels per row.
+const COLUMNS: usize = 4;
+
+/// Pixel size of hemisphere.png for `n` incident directions.
+pub fn hemisphere_size(n: usize) -> (u32, u32) {
+    let n = n.max(1);
+    let cols = n.min(COLUMNS);
+    let rows = n.div_ceil(COLUMNS);
+    (
+        (cols as i32 * PANEL_W) as u32,
+        (TITLE_H + rows as i32 * PANEL_H) as u32,
+    )
+}
+
+/// Centre (pixels of the whole picture) and radius of the disk of panel `k`.
+pub fn disk_geometry(k: usize) -> ((i32, i32), i32) {
+    let (col, row) = ((k % COLUMNS) as i32, (k / COLUMNS) as i32);
+    (
+        (
+            col * PANEL_W + 40 + RADIUS,
+            TITLE_H + row * PANEL_H + 52 + RADIUS,
+        ),
+        RADIUS,
+    )
+}
+
+/// The table value painted at the point (x, y) of the unit disk (None outside it).
+pub fn disk_value(
+    inc: &IncidentTable,
+    binning: Binning,
+    channel: usize,
+    x: f64,
+    y: f64,
+) -> Option<f64> {
+    let s2 = x * x + y * y;
+    if s2 > 1.0 {
+        return None;
+    }
+    let wo = DVec3::new(x, y, (1.0 - s2).sqrt());
+    Some(inc.brdf(binning.bin_of(wo), channel))
+}
+
+/// Renders hemisphere.png for channel `channel` of `table` to `path`.
+pub fn render_hemisphere(
+    title: &str,
+    table: &RunTable,
+    channel: usize,
+    opts: &HemisphereOptions,
+    path: &Path,
+) -> Result<()> {
+    if channel >= table.channels().len() {
+        return Err(Error::field(
+            "channel",
+            channel,
+            format!("a channel index below {}", table.channels().len()),
+        ));
+    }
+    canvas::render_png(path, hemisphere_size(table.incidents.len()), |root| {
+        let w = root.dim_in_pixel().0 as i32;
+        text_centred(
+            root,
+            "BRDF over the projected hemisphere",
+            (w / 2, 4),
+            &font(18.0),
+        )?;
+        text_centred(root, title, (w / 2, 24), &font(14.0))?;
+        for (k, inc) in table.incidents.iter().enumerate() {
+            draw_panel(root, k, inc, table.binning, channel, opts)?;
+        }
+        Ok(())
+    })
+}
+
+fn draw_panel(
+    root: &Area,
+    k: usize,
+    inc: &IncidentTable,
+    binning: Binning,
+    channel: usize,
+    opts: &HemisphereOptions,
+) -> DrawResult {
+    let ((cx, cy), r) = disk_geometry(k);
+    let n = inc.brdf.len() / inc.channels().max(1);
+    let max = (0..n).map(|b| inc.brdf(b, channel)).fold(0.0, f64::max);
+    let scale = Scale::new(max, opts.log_scale, opts.decades);
+    let i = inc.incident;
+    let albedo = inc.albedo.get(channel).copied().unwrap_or(0.0);
+    text_centred(
+        root,
+        &format!(
+            "θi = {}°, φi = {}°, albedo {albedo:.4}",
+            canvas::short(i.theta_i_deg),
+            canvas::short(i.phi_i_deg)
+        ),
+        (cx + 40, cy - r - 44),
+        &font(16.0),
+    )?;
+
+    // The map.
+    for py in -r..r {
+        for px in -r..r {
+            let (x, y) = ((px as f64 + 0.5) / r as f64, -(py as f64 + 0.5) / r as f64);
+            if let Some(v) = disk_value(inc, binning, channel, x, y) {
+                root.draw_pixel((cx + px, cy + py), &viridis(scale.unit(v)))?;
+            }
+        }
+    }
+    let circle = |s: f64| -> Vec<(i32, i32)> {
+        (0..=240)
+            .map(|j| {
+                let a = j as f64 / 240.0 * std::f64::consts::TAU;
+                (
+                    cx + (s * r as f64 * a.cos()).round() as i32,
+                    cy - (s * r as f64 * a.sin()).round() as i32,
+                )
+            })
+            .collect()
+    };
+    for t in [30f64, 60.0] {
+        root.draw(&PathElement::new(
+            circle(t.to_radians().sin()),
+            WHITE.mix(0.45),
+        ))?;
+    }
+    root.draw(&PathElement::new(circle(1.0), RGBColor(90, 90, 90)))?;
+    let small = font(12.0);
+    text(root, "0°", (cx + r + 5, cy - 7), &small)?;
+    text_centred(root, "90°", (cx, cy - r - 18), &small)?;
+    text(root, "180°", (cx - r - 34, cy - 7), &small)?;
+    text_centred(root, "270°", (cx, cy + r + 4), &small)?;
+    text(
+        root,
+        "rings: θo = 30°, 60°; rim: φo",
+        (cx - r - 20, cy + r + 22),
+        &font(12.0),
+    )?;
+
+    // Mirror and light directions.
+    let (st, _) = i.theta_i_deg.to_radians().sin_cos();
+    let phi = i.phi_i_deg.to_radians();
+    let px = |s: f64, a: f64| {
+        (
+            cx + (s * r as f64 * a.cos()).round() as i32,
+            cy - (s * r as f64 * a.sin()).round() as i32,
+        )
+    };
+    let m = px(st, phi + std::f64::consts::PI);
+    root.draw(&Circle::new(m, 8, BLACK.stroke_width(1)))?;
+    root.draw(&Circle::new(m, 7, WHITE.stroke_width(2)))?;
+    let l = px(st, phi);
+    for (a, b) in [((-6, 0), (6, 0)), ((0, -6), (0, 6))] {
+        root.draw(&PathElement::new(
+            vec![(l.0 + a.0, l.1 + a.1), (l.0 + b.0, l.1 + b.1)],
+            WHITE.stroke_width(2),
+        ))?;
+    }
+    text_right(
+        root,
+        "○ mirror   + light",
+        (cx + r + 20, cy + r + 22),
+        &font(12.0),
+    )?;
+
+    // Colour bar.
+    let (bx, top, bottom) = (cx + r + 30, cy - r, cy + r);
+    for y in top..=bottom {
+        let t = (bottom - y) as f64 / (bottom - top) as f64;
+        root.draw(&PathElement::new(vec![(bx, y), (bx + 14, y)], viridis(t)))?;
+    }
+    root.draw(&Rectangle::new(
+        [(bx, top), (bx + 14, bottom)],
+        RGBColor(90, 90, 90),
+    ))?;
+    for v in scale.ticks() {
+        let y = bottom - (scale.unit(v) * (bottom - top) as f64).round() as i32;
+        root.draw(&PathElement::new(vec![(bx + 14, y), (bx + 18, y)], BLACK))?;
+        text(root, &tick_label(v), (bx + 21, y - 6), &font(12.0))?;
+    }
+    let label = if scale.log { "1/sr (log)" } else { "1/sr" };
+    text_centred(root, label, (bx + 10, top - 20), &font(12.0))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::testing::synthetic_table;
+
+    #[test]
+    fn the_largest_disk_value_is_at_the_mirror_direction() {
+        let table = synthetic_table(0.1, &[(40.0, 30.0)], (45, 90));
+        let inc = &table.incidents[0];
+        let mut best = (f64::MIN, 0.0, 0.0);
+        for j in 0..200 {
+            for i in 0..200 {
+                let (x, y) = (i as f64 / 100.0 - 1.0, j as f64 / 100.0 - 1.0);
+                if let Some(v) = disk_value(inc, table.binning, 0, x, y)
+                    && v > best.0
+                {
+                    best = (v, x, y);
+                }
+            }
+        }
+        let a = 210f64.to_radians();
+        let s = 40f64.to_radians().sin();
+        assert!(
+            (best.1 - s * a.cos()).abs() < 0.05 && (best.2 - s * a.sin()).abs() < 0.05,
+            "{best:?}"
+        );
+    }
+
+    #[test]
+    fn panels_tile_the_picture() {
+        assert_eq!(hemisphere_size(1), (440, 454));
+        assert_eq!(hemisphere_size(6), (4 * 440, 44 + 2 * 410));
+        let ((cx, cy), r) = disk_geometry(5);
+        assert!(cx - r - 36 >= 440 && cx + r + 90 <= 2 * 440 && cy + r + 40 <= 44 + 2 * 410);
+    }
+}

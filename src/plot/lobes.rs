@@ -1,0 +1,415 @@
+//! lobes.png: the BRDF along vertical planes through the normal, one row per incident direction.
+//!
+//! Each row has three panels:
+//! 1. a polar plot of the plane of incidence (the lecture picture): the normal points up, the
+//!    radius is the BRDF and the angle from the normal is the signed θo, positive on the mirror
+//!    side (φo = φi + 180°, right) and negative on the incident side (φo = φi, left). The
+//!    simulated bins are dots joined by a thin line, with radial ±1 standard error bars; the
+//!    light's direction and the mirror direction are marked;
+//! 2. the same for the cross plane (φo = φi + 90° right, φi − 90° left);
+//! 3. a Cartesian companion of the plane of incidence (BRDF against signed θo) with error bars,
+//!    where values are easiest to read off.
+//!
+//! Overlay curves (fitted models) are drawn in colour on all three, with a legend in the third.
+//! With `log_scale`, radii and the value axis are logarithmic over `decades` decades below the
+//! largest value (rounded up to a decade); values below that range sit at the centre / bottom.
+
+use super::NamedBrdf;
+use super::axes::{Axes, AxesSpec, Mark, dashed};
+use super::canvas::{
+    self, Area, DrawResult, Scale, font, palette, text, text_centred, text_right, tick_label,
+};
+use super::slice::{self, Curve, Slice};
+use crate::Result;
+use crate::scene::Incident;
+use crate::table::RunTable;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// A slice with the curves drawn over it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LobePanel {
+    pub slice: Slice,
+    pub overlays: Vec<Curve>,
+}
+
+/// One incident direction's row of lobes.png.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LobeRow {
+    pub incident: Incident,
+    pub in_plane: LobePanel,
+    pub cross_plane: LobePanel,
+}
+
+/// How lobes are drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LobeOptions {
+    /// Logarithmic radius and value axis.
+    pub log_scale: bool,
+    /// Decades shown on a logarithmic scale.
+    pub decades: f64,
+}
+
+impl Default for LobeOptions {
+    fn default() -> Self {
+        Self {
+            log_scale: false,
+            decades: 4.0,
+        }
+    }
+}
+
+/// Step of sampled model curves, degrees.
+const CURVE_STEP_DEG: f64 = 0.5;
+
+/// The rows of lobes.png for `table`, channel `channel`, with each model in `models` sampled
+/// along both slices as an overlay.
+pub fn lobe_rows(table: &RunTable, channel: usize, models: &[NamedBrdf]) -> Vec<LobeRow> {
+    table
+        .incidents
+        .iter()
+        .map(|inc| {
+            let i = inc.incident;
+            let curves = |pos: f64, neg: f64| {
+                models
+                    .iter()
+                    .map(|m| {
+                        slice::model_curve(&m.name, m.brdf.as_ref(), i, pos, neg, CURVE_STEP_DEG)
+                    })
+                    .collect()
+            };
+            LobeRow {
+                incident: i,
+                in_plane: LobePanel {
+                    slice: slice::in_plane(inc, table.binning, channel),
+                    overlays: curves(i.phi_i_deg + 180.0, i.phi_i_deg),
+                },
+                cross_plane: LobePanel {
+                    slice: slice::cross_plane(inc, table.binning, channel),
+                    overlays: curves(i.phi_i_deg + 90.0, i.phi_i_deg - 90.0),
+                },
+            }
+        })
+        .collect()
+}
+
+const POLAR_W: u32 = 470;
+const CART_W: u32 = 520;
+const ROW_H: u32 = 320;
+const TITLE_H: u32 = 44;
+
+/// Pixel size of lobes.png for `rows` rows.
+pub fn lobes_size(rows: usize) -> (u32, u32) {
+    (2 * POLAR_W + CART_W, TITLE_H + ROW_H * rows.max(1) as u32)
+}
+
+/// Renders lobes.png to `path`: a title line, then one row per entry of `rows`.
+pub fn render_lobes(title: &str, rows: &[LobeRow], opts: &LobeOptions, path: &Path) -> Result<()> {
+    canvas::render_png(path, lobes_size(rows.len()), |root| {
+        text_centred(
+            root,
+            &format!("BRDF lobes: {title}"),
+            (root.dim_in_pixel().0 as i32 / 2, 12),
+            &font(18.0),
+        )?;
+        let body = root.margin(TITLE_H, 0, 0, 0);
+        let bands = body.split_evenly((rows.len().max(1), 1));
+        for (row, band) in rows.iter().zip(&bands) {
+            let (a, rest) = band.split_horizontally(POLAR_W);
+            let (b, c) = rest.split_horizontally(POLAR_W);
+            let i = row.incident;
+            let head = format!(
+                "θi = {}°, φi = {}°",
+                canvas::short(i.theta_i_deg),
+                canvas::short(i.phi_i_deg)
+            );
+            draw_polar(
+                &a,
+                &row.in_plane,
+                &format!("{head}: plane of incidence"),
+                Some(i.theta_i_deg),
+                opts,
+            )?;
+            draw_polar(
+                &b,
+                &row.cross_plane,
+                &format!("{head}: cross plane"),
+                None,
+                opts,
+            )?;
+            draw_cartesian(
+                &c,
+                &row.in_plane,
+                &format!("{head}: plane of incidence"),
+                i.theta_i_deg,
+                opts,
+            )?;
+        }
+        Ok(())
+    })
+}
+
+/// The value scale of a panel: its top is the largest value of the slice rounded up (or of the
+/// overlays when the slice is empty); error bars and overlays beyond it are cut at the top.
+fn panel_scale(panel: &LobePanel, opts: &LobeOptions) -> Scale {
+    let mut max = panel
+        .slice
+        .points
+        .iter()
+        .map(|p| p.brdf)
+        .fold(0.0, f64::max);
+    if max <= 0.0 {
+        max = panel
+            .overlays
+            .iter()
+            .flat_map(|c| c.values.iter().map(|v| v.1))
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max);
+    }
+    Scale::new(max, opts.log_scale, opts.decades)
+}
+
+const GRID: RGBColor = RGBColor(215, 215, 215);
+const DATA: RGBColor = RGBColor(20, 20, 20);
+const MARK: RGBColor = RGBColor(150, 150, 150);
+
+/// Whether a curve value lies on the scale (curves are not drawn beyond its ends).
+fn in_range(scale: &Scale, v: f64) -> bool {
+    v.is_finite() && v <= scale.hi * (1.0 + 1e-9) && (!scale.log || v >= scale.lo)
+}
+
+/// Whether a simulated value is drawn as a dot: always on a linear scale (zeros included), and
+/// on a logarithmic one only when it is inside the range (zeros and values below it are left
+/// out; their error bars still show).
+fn shown(scale: &Scale, v: f64) -> bool {
+    !scale.log || v > scale.lo
+}
+
+/// Polylines through the points, broken at every `None`.
+fn broken_line(
+    area: &Area,
+    pts: impl Iterator<Item = Option<(i32, i32)>>,
+    style: ShapeStyle,
+) -> DrawResult {
+    let mut run: Vec<(i32, i32)> = Vec::new();
+    for p in pts.chain(std::iter::once(None)) {
+        match p {
+            Some(p) => run.push(p),
+            None if run.len() > 1 => {
+                area.draw(&PathElement::new(std::mem::take(&mut run), style))?;
+            }
+            None => run.clear(),
+        }
+    }
+    Ok(())
+}
+
+/// A polar lobe panel (see the module documentation). `mirror_of`: θi of the incident direction
+/// to mark (light at −θi, mirror at +θi); `None` marks nothing.
+pub(crate) fn draw_polar(
+    area: &Area,
+    panel: &LobePanel,
+    heading: &str,
+    mirror_of: Option<f64>,
+    opts: &LobeOptions,
+) -> DrawResult {
+    let (w, h) = area.dim_in_pixel();
+    let (w, h) = (w as i32, h as i32);
+    text_centred(area, heading, (w / 2, 6), &font(16.0))?;
+    let small = font(12.0);
+    let s = &panel.slice;
+    text(
+        area,
+        &format!("φo = {}°", canvas::short(s.phi_neg_deg)),
+        (8, 30),
+        &small,
+    )?;
+    text_right(
+        area,
+        &format!("φo = {}°", canvas::short(s.phi_pos_deg)),
+        (w - 8, 30),
+        &small,
+    )?;
+
+    let top = 52;
+    let bottom = 44;
+    let radius = ((w - 96) / 2).min(h - top - bottom).max(10);
+    let (cx, cy) = (w / 2, top + radius);
+    let scale = panel_scale(panel, opts);
+    let at = |deg: f64, r: f64| {
+        let a = deg.to_radians();
+        (
+            cx + (r * radius as f64 * a.sin()).round() as i32,
+            cy - (r * radius as f64 * a.cos()).round() as i32,
+        )
+    };
+
+    // Grid: rings at the ticks, spokes every 30°, the baseline.
+    let ticks: Vec<f64> = scale
+        .ticks()
+        .into_iter()
+        .filter(|&v| scale.unit(v) > 0.0)
+        .collect();
+    for &v in &ticks {
+        let r = scale.unit(v);
+        let arc: Vec<(i32, i32)> = (0..=180).map(|k| at(k as f64 - 90.0, r)).collect();
+        area.draw(&PathElement::new(arc, GRID))?;
+    }
+    for k in -3..=3 {
+        let deg = k as f64 * 30.0;
+        area.draw(&PathElement::new(vec![(cx, cy), at(deg, 1.0)], GRID))?;
+        let (x, y) = at(deg, 1.0 + 16.0 / radius as f64);
+        let label = format!("{}°", k * 30);
+        text_centred(area, &label, (x, y - 7), &small)?;
+    }
+    area.draw(&PathElement::new(
+        vec![(cx - radius, cy), (cx + radius, cy)],
+        MARK,
+    ))?;
+    for &v in &ticks {
+        let (x, _) = at(90.0, scale.unit(v));
+        area.draw(&PathElement::new(vec![(x, cy), (x, cy + 4)], MARK))?;
+        text_centred(area, &tick_label(v), (x, cy + 6), &font(12.0))?;
+    }
+    let axis = if opts.log_scale {
+        "BRDF (1/sr), log radius"
+    } else {
+        "BRDF (1/sr)"
+    };
+    text_centred(area, axis, (cx + radius / 2, cy + 22), &small)?;
+
+    if let Some(ti) = mirror_of {
+        // Labels sit beside the lines, inside the rim, on the outer side of each line.
+        let mark = font(12.0).color(&MARK);
+        dashed(area, (cx, cy), at(ti, 1.0), MARK)?;
+        let (x, y) = at(ti, 0.9);
+        text(area, "mirror", (x + 6, y - 6), &mark)?;
+        area.draw(&PathElement::new(
+            vec![(cx, cy), at(-ti, 1.0)],
+            MARK.stroke_width(2),
+        ))?;
+        let (x, y) = at(-ti, 0.9);
+        text_right(area, "light", (x - 6, y - 6), &mark)?;
+    }
+
+    // Overlays, then the data on top; lines break where they leave the scale.
+    for (k, c) in panel.overlays.iter().enumerate() {
+        let pts = c
+            .values
+            .iter()
+            .map(|&(t, v)| in_range(&scale, v).then(|| at(t, scale.unit(v))));
+        broken_line(area, pts, palette(k).stroke_width(2))?;
+    }
+    let line = s
+        .points
+        .iter()
+        .map(|p| shown(&scale, p.brdf).then(|| at(p.theta_deg, scale.unit(p.brdf))));
+    broken_line(area, line, DATA.mix(0.5).into())?;
+    for p in &s.points {
+        let (lo, hi) = (scale.unit(p.brdf - p.stderr), scale.unit(p.brdf + p.stderr));
+        if hi > lo {
+            area.draw(&PathElement::new(
+                vec![at(p.theta_deg, lo), at(p.theta_deg, hi)],
+                DATA,
+            ))?;
+        }
+        if !shown(&scale, p.brdf) {
+            continue;
+        }
+        area.draw(&Circle::new(
+            at(p.theta_deg, scale.unit(p.brdf)),
+            2,
+            DATA.filled(),
+        ))?;
+    }
+    Ok(())
+}
+
+/// A Cartesian lobe panel: BRDF against signed θo with ±1 standard error bars, overlays, a
+/// legend, and dashed lines at the light (−θi) and mirror (+θi) directions.
+pub(crate) fn draw_cartesian(
+    area: &Area,
+    panel: &LobePanel,
+    heading: &str,
+    theta_i_deg: f64,
+    opts: &LobeOptions,
+) -> DrawResult {
+    let scale = panel_scale(panel, opts);
+    // Values are drawn in a linear coordinate y = f (linear) or y = log10 f (log).
+    let y = |v: f64| {
+        if scale.log {
+            v.max(scale.lo).log10()
+        } else {
+            v.clamp(scale.lo, scale.hi)
+        }
+    };
+    let (y0, y1) = (y(scale.lo), y(scale.hi));
+    let yticks: Vec<f64> = scale.ticks().into_iter().map(y).collect();
+    let xticks: Vec<f64> = (-3..=3).map(|k| k as f64 * 30.0).collect();
+    let log = scale.log;
+    let ax = Axes::draw(
+        area,
+        &AxesSpec {
+            heading,
+            x: (-90.0, 90.0),
+            y: (y0, y1),
+            xticks: &xticks,
+            yticks: &yticks,
+            xfmt: &|v| format!("{v:.0}°"),
+            yfmt: &|v| tick_label(if log { 10f64.powf(v) } else { v }),
+            xlabel: "signed θo (mirror side > 0)",
+            ylabel: if log {
+                "BRDF (1/sr), log scale"
+            } else {
+                "BRDF (1/sr)"
+            },
+        },
+    )?;
+    ax.dashed(area, (-theta_i_deg, y0), (-theta_i_deg, y1), MARK)?;
+    ax.dashed(area, (theta_i_deg, y0), (theta_i_deg, y1), MARK)?;
+    let mut legend = Vec::new();
+    for (k, c) in panel.overlays.iter().enumerate() {
+        let pts = c
+            .values
+            .iter()
+            .map(|&(t, v)| in_range(&scale, v).then(|| ax.map((t, y(v)))));
+        broken_line(area, pts, palette(k).stroke_width(2))?;
+        legend.push((c.name.clone(), Mark::Line(palette(k))));
+    }
+    for p in &panel.slice.points {
+        if p.stderr > 0.0 {
+            let (a, b) = (
+                ax.map((p.theta_deg, y(p.brdf - p.stderr))),
+                ax.map((p.theta_deg, y(p.brdf + p.stderr))),
+            );
+            area.draw(&PathElement::new(vec![a, b], DATA))?;
+        }
+        if !shown(&scale, p.brdf) {
+            continue;
+        }
+        area.draw(&Circle::new(
+            ax.map((p.theta_deg, y(p.brdf))),
+            2,
+            DATA.filled(),
+        ))?;
+    }
+    legend.insert(
+        0,
+        ("simulated, ±1 standard error".to_string(), Mark::Dot(DATA)),
+    );
+    legend.push((
+        "light (−θi) and mirror (+θi)".to_string(),
+        Mark::Dashed(MARK),
+    ));
+    // The legend goes in the upper corner over the half with the lower values.
+    let half_max = |side: f64| {
+        panel
+            .slice
+            .points
+            .iter()
+            .filter(|p| p.theta_deg * side > 0.0)
+            .map(|p| y(p.brdf))
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    ax.legend(area, &legend, half_max(1.0) < half_max(-1.0))
+}

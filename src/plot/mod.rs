@@ -1,0 +1,303 @@
+//! Pictures of a run, rendered in pure Rust (plotters on an RGB buffer, an embedded DejaVu Sans
+//! font, PNG encoding by `image`) and written atomically (temporary file + rename).
+//!
+//! - `lobes.rs` → lobes.png: the BRDF in the plane of incidence and in the cross plane, as polar
+//!   plots with error bars and a Cartesian companion, one row per incident direction.
+//! - `hemisphere.rs` → hemisphere.png: the whole table over the projected disk of outgoing
+//!   directions, false colour, with the mirror direction marked.
+//! - `spheres.rs` → spheres.png: spheres shaded with the simulated BRDF (and any other BRDF
+//!   given) under a directional light, a point light and a spotlight.
+//! - `sweep.rs` → sweep.png: lobes across α and the fitted Phong exponent and fit errors
+//!   against α (data supplied by the caller).
+//! - `slice.rs`: slices of a table and curves of analytic BRDFs along them.
+//! - `table_brdf.rs`: [`TableBrdf`], the table as a BRDF at arbitrary directions.
+//!
+//! Every renderer is a function of in-memory data (a [`RunTable`], slices, curves) to one PNG
+//! file, so the pictures come out the same from a fresh run ([`plot_run`]) and from a run
+//! directory read back from disk ([`plot_table`] with `io::read::read_run_dir`).
+
+mod axes;
+mod canvas;
+pub mod hemisphere;
+pub mod lobes;
+pub mod slice;
+pub mod spheres;
+pub mod sweep;
+pub mod table_brdf;
+
+pub use hemisphere::{HemisphereOptions, render_hemisphere};
+pub use lobes::{LobeOptions, LobePanel, LobeRow, lobe_rows, render_lobes};
+pub use slice::{Curve, Slice, SlicePoint};
+pub use spheres::{Light, SphereLights, render_spheres, shade_sphere};
+pub use sweep::{FitErrors, SweepData, SweepLobe, render_sweep};
+pub use table_brdf::TableBrdf;
+
+use crate::report::RunReport;
+use crate::table::RunTable;
+use crate::{Error, Result};
+use glam::DVec3;
+use std::path::{Path, PathBuf};
+
+/// A BRDF f(wi, wo) in 1/sr, directions in the local frame (+z the macro normal), pointing
+/// away from the surface, in the house argument order (wi toward the light, wo toward the
+/// viewer). Any `Fn(DVec3, DVec3) -> f64` is one.
+pub trait Brdf {
+    fn eval(&self, wi: DVec3, wo: DVec3) -> f64;
+}
+
+impl<F: Fn(DVec3, DVec3) -> f64> Brdf for F {
+    fn eval(&self, wi: DVec3, wo: DVec3) -> f64 {
+        self(wi, wo)
+    }
+}
+
+/// A BRDF with a name for legends and row labels (a fitted Lambert, Phong, Beckmann…).
+pub struct NamedBrdf {
+    pub name: String,
+    pub brdf: Box<dyn Brdf + Send + Sync>,
+}
+
+impl NamedBrdf {
+    pub fn new(name: impl Into<String>, brdf: impl Brdf + Send + Sync + 'static) -> Self {
+        Self {
+            name: name.into(),
+            brdf: Box::new(brdf),
+        }
+    }
+}
+
+impl std::fmt::Debug for NamedBrdf {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NamedBrdf")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
+}
+
+/// What [`plot_run`] and [`plot_table`] draw.
+#[derive(Debug)]
+pub struct PlotOptions {
+    /// Channel plotted (index into the material's channels); 0 by default.
+    pub channel: usize,
+    /// Logarithmic radius / value axis in lobes.png (default false: the classic linear lobe).
+    pub log_lobes: bool,
+    /// Logarithmic colour scale in hemisphere.png (default true: the peak would hide the rest).
+    pub log_hemisphere: bool,
+    /// Decades shown by logarithmic scales.
+    pub decades: f64,
+    /// Analytic BRDFs drawn over the simulated lobes and as extra rows of spheres.png.
+    pub models: Vec<NamedBrdf>,
+    /// Lights and viewer of spheres.png.
+    pub lights: SphereLights,
+}
+
+impl Default for PlotOptions {
+    fn default() -> Self {
+        Self {
+            channel: 0,
+            log_lobes: false,
+            log_hemisphere: true,
+            decades: 4.0,
+            models: Vec::new(),
+            lights: SphereLights::default(),
+        }
+    }
+}
+
+/// The picture files [`plot_table`] writes, in order.
+pub const PICTURES: [&str; 3] = ["lobes.png", "hemisphere.png", "spheres.png"];
+
+/// Writes lobes.png, hemisphere.png and spheres.png for a fresh run into `dir` (which must
+/// exist). Returns the paths written.
+pub fn plot_run(report: &RunReport, dir: &Path, opts: &PlotOptions) -> Result<Vec<PathBuf>> {
+    plot_table(&RunTable::from_report(report), dir, opts)
+}
+
+/// Writes lobes.png, hemisphere.png and spheres.png for `table` into `dir` (which must exist).
+/// Returns the paths written.
+pub fn plot_table(table: &RunTable, dir: &Path, opts: &PlotOptions) -> Result<Vec<PathBuf>> {
+    let channels = table.channels().len();
+    if opts.channel >= channels {
+        return Err(Error::field(
+            "channel",
+            opts.channel,
+            format!("a channel index below {channels}"),
+        ));
+    }
+    if !dir.is_dir() {
+        return Err(Error::OutputDir {
+            path: dir.to_path_buf(),
+            message: "is not a directory; pictures are written into an existing run directory"
+                .into(),
+        });
+    }
+    let title = title(table, opts.channel);
+    let paths: Vec<PathBuf> = PICTURES.iter().map(|n| dir.join(n)).collect();
+
+    let rows = lobe_rows(table, opts.channel, &opts.models);
+    let lobe_opts = LobeOptions {
+        log_scale: opts.log_lobes,
+        decades: opts.decades,
+    };
+    render_lobes(&title, &rows, &lobe_opts, &paths[0])?;
+
+    let hemi = HemisphereOptions {
+        log_scale: opts.log_hemisphere,
+        decades: opts.decades,
+    };
+    render_hemisphere(&title, table, opts.channel, &hemi, &paths[1])?;
+
+    let simulated = TableBrdf::new(table, opts.channel)?;
+    let mut brdfs: Vec<(&str, &dyn Brdf)> = vec![("simulated", &simulated)];
+    for m in &opts.models {
+        brdfs.push((&m.name, m.brdf.as_ref()));
+    }
+    render_spheres(&title, &brdfs, &opts.lights, &paths[2])?;
+    Ok(paths)
+}
+
+/// The headline every picture of a run carries.
+fn title(t: &RunTable, channel: usize) -> String {
+    let s = &t.surface;
+    let alpha = if t.isotropic() {
+        format!(
+            "α = {} (measured {:.4})",
+            canvas::short(s.alpha_requested),
+            s.alpha_measured
+        )
+    } else {
+        format!(
+            "αx = {}, αy = {} (measured {:.4}, {:.4})",
+            canvas::short(s.alpha_x_requested),
+            canvas::short(s.alpha_y_requested),
+            s.alpha_x_measured,
+            s.alpha_y_measured
+        )
+    };
+    let e = &t.scene.effects;
+    let effects = match (e.shadowing, e.masking) {
+        (true, true) => format!("shadowing + masking, ≤ {} bounces", e.max_bounces),
+        (true, false) => "shadowing only".into(),
+        (false, true) => format!("masking only, ≤ {} bounces", e.max_bounces),
+        (false, false) => "no shadowing or masking".into(),
+    };
+    format!(
+        "{alpha}, {effects}, {} rays per direction, channel {}, seed {}",
+        t.scene.beam.rays,
+        t.channels()[channel],
+        t.scene.seed
+    )
+}
+
+/// Hand-built tables for the tests of this module.
+#[cfg(test)]
+pub(crate) mod testing {
+    use crate::report::SurfaceReport;
+    use crate::scene::*;
+    use crate::table::{Binning, Counters, IncidentTable, RunTable};
+    use glam::DVec3;
+
+    /// A Beckmann-like lobe: D(h) / (4 cos θi cos θo) with slope parameter `alpha`, plus a
+    /// diffuse floor of 0.02 / sr.
+    pub fn lobe(alpha: f64, wi: DVec3, wo: DVec3) -> f64 {
+        let h = (wi + wo).normalize();
+        let c2 = h.z * h.z;
+        let d = (-(1.0 - c2) / (c2 * alpha * alpha)).exp()
+            / (std::f64::consts::PI * alpha * alpha * c2 * c2);
+        d / (4.0 * wi.z * wo.z.max(1e-3)) + 0.02
+    }
+
+    /// An isotropic run table whose bins hold [`lobe`] evaluated at the bin centres, for the
+    /// incident directions `(θi°, φi°)` and `(theta_bins, phi_bins)`. One channel, "r".
+    pub fn synthetic_table(alpha: f64, incident: &[(f64, f64)], bins: (usize, usize)) -> RunTable {
+        let binning = Binning::new(bins.0, bins.1);
+        let incidents: Vec<Incident> = incident
+            .iter()
+            .map(|&(t, p)| Incident {
+                theta_i_deg: t,
+                phi_i_deg: p,
+            })
+            .collect();
+        let tables = incidents
+            .iter()
+            .map(|&inc| {
+                let wi = super::slice::direction(inc.theta_i_deg, inc.phi_i_deg);
+                let mut brdf = Vec::with_capacity(binning.len());
+                for ti in 0..bins.0 {
+                    for pi in 0..bins.1 {
+                        let t = (ti as f64 + 0.5) * 90.0 / bins.0 as f64;
+                        let p = (pi as f64 + 0.5) * 360.0 / bins.1 as f64;
+                        brdf.push(lobe(alpha, wi, super::slice::direction(t, p)));
+                    }
+                }
+                let n = brdf.len();
+                IncidentTable {
+                    incident: inc,
+                    counters: Counters {
+                        launched: 1000,
+                        escaped: 1000,
+                        ..Counters::default()
+                    },
+                    albedo: vec![1.0],
+                    albedo_stderr: vec![0.0],
+                    albedo_by_bounce: vec![1.0],
+                    stderr: brdf.iter().map(|f| 0.05 * f).collect(),
+                    brdf,
+                    rays: vec![10; n],
+                }
+            })
+            .collect();
+        RunTable {
+            version: "test".into(),
+            scene: Scene {
+                seed: 1,
+                surface: SurfaceSpec {
+                    alpha_x: alpha,
+                    alpha_y: alpha,
+                    correlation_length: 0.05,
+                    points: 1024,
+                    pattern: Pattern::Jittered,
+                },
+                effects: Effects {
+                    shadowing: true,
+                    masking: true,
+                    max_bounces: 8,
+                },
+                material: Material {
+                    channels: vec!["r".into()],
+                    fresnel: Fresnel::None {
+                        reflectance: vec![1.0],
+                    },
+                },
+                beam: Beam {
+                    rays: 1000,
+                    incident: incidents,
+                },
+                table: TableSpec {
+                    theta_bins: bins.0,
+                    phi_bins: bins.1,
+                },
+            },
+            surface: SurfaceReport {
+                alpha_requested: alpha,
+                alpha_measured: alpha,
+                alpha_x_requested: alpha,
+                alpha_y_requested: alpha,
+                alpha_x_measured: alpha,
+                alpha_y_measured: alpha,
+                alpha_field: alpha,
+                points: 1024,
+                points_requested: 1024,
+                duplicates_merged: 0,
+                triangles: 2048,
+                modes: 10,
+                points_per_correlation_length: 1.6,
+                height_min: -0.1,
+                height_max: 0.1,
+                height_rms: 0.03,
+            },
+            binning,
+            incidents: tables,
+        }
+    }
+}

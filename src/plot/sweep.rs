@@ -1,0 +1,257 @@
+//! sweep.png: how the lobe changes with roughness, and how well the fitted models follow.
+//!
+//! The top of the picture is a grid of polar lobe plots (as in lobes.png, plane of incidence),
+//! one per α in the order given, each with its overlays. Below are two plots:
+//! - the fitted Phong exponent n against 2/α² − 2 (the exponent whose Phong lobe has the
+//!   Beckmann lobe's curvature at its peak), with the line n = 2/α² − 2 for reference; both
+//!   axes are logarithmic when every value is positive;
+//! - each model's fit error against α, one line per model.
+//!
+//! All inputs are plain data supplied by the caller (the fits live elsewhere).
+
+use super::axes::{Axes, AxesSpec, Mark};
+use super::canvas::{self, Area, DrawResult, font, palette, text_centred, tick_label};
+use super::lobes::{LobeOptions, LobePanel, draw_polar};
+use crate::Result;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// One α of the sweep: its plane-of-incidence lobe and overlays.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepLobe {
+    pub alpha: f64,
+    /// θi of the slice shown (marks the light and mirror directions).
+    pub theta_i_deg: f64,
+    pub panel: LobePanel,
+}
+
+/// One model's fit errors across α.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitErrors {
+    pub name: String,
+    /// (α, error), ordered by α.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Everything sweep.png shows.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SweepData {
+    pub lobes: Vec<SweepLobe>,
+    /// (α, fitted Phong exponent).
+    pub phong: Vec<(f64, f64)>,
+    pub fit_errors: Vec<FitErrors>,
+    /// What the fit error is (axis label), e.g. "RMS relative error".
+    pub error_label: String,
+}
+
+const POLAR_W: u32 = 470;
+const ROW_H: u32 = 320;
+const PLOT_H: u32 = 380;
+const TITLE_H: u32 = 56;
+const COLUMNS: usize = 4;
+
+/// Pixel size of sweep.png for `n` lobes.
+pub fn sweep_size(n: usize) -> (u32, u32) {
+    let cols = n.clamp(1, COLUMNS) as u32;
+    let rows = n.div_ceil(COLUMNS) as u32;
+    ((cols * POLAR_W).max(1100), TITLE_H + rows * ROW_H + PLOT_H)
+}
+
+/// Renders sweep.png to `path`.
+pub fn render_sweep(title: &str, data: &SweepData, opts: &LobeOptions, path: &Path) -> Result<()> {
+    let n = data.lobes.len();
+    canvas::render_png(path, sweep_size(n), |root| {
+        let w = root.dim_in_pixel().0 as i32;
+        text_centred(
+            root,
+            &format!("Roughness sweep: {title}"),
+            (w / 2, 12),
+            &font(18.0),
+        )?;
+        key(root, data, (w / 2, 32))?;
+        let rows = n.div_ceil(COLUMNS) as u32;
+        let (grid, plots) = root.margin(TITLE_H, 0, 0, 0).split_vertically(rows * ROW_H);
+        for (k, lobe) in data.lobes.iter().enumerate() {
+            let (col, row) = ((k % COLUMNS) as i32, (k / COLUMNS) as i32);
+            let cell = grid.margin(row * ROW_H as i32, 0, col * POLAR_W as i32, 0);
+            let (cell, _) = cell.split_horizontally(POLAR_W);
+            let (cell, _) = cell.split_vertically(ROW_H);
+            let head = format!(
+                "α = {}, θi = {}°",
+                canvas::short(lobe.alpha),
+                canvas::short(lobe.theta_i_deg)
+            );
+            draw_polar(&cell, &lobe.panel, &head, Some(lobe.theta_i_deg), opts)?;
+        }
+        let (left, right) = plots.split_horizontally(plots.dim_in_pixel().0 / 2);
+        draw_phong(&left, &data.phong)?;
+        draw_errors(&right, &data.fit_errors, &data.error_label)?;
+        Ok(())
+    })
+}
+
+/// One line naming the lobe overlays' colours (from the first lobe), centred on `centre`.
+fn key(area: &Area, data: &SweepData, (cx, y): (i32, i32)) -> DrawResult {
+    let st = font(12.0);
+    let names: Vec<&str> = data
+        .lobes
+        .first()
+        .map(|l| l.panel.overlays.iter().map(|c| c.name.as_str()).collect())
+        .unwrap_or_default();
+    let simulated = "simulated, ±1 standard error";
+    let width = |s: &str| canvas::measure(s, &st).0 + 40;
+    let total = width(simulated) + names.iter().map(|n| width(n)).sum::<i32>();
+    let mut x = cx - total / 2;
+    area.draw(&Circle::new(
+        (x + 10, y + 8),
+        3,
+        RGBColor(20, 20, 20).filled(),
+    ))?;
+    canvas::text(area, simulated, (x + 20, y), &st)?;
+    x += width(simulated);
+    for (k, name) in names.iter().enumerate() {
+        area.draw(&PathElement::new(
+            vec![(x, y + 8), (x + 18, y + 8)],
+            palette(k).stroke_width(2),
+        ))?;
+        canvas::text(area, name, (x + 24, y), &st)?;
+        x += width(name);
+    }
+    Ok(())
+}
+
+/// An axis over `values`: (lo, hi, ticks) in plotted units (log10 when `log`).
+fn axis(values: &[f64], log: bool) -> (f64, f64, Vec<f64>) {
+    let finite: Vec<f64> = values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite() && (!log || *v > 0.0))
+        .collect();
+    if log {
+        let lo = finite.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let (lo, hi) = if lo.is_finite() {
+            (lo.log10().floor(), hi.log10().ceil())
+        } else {
+            (0.0, 1.0)
+        };
+        let hi = if hi <= lo { lo + 1.0 } else { hi };
+        (lo, hi, (lo as i32..=hi as i32).map(f64::from).collect())
+    } else {
+        let hi = finite.iter().copied().fold(0.0, f64::max);
+        let hi = if hi > 0.0 {
+            canvas::nice_ceil(hi * 1.05)
+        } else {
+            1.0
+        };
+        let step = canvas::nice_step(hi, 5);
+        (
+            0.0,
+            hi,
+            (0..=((hi / step).round() as usize))
+                .map(|i| i as f64 * step)
+                .collect(),
+        )
+    }
+}
+
+fn no_data(area: &Area, what: &str) -> DrawResult {
+    let (w, h) = area.dim_in_pixel();
+    text_centred(area, what, (w as i32 / 2, h as i32 / 2), &font(14.0))
+}
+
+fn draw_phong(area: &Area, phong: &[(f64, f64)]) -> DrawResult {
+    let pts: Vec<(f64, f64)> = phong
+        .iter()
+        .map(|&(a, n)| (2.0 / (a * a) - 2.0, n))
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .collect();
+    if pts.is_empty() {
+        return no_data(area, "fitted Phong exponent: no data");
+    }
+    let log = pts.iter().all(|p| p.0 > 0.0 && p.1 > 0.0);
+    let all: Vec<f64> = pts.iter().flat_map(|p| [p.0, p.1]).collect();
+    let (lo, hi, ticks) = axis(&all, log);
+    let f = |v: f64| if log { v.log10() } else { v };
+    let fmt = move |v: f64| tick_label(if log { 10f64.powf(v) } else { v });
+    let ax = Axes::draw(
+        area,
+        &AxesSpec {
+            heading: "fitted Phong exponent",
+            x: (lo, hi),
+            y: (lo, hi),
+            xticks: &ticks,
+            yticks: &ticks,
+            xfmt: &fmt,
+            yfmt: &fmt,
+            xlabel: if log {
+                "2/α² − 2 (log scale)"
+            } else {
+                "2/α² − 2"
+            },
+            ylabel: if log {
+                "Phong exponent n (log scale)"
+            } else {
+                "Phong exponent n"
+            },
+        },
+    )?;
+    let grey = RGBColor(150, 150, 150);
+    ax.dashed(area, (lo, lo), (hi, hi), grey)?;
+    let c = palette(1);
+    for &(x, n) in &pts {
+        area.draw(&Circle::new(ax.map((f(x), f(n))), 4, c.filled()))?;
+    }
+    ax.legend(
+        area,
+        &[
+            ("fitted exponent".to_string(), Mark::Dot(c)),
+            ("n = 2/α² − 2".to_string(), Mark::Dashed(grey)),
+        ],
+        false,
+    )
+}
+
+fn draw_errors(area: &Area, series: &[FitErrors], label: &str) -> DrawResult {
+    let alphas: Vec<f64> = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .collect();
+    let errs: Vec<f64> = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .collect();
+    if !alphas.iter().any(|a| a.is_finite()) {
+        return no_data(area, "fit errors: no data");
+    }
+    let (x0, x1, xt) = axis(&alphas, false);
+    let (y0, y1, yt) = axis(&errs, false);
+    let ax = Axes::draw(
+        area,
+        &AxesSpec {
+            heading: "fit error against α",
+            x: (x0, x1),
+            y: (y0, y1),
+            xticks: &xt,
+            yticks: &yt,
+            xfmt: &tick_label,
+            yfmt: &tick_label,
+            xlabel: "α",
+            ylabel: if label.is_empty() { "fit error" } else { label },
+        },
+    )?;
+    let mut legend = Vec::new();
+    for (k, s) in series.iter().enumerate() {
+        let c = palette(k);
+        ax.line(area, &s.points, c.stroke_width(2))?;
+        for &p in s
+            .points
+            .iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+        {
+            area.draw(&Circle::new(ax.map(p), 3, c.filled()))?;
+        }
+        legend.push((s.name.clone(), Mark::Line(c)));
+    }
+    ax.legend(area, &legend, false)
+}
