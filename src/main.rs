@@ -3,6 +3,7 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use microsurf::pipeline::{self, RunOptions};
+use microsurf::plot;
 use microsurf::report::RunReport;
 use microsurf::scene::Scene;
 use std::io::IsTerminal;
@@ -34,6 +35,17 @@ enum Command {
         /// Worker threads (default: all cores). The result does not depend on it.
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: Option<u16>,
+        /// Do not write the pictures (lobes.png, hemisphere.png, spheres.png).
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Redraw the pictures of a run directory from its run.json and table.csv.
+    Plot {
+        /// The run directory.
+        run_dir: PathBuf,
+        /// Logarithmic lobes (hemisphere maps are logarithmic either way).
+        #[arg(long)]
+        log: bool,
     },
 }
 
@@ -58,22 +70,34 @@ fn real_main() -> Result<()> {
             eprintln!(
                 "microsurf: no arguments, running the embedded default scene into ./microsurf-out"
             );
-            run(&scene, Path::new("microsurf-out"), false, None)
+            run(&scene, Path::new("microsurf-out"), false, None, true)
         }
         Some(Command::Run {
             scene,
             out,
             ply,
             threads,
+            no_plots,
         }) => {
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
-            run(&s, &out, ply, threads.map(usize::from))
+            run(&s, &out, ply, threads.map(usize::from), !no_plots)
+        }
+        Some(Command::Plot { run_dir, log }) => {
+            let table = microsurf::io::read::read_run_dir(&run_dir)?;
+            let opts = plot::PlotOptions {
+                log_lobes: log,
+                ..Default::default()
+            };
+            for p in plot::plot_table(&table, &run_dir, &opts)? {
+                println!("wrote {}", p.display());
+            }
+            Ok(())
         }
     }
 }
 
-fn run(scene: &Scene, out: &Path, ply: bool, threads: Option<usize>) -> Result<()> {
+fn run(scene: &Scene, out: &Path, ply: bool, threads: Option<usize>, plots: bool) -> Result<()> {
     let opts = RunOptions {
         threads,
         progress: std::io::stderr().is_terminal(),
@@ -81,6 +105,11 @@ fn run(scene: &Scene, out: &Path, ply: bool, threads: Option<usize>) -> Result<(
     let (report, mesh) = pipeline::run(scene, &opts)?;
     microsurf::io::write_run_dir(&report, ply.then_some(&mesh), out)?;
     print_summary(&report, out);
+    if plots {
+        plot::plot_run(&report, out, &plot::PlotOptions::default())
+            .with_context(|| format!("drawing the pictures of {}", out.display()))?;
+        println!("wrote {}", plot::PICTURES.join(", "));
+    }
     Ok(())
 }
 

@@ -1,0 +1,311 @@
+//! The pictures mean something: sizes follow the layout, a mirror's lobe peaks at the mirror
+//! angle, a rough lobe is wider than a glossy one, a sphere lit from the viewer is brightest in
+//! the middle, the hemisphere map is brightest at the mirror direction, and a run directory
+//! read back from disk draws the same pictures (or fails naming what is wrong).
+
+mod common;
+
+use glam::DVec3;
+use microsurf::io::read::read_run_dir;
+use microsurf::pipeline::{RunOptions, run};
+use microsurf::plot::hemisphere::{disk_geometry, hemisphere_size};
+use microsurf::plot::lobes::lobes_size;
+use microsurf::plot::spheres::spheres_size;
+use microsurf::plot::{self, Light, NamedBrdf, PlotOptions, SphereLights, TableBrdf};
+use microsurf::report::RunReport;
+use microsurf::table::RunTable;
+use std::path::Path;
+use std::process::Command;
+
+/// A small run: `points` jittered points at α = `alpha`, up to 8 bounces, θi in `thetas`.
+fn small_run(alpha: f64, thetas: &[f64], rays: u64, bins: (usize, usize)) -> RunReport {
+    let scene = common::scene(
+        common::spec(alpha, 4096),
+        common::effects(true, true, 8),
+        thetas,
+        rays,
+        bins,
+    );
+    let opts = RunOptions {
+        threads: None,
+        progress: false,
+    };
+    run(&scene, &opts).unwrap().0
+}
+
+fn png(path: &Path) -> image::RgbImage {
+    image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgb8()
+}
+
+#[test]
+fn pictures_have_their_layout_sizes_and_read_back_identically() {
+    let report = small_run(0.3, &[0.0, 45.0], 20_000, (18, 36));
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    microsurf::io::write_run_dir(&report, None, &out).unwrap();
+    let lambert = NamedBrdf::new("Lambert", |_: DVec3, _: DVec3| 1.0 / std::f64::consts::PI);
+    let opts = PlotOptions {
+        models: vec![lambert],
+        ..PlotOptions::default()
+    };
+    let written = plot::plot_run(&report, &out, &opts).unwrap();
+    let names: Vec<String> = written
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["lobes.png", "hemisphere.png", "spheres.png"]);
+    assert_eq!(png(&written[0]).dimensions(), lobes_size(2));
+    assert_eq!(png(&written[1]).dimensions(), hemisphere_size(2));
+    assert_eq!(
+        png(&written[2]).dimensions(),
+        spheres_size(2, &SphereLights::default())
+    );
+    // No temporary files are left beside the pictures.
+    let mut files: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(
+        files,
+        [
+            "hemisphere.png",
+            "lobes.png",
+            "run.json",
+            "spheres.png",
+            "table.csv",
+            "table.exr"
+        ]
+    );
+
+    // From disk: the same table, so byte-identical pictures.
+    let table = read_run_dir(&out).unwrap();
+    assert_eq!(table, RunTable::from_report(&report));
+    let before: Vec<Vec<u8>> = written.iter().map(|p| std::fs::read(p).unwrap()).collect();
+    let again = plot::plot_table(&table, &out, &opts).unwrap();
+    for (p, b) in again.iter().zip(&before) {
+        assert!(std::fs::read(p).unwrap() == *b, "{} differs", p.display());
+    }
+}
+
+#[test]
+fn a_mirror_lobe_peaks_at_the_mirror_angle_and_the_map_is_brightest_there() {
+    // 5° bins: the mirror direction θo = 32° lies inside the row [30°, 35°).
+    let report = small_run(1e-4, &[32.0], 20_000, (18, 36));
+    let table = RunTable::from_report(&report);
+    let rows = plot::lobe_rows(&table, 0, &[]);
+    let peak = rows[0].in_plane.slice.peak().unwrap();
+    assert_eq!(peak.theta_deg, 32.5, "{peak:?}");
+    assert!(peak.rays > 19_000, "{peak:?}");
+
+    let tmp = tempfile::tempdir().unwrap();
+    let paths = plot::plot_table(&table, tmp.path(), &PlotOptions::default()).unwrap();
+    let img = png(&paths[1]);
+    let ((cx, cy), r) = disk_geometry(0);
+    let (x, y) = most_yellow(&img, (cx, cy), r);
+    let s = 32f64.to_radians().sin();
+    // The mirror direction is at φ = 180°: left of the centre by sin θ.
+    let (mx, my) = (cx as f64 - s * r as f64, cy as f64);
+    assert!(
+        (x as f64 - mx).abs() < 0.1 * r as f64 && (y as f64 - my).abs() < 0.1 * r as f64,
+        "brightest at ({x}, {y}), mirror at ({mx}, {my})"
+    );
+}
+
+/// The pixel of the disk at `centre` (radius `r`) nearest the top of the viridis map.
+fn most_yellow(img: &image::RgbImage, (cx, cy): (i32, i32), r: i32) -> (i32, i32) {
+    let mut best = (i32::MIN, 0, 0);
+    for y in cy - r..cy + r {
+        for x in cx - r..cx + r {
+            if (x - cx).pow(2) + (y - cy).pow(2) >= (r - 2).pow(2) {
+                continue;
+            }
+            let p = img.get_pixel(x as u32, y as u32).0.map(i32::from);
+            // Yellowness r + g - 2b rises monotonically over viridis' upper half and is 0 for
+            // the white marks.
+            let score = p[0] + p[1] - 2 * p[2];
+            if score > best.0 {
+                best = (score, x, y);
+            }
+        }
+    }
+    (best.1, best.2)
+}
+
+#[test]
+fn the_glossy_hemisphere_map_is_brightest_at_the_mirror_direction() {
+    let report = small_run(0.15, &[30.0], 40_000, (18, 36));
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = PlotOptions {
+        log_hemisphere: false,
+        ..PlotOptions::default()
+    };
+    let paths = plot::plot_run(&report, tmp.path(), &opts).unwrap();
+    let img = png(&paths[1]);
+    let ((cx, cy), r) = disk_geometry(0);
+    let (x, y) = most_yellow(&img, (cx, cy), r);
+    let s = 30f64.to_radians().sin();
+    let (mx, my) = (cx as f64 - s * r as f64, cy as f64);
+    assert!(
+        (x as f64 - mx).hypot(y as f64 - my) < 0.2 * r as f64,
+        "brightest at ({x}, {y}), mirror at ({mx}, {my})"
+    );
+}
+
+#[test]
+fn a_rough_lobe_is_wider_than_a_glossy_one() {
+    let width = |alpha: f64| {
+        // Wide φ columns, so the bins near the normal hold enough paths for a stable peak.
+        let report = small_run(alpha, &[0.0], 100_000, (18, 12));
+        let rows = plot::lobe_rows(&RunTable::from_report(&report), 0, &[]);
+        rows[0].in_plane.slice.width_at_half_max().unwrap()
+    };
+    // At normal incidence the Beckmann lobe's full width at half maximum is about
+    // 4·atan(α·√ln 2): 28° for α = 0.15 and 74° for α = 0.4 (rougher still, the peak moves to
+    // grazing angles and the lobe is no longer one hump about the normal).
+    let (glossy, rough) = (width(0.15), width(0.4));
+    assert!(glossy > 15.0 && glossy < 45.0, "glossy {glossy}°");
+    assert!(rough > 1.6 * glossy, "rough {rough}° vs glossy {glossy}°");
+}
+
+#[test]
+fn a_sphere_lit_from_the_viewer_is_brightest_at_the_centre() {
+    let report = small_run(0.3, &[0.0, 30.0, 60.0], 20_000, (18, 36));
+    let table = RunTable::from_report(&report);
+    let simulated = TableBrdf::new(&table, 0).unwrap();
+    let lambert = |_: DVec3, _: DVec3| 1.0 / std::f64::consts::PI;
+    let mut setup = SphereLights {
+        size: 81,
+        ..SphereLights::default()
+    };
+    setup.lights = vec![Light::Directional {
+        to_light: setup.viewer,
+        irradiance: 1.0,
+    }];
+    let brdfs: Vec<(&str, &dyn plot::Brdf)> =
+        vec![("simulated", &simulated), ("Lambert", &lambert)];
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("spheres.png");
+    plot::render_spheres("test", &brdfs, &setup, &path).unwrap();
+    let img = png(&path);
+    assert_eq!(img.dimensions(), spheres_size(2, &setup));
+    for row in 0..2u32 {
+        // The cell of row `row` (the layout of spheres.rs: 150 px of labels, 88 px of headings,
+        // cells of size + 16 px).
+        let (x0, y0) = (150u32, 88 + row * (81 + 16));
+        let v = |x: u32, y: u32| img.get_pixel(x0 + x, y0 + y).0[0];
+        let max = (0..81 * 81).map(|k| v(k % 81, k / 81)).max().unwrap();
+        // The centroid of the brightest pixels (a Lambert sphere has a plateau of equal
+        // values after 8-bit quantisation).
+        let (mut sx, mut sy, mut n) = (0.0, 0.0, 0.0);
+        for y in 0..81 {
+            for x in 0..81 {
+                if v(x, y) + 2 >= max {
+                    sx += x as f64;
+                    sy += y as f64;
+                    n += 1.0;
+                }
+            }
+        }
+        let (bx, by) = (sx / n, sy / n);
+        assert!(
+            (bx - 40.0).hypot(by - 40.0) <= 3.0,
+            "row {row}: brightest around ({bx}, {by})"
+        );
+        assert!(
+            max > 100 && v(40, 40) + 2 >= max,
+            "row {row}: centre {} of {max}",
+            v(40, 40)
+        );
+        // And it darkens toward the rim.
+        assert!(
+            v(40, 8) + 10 < max,
+            "row {row}: near the rim {} of {max}",
+            v(40, 8)
+        );
+    }
+}
+
+fn microsurf(args: &[&str], cwd: &Path) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_microsurf"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("run microsurf");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn the_cli_draws_by_default_and_plot_fails_clearly_on_a_broken_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = tmp.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        "[surface]\nalpha = 0.3\npoints = 2048\ncorrelation_length = 0.1\n\
+         [beam]\nrays = 5000\ntheta_i_deg = [0, 40]\n[table]\ntheta_bins = 9\nphi_bins = 18\n",
+    )
+    .unwrap();
+    let s = scene.to_str().unwrap();
+    let (code, _, err) = microsurf(&["run", s, "--out", "a"], tmp.path());
+    assert_eq!(code, 0, "{err}");
+    for f in plot::PICTURES {
+        assert!(tmp.path().join("a").join(f).is_file(), "{f} missing");
+    }
+    let (code, _, err) = microsurf(&["run", s, "--out", "b", "--no-plots"], tmp.path());
+    assert_eq!(code, 0, "{err}");
+    assert!(!tmp.path().join("b").join("lobes.png").exists());
+    let (code, out, err) = microsurf(&["plot", "b", "--log"], tmp.path());
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("lobes.png"), "{out}");
+    assert!(tmp.path().join("b").join("spheres.png").is_file());
+
+    // A truncated table.
+    let csv = tmp.path().join("b").join("table.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    std::fs::write(&csv, &text[..text.len() / 2]).unwrap();
+    let (code, _, err) = microsurf(&["plot", "b"], tmp.path());
+    assert_eq!(code, 2);
+    assert!(err.contains("table.csv") && err.contains("line"), "{err}");
+    // No run.json.
+    std::fs::remove_file(tmp.path().join("b").join("run.json")).unwrap();
+    let (code, _, err) = microsurf(&["plot", "b"], tmp.path());
+    assert_eq!(code, 2);
+    assert!(err.contains("run.json") && err.contains("missing"), "{err}");
+    // No directory at all.
+    let (code, _, err) = microsurf(&["plot", "nowhere"], tmp.path());
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("nowhere") && err.contains("no such run directory"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_sweep_picture_has_its_layout_size() {
+    let table = RunTable::from_report(&small_run(0.3, &[30.0], 5_000, (18, 36)));
+    let rows = plot::lobe_rows(&table, 0, &[]);
+    let lobe = |alpha: f64| plot::SweepLobe {
+        alpha,
+        theta_i_deg: 30.0,
+        panel: rows[0].in_plane.clone(),
+    };
+    let data = plot::SweepData {
+        lobes: vec![lobe(0.1), lobe(0.2), lobe(0.3), lobe(0.5), lobe(0.8)],
+        phong: vec![(0.1, 190.0), (0.2, 45.0), (0.3, 19.0), (0.5, 5.5)],
+        fit_errors: vec![plot::FitErrors {
+            name: "Phong".into(),
+            points: vec![(0.1, 0.05), (0.3, 0.1), (0.8, 0.3)],
+        }],
+        error_label: "RMS relative error".into(),
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("sweep.png");
+    plot::render_sweep("test", &data, &plot::LobeOptions::default(), &path).unwrap();
+    assert_eq!(png(&path).dimensions(), plot::sweep::sweep_size(5));
+}
