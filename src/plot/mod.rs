@@ -197,19 +197,30 @@ pub(crate) mod testing {
     use crate::table::{Binning, Counters, IncidentTable, RunTable};
     use glam::DVec3;
 
-    /// A Beckmann-like lobe: D(h) / (4 cos θi cos θo) with slope parameter `alpha`, plus a
-    /// diffuse floor of 0.02 / sr.
-    pub fn lobe(alpha: f64, wi: DVec3, wo: DVec3) -> f64 {
+    /// A Beckmann-like lobe: D(h) / (4 cos θi cos θo) with slope parameters `ax`, `ay`, plus
+    /// a diffuse floor of 0.02 / sr.
+    pub fn lobe(ax: f64, ay: f64, wi: DVec3, wo: DVec3) -> f64 {
         let h = (wi + wo).normalize();
         let c2 = h.z * h.z;
-        let d = (-(1.0 - c2) / (c2 * alpha * alpha)).exp()
-            / (std::f64::consts::PI * alpha * alpha * c2 * c2);
+        let e = (h.x * h.x / (ax * ax) + h.y * h.y / (ay * ay)) / c2;
+        let d = (-e).exp() / (std::f64::consts::PI * ax * ay * c2 * c2);
         d / (4.0 * wi.z * wo.z.max(1e-3)) + 0.02
     }
 
     /// An isotropic run table whose bins hold [`lobe`] evaluated at the bin centres, for the
     /// incident directions `(θi°, φi°)` and `(theta_bins, phi_bins)`. One channel, "r".
     pub fn synthetic_table(alpha: f64, incident: &[(f64, f64)], bins: (usize, usize)) -> RunTable {
+        synthetic_anisotropic(alpha, alpha, incident, bins)
+    }
+
+    /// [`synthetic_table`] with αx = `ax`, αy = `ay`.
+    pub fn synthetic_anisotropic(
+        ax: f64,
+        ay: f64,
+        incident: &[(f64, f64)],
+        bins: (usize, usize),
+    ) -> RunTable {
+        let alpha = ((ax * ax + ay * ay) / 2.0).sqrt();
         let binning = Binning::new(bins.0, bins.1);
         let incidents: Vec<Incident> = incident
             .iter()
@@ -227,7 +238,7 @@ pub(crate) mod testing {
                     for pi in 0..bins.1 {
                         let t = (ti as f64 + 0.5) * 90.0 / bins.0 as f64;
                         let p = (pi as f64 + 0.5) * 360.0 / bins.1 as f64;
-                        brdf.push(lobe(alpha, wi, super::slice::direction(t, p)));
+                        brdf.push(lobe(ax, ay, wi, super::slice::direction(t, p)));
                     }
                 }
                 let n = brdf.len();
@@ -252,8 +263,8 @@ pub(crate) mod testing {
             scene: Scene {
                 seed: 1,
                 surface: SurfaceSpec {
-                    alpha_x: alpha,
-                    alpha_y: alpha,
+                    alpha_x: ax,
+                    alpha_y: ay,
                     correlation_length: 0.05,
                     points: 1024,
                     pattern: Pattern::Jittered,
@@ -281,10 +292,10 @@ pub(crate) mod testing {
             surface: SurfaceReport {
                 alpha_requested: alpha,
                 alpha_measured: alpha,
-                alpha_x_requested: alpha,
-                alpha_y_requested: alpha,
-                alpha_x_measured: alpha,
-                alpha_y_measured: alpha,
+                alpha_x_requested: ax,
+                alpha_y_requested: ay,
+                alpha_x_measured: ax,
+                alpha_y_measured: ay,
                 alpha_field: alpha,
                 points: 1024,
                 points_requested: 1024,

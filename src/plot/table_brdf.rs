@@ -9,11 +9,15 @@
 //!      about +z so that its φi equals each simulated direction's φi (the BRDF of an isotropic
 //!      surface depends on azimuths only through φo − φi); several simulated directions at one
 //!      θi are averaged.
-//!    - Anisotropic surface: only the directions whose φi is circularly nearest to the query's
-//!      φi are used, and the query is rotated onto that φi the same way. This is exact only when
-//!      the query's φi is one of the simulated azimuths.
+//!    - Anisotropic surface (axes along x and y): the surface's statistics are unchanged by
+//!      the mirrors x → −x and y → −y, so the query and every simulated direction are first
+//!      mirrored into the quadrant 0 ≤ φi ≤ 90° (the query's wo with it; a simulated direction's
+//!      table is read back through its own mirrors). The simulated directions are grouped by
+//!      that folded φi, and the query's folded φi is interpolated linearly between the two
+//!      groups that bracket it (outside them, the nearest group alone). Within a group the
+//!      query is rotated about +z onto the group's φi, which is exact only at the group's φi.
 //!
-//!    Among the levels, the query's θi is interpolated linearly between the two levels that
+//!    Within a group, the query's θi is interpolated linearly between the two levels that
 //!    bracket it; outside the simulated range the nearest level is used alone (no
 //!    extrapolation).
 //! 3. **Moving the lobe with θi.** Blending two tables of different θi directly would blend
@@ -36,7 +40,6 @@
 //!    alone). lobes.png and hemisphere.png show the unpooled bins.
 
 use super::Brdf;
-use super::slice::wrap_deg;
 use crate::table::{Binning, IncidentTable, RunTable};
 use crate::{Error, Result};
 use glam::DVec3;
@@ -52,11 +55,14 @@ pub struct TableBrdf<'a> {
     /// Per incident direction: the channel's bin values after pooling (see the module
     /// documentation), index θ row × phi_bins + φ column.
     values: Vec<Vec<f64>>,
+    /// Per incident direction: the mirrors (x → −x, y → −y) that fold its φi into [0°, 90°].
+    mirrors: Vec<(bool, bool)>,
+    isotropic: bool,
 }
 
 #[derive(Debug, Clone)]
 struct Group {
-    /// φi of the group, radians (unused for an isotropic surface).
+    /// Folded φi of the group, radians in [0, π/2] (0 for an isotropic surface).
     phi: f64,
     /// Levels of equal θi, ascending.
     levels: Vec<Level>,
@@ -91,14 +97,13 @@ impl<'a> TableBrdf<'a> {
         }
         let iso = table.isotropic();
         let mut groups: Vec<Group> = Vec::new();
+        let mut mirrors = Vec::with_capacity(table.incidents.len());
         for (k, inc) in table.incidents.iter().enumerate() {
-            let phi = if iso {
-                0.0
-            } else {
-                wrap_deg(inc.incident.phi_i_deg).to_radians()
-            };
+            let (sp, cp) = inc.incident.phi_i_deg.to_radians().sin_cos();
+            mirrors.push((cp < -1e-9, sp < -1e-9));
+            let phi = if iso { 0.0 } else { sp.abs().atan2(cp.abs()) };
             let theta = inc.incident.theta_i_deg.to_radians();
-            let g = match groups.iter_mut().position(|g| (g.phi - phi).abs() < 1e-12) {
+            let g = match groups.iter_mut().position(|g| (g.phi - phi).abs() < 1e-9) {
                 Some(i) => &mut groups[i],
                 None => {
                     groups.push(Group {
@@ -123,6 +128,7 @@ impl<'a> TableBrdf<'a> {
         for g in &mut groups {
             g.levels.sort_by(|a, b| a.theta.total_cmp(&b.theta));
         }
+        groups.sort_by(|a, b| a.phi.total_cmp(&b.phi));
         let values = table
             .incidents
             .iter()
@@ -139,6 +145,8 @@ impl<'a> TableBrdf<'a> {
             table,
             groups,
             values,
+            mirrors,
+            isotropic: iso,
         })
     }
 
@@ -149,25 +157,25 @@ impl<'a> TableBrdf<'a> {
         bilinear(b, wo, |t, p| v[t * b.phi_bins + p])
     }
 
-    fn group(&self, phi_i: f64) -> &Group {
-        let dist = |g: &Group| {
-            let d = (g.phi - phi_i).rem_euclid(TAU);
-            d.min(TAU - d)
-        };
-        self.groups
-            .iter()
-            .reduce(|a, b| if dist(b) < dist(a) { b } else { a })
-            .expect("at least one group")
-    }
-
     /// The mean over a level's members of their table at the warped outgoing direction.
+    /// For an anisotropic surface `wi` and `wo` are already folded (φi in [0, π/2]).
     fn level_value(&self, level: &Level, wi: DVec3, wo: DVec3) -> f64 {
         let phi_q = wi.y.atan2(wi.x);
         let mut sum = 0.0;
         for &k in &level.members {
-            let inc = &self.table.incidents[k];
-            let phi_k = inc.incident.phi_i_deg.to_radians();
-            let (wi_r, wo_r) = (rotate_z(wi, phi_k - phi_q), rotate_z(wo, phi_k - phi_q));
+            let phi_k = self.table.incidents[k].incident.phi_i_deg.to_radians();
+            let (wi_r, wo_r) = if self.isotropic {
+                (rotate_z(wi, phi_k - phi_q), rotate_z(wo, phi_k - phi_q))
+            } else {
+                // Onto the folded φi of direction k, then through k's own mirrors.
+                let (mx, my) = self.mirrors[k];
+                let (sp, cp) = phi_k.sin_cos();
+                let d = sp.abs().atan2(cp.abs()) - phi_q;
+                (
+                    mirror(rotate_z(wi, d), mx, my),
+                    mirror(rotate_z(wo, d), mx, my),
+                )
+            };
             let (st, ct) = level.theta.sin_cos();
             let wi_k = DVec3::new(st * phi_k.cos(), st * phi_k.sin(), ct);
             let h = (wi_r + wo_r).normalize_or_zero();
@@ -184,19 +192,12 @@ impl<'a> TableBrdf<'a> {
         }
         sum / level.members.len() as f64
     }
-}
 
-impl Brdf for TableBrdf<'_> {
-    fn eval(&self, wi: DVec3, wo: DVec3) -> f64 {
-        if wi.z <= 0.0 || wo.z <= 0.0 {
-            return 0.0;
-        }
-        let (wi, wo) = (wi.normalize(), wo.normalize());
+    /// A group's value: linear in θi between its bracketing levels.
+    fn group_value(&self, g: &Group, wi: DVec3, wo: DVec3) -> f64 {
         let theta = wi.z.clamp(-1.0, 1.0).acos();
-        let g = self.group(wi.y.atan2(wi.x).rem_euclid(TAU));
         let levels = &g.levels;
-        let above = levels.iter().position(|l| l.theta >= theta);
-        match above {
+        match levels.iter().position(|l| l.theta >= theta) {
             Some(0) => self.level_value(&levels[0], wi, wo),
             None => self.level_value(&levels[levels.len() - 1], wi, wo),
             Some(j) => {
@@ -206,6 +207,40 @@ impl Brdf for TableBrdf<'_> {
             }
         }
     }
+}
+
+impl Brdf for TableBrdf<'_> {
+    fn eval(&self, wi: DVec3, wo: DVec3) -> f64 {
+        if wi.z <= 0.0 || wo.z <= 0.0 {
+            return 0.0;
+        }
+        let (wi, wo) = (wi.normalize(), wo.normalize());
+        if self.isotropic {
+            return self.group_value(&self.groups[0], wi, wo);
+        }
+        let (mx, my) = (wi.x < 0.0, wi.y < 0.0);
+        let (wi, wo) = (mirror(wi, mx, my), mirror(wo, mx, my));
+        let phi = wi.y.atan2(wi.x);
+        let g = &self.groups;
+        match g.iter().position(|g| g.phi >= phi) {
+            Some(0) => self.group_value(&g[0], wi, wo),
+            None => self.group_value(&g[g.len() - 1], wi, wo),
+            Some(j) => {
+                let (a, b) = (&g[j - 1], &g[j]);
+                let t = (phi - a.phi) / (b.phi - a.phi);
+                (1.0 - t) * self.group_value(a, wi, wo) + t * self.group_value(b, wi, wo)
+            }
+        }
+    }
+}
+
+/// `v` with x and/or y negated.
+fn mirror(v: DVec3, mx: bool, my: bool) -> DVec3 {
+    DVec3::new(
+        if mx { -v.x } else { v.x },
+        if my { -v.y } else { v.y },
+        v.z,
+    )
 }
 
 /// The bins of one channel of `inc`, each θ row averaged over a window of φ columns about as
@@ -269,7 +304,7 @@ fn bilinear(b: Binning, wo: DVec3, at: impl Fn(usize, usize) -> f64) -> f64 {
 mod tests {
     use super::*;
     use crate::plot::slice::direction;
-    use crate::plot::testing::synthetic_table;
+    use crate::plot::testing::{synthetic_anisotropic, synthetic_table};
 
     #[test]
     fn at_a_bin_centre_it_returns_the_bin() {
@@ -330,6 +365,35 @@ mod tests {
         let want = (0..3).map(|d| inc.brdf(36 + 17 + d, 0)).sum::<f64>() / 3.0;
         let v = f.eval(wi, direction(7.5, 185.0));
         assert!((v - want).abs() < 1e-9 * want, "{v} vs {want}");
+    }
+
+    #[test]
+    fn anisotropic_tables_fold_and_interpolate_in_azimuth() {
+        let table = synthetic_anisotropic(
+            0.1,
+            0.4,
+            &[(45.0, 0.0), (45.0, 45.0), (45.0, 90.0)],
+            (18, 36),
+        );
+        let f = TableBrdf::new(&table, 0).unwrap();
+        let b = table.binning;
+        // At a simulated direction and a bin centre (off row 0): that bin.
+        let wi = direction(45.0, 90.0);
+        let wo = direction(47.5, 265.0);
+        let want = table.incidents[2].brdf(9 * b.phi_bins + 26, 0);
+        assert!((f.eval(wi, wo) - want).abs() < 1e-9 * want);
+        // The mirrors x → −x and y → −y leave the value unchanged.
+        let (wi, wo) = (direction(45.0, 30.0), direction(30.0, 200.0));
+        let m = |v: DVec3| DVec3::new(-v.x, v.y, v.z);
+        assert!((f.eval(wi, wo) - f.eval(m(wi), m(wo))).abs() < 1e-9 * f.eval(wi, wo));
+        // Continuous in φi: no jump between groups or quadrants along the mirror direction.
+        let at = |phi: f64| f.eval(direction(45.0, phi), direction(45.0, phi + 180.0));
+        let mut prev = at(0.0);
+        for k in 1..=360 {
+            let v = at(k as f64);
+            assert!((v / prev - 1.0).abs() < 0.1, "φi {k}°: {prev} -> {v}");
+            prev = v;
+        }
     }
 
     #[test]
