@@ -147,6 +147,11 @@ fn accuracy(scene: &Scene, out: &Path, points: bool, threads: Option<usize>) -> 
     let pool = b.build()?;
     let rows = pool.install(|| microsurf::accuracy::study(scene, 7, if points { 5 } else { 0 }))?;
     microsurf::accuracy::write_csv_file(&rows, out)?;
+    microsurf::plot::accuracy::render_accuracy(
+        &format!("{} rays per direction", scene.beam.rays),
+        &rows,
+        &out.join("accuracy.png"),
+    )?;
     println!(
         "{:>7} {:>9} {:>11} {:>10} {:>12} {:>14} {:>12}",
         "study", "points", "rays", "trace s", "lobe error", "albedo stderr", "vs reference"
@@ -167,7 +172,10 @@ fn accuracy(scene: &Scene, out: &Path, points: bool, threads: Option<usize>) -> 
             e
         );
     }
-    println!("wrote {}", out.join("accuracy.csv").display());
+    println!(
+        "wrote {} and accuracy.png",
+        out.join("accuracy.csv").display()
+    );
     Ok(())
 }
 

@@ -16,6 +16,7 @@
 //! file, so the pictures come out the same from a fresh run ([`plot_run`]) and from a run
 //! directory read back from disk ([`plot_table`] with `io::read::read_run_dir`).
 
+pub mod accuracy;
 mod axes;
 mod canvas;
 pub mod hemisphere;
