@@ -79,10 +79,12 @@ fn overlaps(tr: &[DVec3; 3], x0: f64, x1: f64, y0: f64, y1: f64) -> bool {
 }
 
 impl Grid {
-    /// Builds a grid with about one cell per vertex (a multiple of the block size when it has
-    /// at least two blocks per side).
+    /// Builds a grid with 1.5² cells per vertex (a multiple of the block size when it has at
+    /// least two blocks per side): about 4.8 triangle references per cell. Measured with
+    /// `cargo bench --bench effects` on 10⁶ points, 2 threads: 1.5 traced 1.7× the segments/s
+    /// of 1.0 (7.2 references per cell) and about the same as 2.0 (3.7 per cell, more steps).
     pub fn build(mesh: &Mesh) -> Self {
-        let s = (mesh.vertices.len() as f64).sqrt();
+        let s = 1.5 * (mesh.vertices.len() as f64).sqrt();
         let g = if s >= 2.0 * B as f64 {
             ((s / B as f64).round() as usize) * B as usize
         } else {
