@@ -1,14 +1,12 @@
-//! Build budget: sample points → periodic Delaunay mesh with heights → grid, for a given point
-//! count. Prints the median over repeats of each stage and of the total, and the peak memory
+//! Build budget: sample points → periodic Delaunay mesh with heights → grid (the path
+//! `microsurf run` takes), for a given point count. Prints the median over repeats of each stage and of the total, and the peak memory
 //! of the process (VmHWM) at the end.
 //!
 //! cargo bench --bench build -- [POINTS] [REPEATS] [THREADS]
 //! (defaults: 1 000 000 points, 3 repeats, all cores; α = 0.3, ℓ = 0.05, jittered)
 
-use microsurf::mesh::{Mesh, triangulate};
-use microsurf::scene::Pattern;
-use microsurf::scene::SurfaceSpec;
-use microsurf::surface::{Heightfield, points};
+use microsurf::pipeline::build_surface;
+use microsurf::scene::{Pattern, SurfaceSpec};
 use microsurf::trace::Grid;
 use std::time::Instant;
 
@@ -37,32 +35,20 @@ fn main() {
         points: n,
         pattern: Pattern::Jittered,
     };
-    let mut stages: Vec<[f64; 5]> = Vec::new();
+    let mut stages: Vec<[f64; 4]> = Vec::new();
     pool.install(|| {
         for _ in 0..repeats {
             let t0 = Instant::now();
-            let field = Heightfield::gaussian(&spec, 1);
-            let pts = points::generate(spec.pattern, n, 1);
+            let (surface, surface_s, mesh_s) = build_surface(&spec, 1).unwrap();
             let t1 = Instant::now();
-            let tri = triangulate(&pts).unwrap();
+            let grid = Grid::build(&surface.mesh);
             let t2 = Instant::now();
-            let h = field.heights(&tri.points);
-            let mesh = Mesh::from_triangulation(tri, &h);
-            let t3 = Instant::now();
-            let grid = Grid::build(&mesh);
-            let t4 = Instant::now();
             std::hint::black_box(&grid);
             let s = |a: Instant, b: Instant| (b - a).as_secs_f64();
-            stages.push([s(t0, t1), s(t1, t2), s(t2, t3), s(t3, t4), s(t0, t4)]);
+            stages.push([surface_s, mesh_s, s(t1, t2), s(t0, t2)]);
         }
     });
-    let names = [
-        "spectrum + points",
-        "triangulation",
-        "heights",
-        "grid",
-        "total",
-    ];
+    let names = ["spectrum, points", "mesh + heights", "grid", "total"];
     println!(
         "{n} points, {} threads, median of {repeats}:",
         pool.current_num_threads()

@@ -2,7 +2,7 @@
 
 use crate::error::{Error, Result};
 use crate::gonio::Gonio;
-use crate::mesh::{Mesh, triangulate};
+use crate::mesh::Mesh;
 use crate::report::{RunReport, SurfaceReport, Timing};
 use crate::scene::{Scene, SurfaceSpec};
 use crate::surface::Heightfield;
@@ -33,10 +33,14 @@ pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64
     let field = Heightfield::gaussian(spec, seed);
     let pts = points::generate(spec.pattern, spec.points, seed);
     let t1 = Instant::now();
-    let tri = triangulate(&pts)?;
-    let duplicates_merged = tri.duplicates_merged;
+    let (distinct, duplicates_merged) = crate::mesh::periodic::distinct_points(&pts)?;
+    // spade triangulates on one thread while the heights take the others.
+    let (tri, heights) = rayon::join(
+        || crate::mesh::periodic::triangulate_distinct(&distinct, duplicates_merged),
+        || field.heights(&distinct),
+    );
+    let tri = tri?;
     let t2 = Instant::now();
-    let heights = field.heights(&tri.points);
     let mesh = Mesh::from_triangulation(tri, &heights);
     let t3 = Instant::now();
     let s = mesh.slope_stats();
@@ -62,6 +66,8 @@ pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64
         height_max: hmax,
         height_rms: rms,
     };
+    // Heights are computed during the triangulation: surface_s is the spectrum and points,
+    // mesh_s the triangulation and heights together.
     let surface_s = (t1 - t0).as_secs_f64() + (t3 - t2).as_secs_f64();
     let mesh_s = (t2 - t1).as_secs_f64();
     Ok((

@@ -52,6 +52,14 @@ impl HasPosition for Ghost {
 
 /// Triangulates `points` (any finite coordinates; they are wrapped onto the torus).
 pub fn triangulate(points: &[[f64; 2]]) -> Result<Triangulation2d> {
+    let (distinct, duplicates_merged) = distinct_points(points)?;
+    triangulate_distinct(&distinct, duplicates_merged)
+}
+
+/// The distinct torus points of `points` in the order the triangulation uses (quantised to
+/// 2⁻²⁶, wrapped into [0, 1)², sorted by (y, x)), and how many duplicates were dropped. Heights
+/// can be evaluated at these while [`triangulate_distinct`] runs.
+pub fn distinct_points(points: &[[f64; 2]]) -> Result<(Vec<[f64; 2]>, usize)> {
     if points.is_empty() {
         return Err(Error::Triangulation("no points".into()));
     }
@@ -65,14 +73,33 @@ pub fn triangulate(points: &[[f64; 2]]) -> Result<Triangulation2d> {
         )));
     }
     let mut q: Vec<(i64, i64)> = points
-        .iter()
+        .par_iter()
         .map(|p| (quantize(p[1]), quantize(p[0])))
         .collect();
-    q.sort_unstable();
+    q.par_sort_unstable();
     q.dedup();
-    let duplicates_merged = points.len() - q.len();
-    let ij: Vec<[i64; 2]> = q.iter().map(|&(y, x)| [x, y]).collect();
+    let duplicates = points.len() - q.len();
+    Ok((
+        q.iter()
+            .map(|&(y, x)| [x as f64 * QUANTUM, y as f64 * QUANTUM])
+            .collect(),
+        duplicates,
+    ))
+}
+
+/// Triangulates points that are already distinct and in [`distinct_points`] order.
+pub fn triangulate_distinct(
+    distinct: &[[f64; 2]],
+    duplicates_merged: usize,
+) -> Result<Triangulation2d> {
+    let ij: Vec<[i64; 2]> = distinct
+        .iter()
+        .map(|p| [quantize(p[0]), quantize(p[1])])
+        .collect();
     let n = ij.len();
+    if n == 0 {
+        return Err(Error::Triangulation("no points".into()));
+    }
     if n > (u32::MAX / 4) as usize {
         return Err(Error::Triangulation(format!(
             "{n} points is more than supported"

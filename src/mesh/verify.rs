@@ -1,7 +1,6 @@
 //! Exact checks that a set of triangles is a triangulation of the unit torus.
 
 use crate::surface::points::QUANTA;
-use rayon::prelude::*;
 
 /// Checks, in exact integer arithmetic on the quantised coordinates `ij`:
 /// F = 2V; every triangle counter-clockwise; every directed edge (a → b, shift d) appears once
@@ -26,7 +25,18 @@ pub fn check_torus(
         [p[0] + s[0] as i64 * QUANTA, p[1] + s[1] as i64 * QUANTA]
     };
     let mut area2: i128 = 0;
-    let mut edges: Vec<(u32, u32, i8, i8)> = Vec::with_capacity(triangles.len() * 3);
+    // Directed edges grouped by source vertex (counting sort: O(F)).
+    let mut start = vec![0u32; v + 1];
+    for tri in triangles {
+        for &a in tri {
+            start[a as usize + 1] += 1;
+        }
+    }
+    for i in 0..v {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut out: Vec<(u32, i8, i8)> = vec![(0, 0, 0); 3 * triangles.len()];
     for t in 0..triangles.len() {
         let [a, b, c] = [corner(t, 0), corner(t, 1), corner(t, 2)];
         let cross = (b[0] - a[0]) as i128 * (c[1] - a[1]) as i128
@@ -40,12 +50,9 @@ pub fn check_torus(
         for k in 0..3 {
             let k1 = (k + 1) % 3;
             let (sa, sb) = (shifts[t][k], shifts[t][k1]);
-            edges.push((
-                triangles[t][k],
-                triangles[t][k1],
-                sb[0] - sa[0],
-                sb[1] - sa[1],
-            ));
+            let src = triangles[t][k] as usize;
+            out[fill[src] as usize] = (triangles[t][k1], sb[0] - sa[0], sb[1] - sa[1]);
+            fill[src] += 1;
         }
     }
     let tile2 = 2 * (QUANTA as i128) * (QUANTA as i128);
@@ -55,25 +62,25 @@ pub fn check_torus(
             area2 as f64 / tile2 as f64
         ));
     }
-    // Every directed edge has exactly one twin iff the sorted list of edges equals the sorted
-    // list of their twins and has no repeats.
-    let mut twins: Vec<(u32, u32, i8, i8)> = edges.iter().map(|e| (e.1, e.0, -e.2, -e.3)).collect();
-    edges.par_sort_unstable();
-    twins.par_sort_unstable();
-    if let Some(w) = edges.windows(2).find(|w| w[0] == w[1]) {
-        return Err(format!("directed edge {:?} appears twice", w[0]));
-    }
-    if let Some((e, _)) = edges.iter().zip(&twins).find(|(e, t)| e != t) {
-        let twin = (e.1, e.0, -e.2, -e.3);
-        let missing = if edges.binary_search(&twin).is_err() {
-            twin
-        } else {
-            *e
-        };
-        return Err(format!(
-            "directed edge {:?} has no twin",
-            (missing.1, missing.0, -missing.2, -missing.3)
-        ));
+    // Each directed edge once, and its twin (b → a, −d) once in b's list.
+    let edges = |a: usize| &out[start[a] as usize..start[a + 1] as usize];
+    for a in 0..v {
+        let list = edges(a);
+        for (i, e) in list.iter().enumerate() {
+            if list[..i].contains(e) {
+                return Err(format!(
+                    "directed edge {:?} appears twice",
+                    (a, e.0, e.1, e.2)
+                ));
+            }
+            let twin = (a as u32, -e.1, -e.2);
+            if !edges(e.0 as usize).contains(&twin) {
+                return Err(format!(
+                    "directed edge {:?} has no twin",
+                    (a, e.0, e.1, e.2)
+                ));
+            }
+        }
     }
     Ok(())
 }
