@@ -11,6 +11,7 @@
 
 pub mod accuracy;
 pub mod analytic;
+pub mod compare;
 pub mod error;
 pub mod fresnel;
 pub mod gonio;

@@ -2,10 +2,12 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use microsurf::compare::{self, CompareOptions};
 use microsurf::pipeline::{self, RunOptions};
 use microsurf::plot;
 use microsurf::report::RunReport;
 use microsurf::scene::Scene;
+use microsurf::table::RunTable;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -46,6 +48,40 @@ enum Command {
         /// Logarithmic lobes (hemisphere maps are logarithmic either way).
         #[arg(long)]
         log: bool,
+    },
+    /// Fit and judge the reference models (Lambert, Phong, Blinn-Phong, Beckmann, GGX, and the
+    /// measured-α and measured-NDF predictions) against a run directory's table; print a table
+    /// and write compare.csv and compare.json into the run directory.
+    Compare {
+        /// The run directory.
+        run_dir: PathBuf,
+        /// Skip the measured-NDF prediction (it re-synthesises the mesh from the scene).
+        #[arg(long)]
+        no_mesh: bool,
+        /// Judge only bins with at least this many rays.
+        #[arg(long, default_value_t = 100)]
+        min_rays: u64,
+        /// Worker threads (default: all cores).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+        threads: Option<u16>,
+    },
+    /// Run a scene at several isotropic α (each into OUT/alpha_<α>/), compare each, and write
+    /// OUT/sweep.csv and OUT/sweep.png.
+    Sweep {
+        /// The scene file (TOML); its alpha is replaced by each value of --alphas.
+        scene: PathBuf,
+        /// Comma-separated Beckmann α values in (0, 5].
+        #[arg(long, default_value = "0.05,0.1,0.2,0.3,0.5,0.7,1.0")]
+        alphas: String,
+        /// Output directory.
+        #[arg(long, default_value = "microsurf-sweep")]
+        out: PathBuf,
+        /// Rays per incident direction (default: the scene's).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        rays: Option<u64>,
+        /// Worker threads (default: all cores).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+        threads: Option<u16>,
     },
     /// What accuracy costs in time: run the scene at increasing ray counts (rays/64 … rays)
     /// and write accuracy.csv (wall time, lobe error, albedo error, error against a reference).
@@ -109,6 +145,24 @@ fn real_main() -> Result<()> {
             }
             Ok(())
         }
+        Some(Command::Compare {
+            run_dir,
+            no_mesh,
+            min_rays,
+            threads,
+        }) => in_pool(threads, || compare(&run_dir, no_mesh, min_rays)),
+        Some(Command::Sweep {
+            scene,
+            alphas,
+            out,
+            rays,
+            threads,
+        }) => {
+            let alphas = compare::sweep::parse_alphas(&alphas)?;
+            let s = Scene::load(&scene)
+                .with_context(|| format!("loading scene {}", scene.display()))?;
+            sweep(&s, &out, alphas, rays, threads.map(usize::from))
+        }
         Some(Command::Accuracy {
             scene,
             out,
@@ -130,11 +184,84 @@ fn run(scene: &Scene, out: &Path, ply: bool, threads: Option<usize>, plots: bool
     let (report, mesh) = pipeline::run(scene, &opts)?;
     microsurf::io::write_run_dir(&report, ply.then_some(&mesh), out)?;
     print_summary(&report, out);
+    let table = RunTable::from_report(&report);
+    let c = compare::compare_run(&table, Some(&mesh), &CompareOptions::default())
+        .with_context(|| format!("comparing {} with the reference models", out.display()))?;
+    compare::print_comparison(&c);
+    for p in compare::write_comparison(&c, out)? {
+        println!("wrote {}", p.display());
+    }
     if plots {
-        plot::plot_run(&report, out, &plot::PlotOptions::default())
+        let opts = plot::PlotOptions {
+            models: compare::sweep::overlays(&c, &table, 0),
+            ..Default::default()
+        };
+        plot::plot_table(&table, out, &opts)
             .with_context(|| format!("drawing the pictures of {}", out.display()))?;
         println!("wrote {}", plot::PICTURES.join(", "));
     }
+    Ok(())
+}
+
+fn in_pool(threads: Option<u16>, f: impl FnOnce() -> Result<()> + Send) -> Result<()> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(usize::from(n));
+    }
+    b.build()?.install(f)
+}
+
+fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let table = microsurf::io::read::read_run_dir(run_dir)?;
+    let mesh = if no_mesh {
+        None
+    } else {
+        Some(
+            compare::rebuild_mesh(&table)
+                .with_context(|| format!("rebuilding the mesh of {}", run_dir.display()))?,
+        )
+    };
+    let opts = CompareOptions {
+        min_rays,
+        ..Default::default()
+    };
+    let c = compare::compare_run(&table, mesh.as_ref(), &opts)?;
+    compare::print_comparison(&c);
+    for p in compare::write_comparison(&c, run_dir)? {
+        println!("wrote {}", p.display());
+    }
+    eprintln!("compare took {:.2} s", t0.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn sweep(
+    scene: &Scene,
+    out: &Path,
+    alphas: Vec<f64>,
+    rays: Option<u64>,
+    threads: Option<usize>,
+) -> Result<()> {
+    let opts = compare::sweep::SweepOptions {
+        alphas,
+        rays,
+        threads,
+        compare: CompareOptions::default(),
+    };
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n);
+    }
+    let rows = b
+        .build()?
+        .install(|| compare::sweep::run_sweep(scene, out, &opts))?;
+    print!("{}", compare::sweep::sweep_csv_text(scene, &rows));
+    println!(
+        "wrote {} run directories, {} and {}",
+        rows.len(),
+        out.join("sweep.csv").display(),
+        out.join("sweep.png").display()
+    );
     Ok(())
 }
 

@@ -35,6 +35,7 @@ pub use table_brdf::TableBrdf;
 use crate::report::RunReport;
 use crate::table::RunTable;
 use crate::{Error, Result};
+pub(crate) use canvas::write_atomic;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 

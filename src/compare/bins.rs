@@ -1,0 +1,187 @@
+//! The bins a comparison judges, with the quadrature nodes the fits evaluate models on.
+//!
+//! A bin enters when it rests on at least `min_rays` paths (default 100, as in
+//! [`crate::stats::weighted`]), its standard error is positive and its value is positive: below
+//! ~100 paths the estimate and its error are too noisy to weigh a relative error by, and the
+//! fits are faster for skipping the empty tail.
+//!
+//! During a fit a model's bin average ∫_bin f cos θo dωo / Ω⊥ is taken with the n × n midpoint
+//! rule in (sin²θo, φo) — exactly [`crate::analytic::bin_average`] with `n` nodes, but with the
+//! outgoing directions computed once per bin instead of at every evaluation (a unit test checks
+//! the two agree). The final errors are re-evaluated with a finer rule through
+//! [`crate::analytic::bin_average_with`].
+
+use crate::analytic::{BinRule, Brdf, bin_average_with};
+use crate::table::{Binning, IncidentTable};
+use glam::DVec3;
+
+/// The judged bins of one incident direction.
+#[derive(Debug, Clone)]
+pub struct BinSet {
+    /// Direction toward the light.
+    pub wi: DVec3,
+    /// Table bin indices (θ row × phi_bins + φ column).
+    pub bins: Vec<usize>,
+    /// Simulated BRDF (1/sr) of each bin, the chosen channel.
+    pub value: Vec<f64>,
+    /// Its standard error (1/sr).
+    pub stderr: Vec<f64>,
+    /// Paths behind each bin.
+    pub rays: Vec<u64>,
+    /// Projected solid angle Ω⊥ of each bin.
+    pub omega: Vec<f64>,
+    /// Outgoing directions of the fit rule, `nodes_per_bin` per bin, bin-major.
+    nodes: Vec<DVec3>,
+    nodes_per_bin: usize,
+}
+
+impl BinSet {
+    /// The bins of `inc` (channel `channel`) with at least `min_rays` paths, a positive value and
+    /// a positive standard error, with `fit_nodes` × `fit_nodes` midpoint nodes per bin.
+    pub fn new(
+        inc: &IncidentTable,
+        binning: &Binning,
+        channel: usize,
+        min_rays: u64,
+        fit_nodes: usize,
+    ) -> Self {
+        let wi = crate::analytic::direction(
+            inc.incident.theta_i_deg.to_radians(),
+            inc.incident.phi_i_deg.to_radians(),
+        );
+        let n = fit_nodes.max(1);
+        let mut s = Self {
+            wi,
+            bins: vec![],
+            value: vec![],
+            stderr: vec![],
+            rays: vec![],
+            omega: vec![],
+            nodes: vec![],
+            nodes_per_bin: n * n,
+        };
+        for bin in 0..binning.len() {
+            let (v, e, r) = (
+                inc.brdf(bin, channel),
+                inc.stderr(bin, channel),
+                inc.rays[bin],
+            );
+            let usable = v > 0.0 && e > 0.0 && v.is_finite() && e.is_finite();
+            if r < min_rays || !usable {
+                continue;
+            }
+            s.bins.push(bin);
+            s.value.push(v);
+            s.stderr.push(e);
+            s.rays.push(r);
+            s.omega
+                .push(binning.projected_solid_angle(bin / binning.phi_bins));
+            let (t0, t1) = binning.theta_edges(bin / binning.phi_bins);
+            let (p0, p1) = binning.phi_edges(bin % binning.phi_bins);
+            let (s0, s1) = (t0.sin().powi(2), t1.sin().powi(2));
+            for ju in 0..n {
+                let sq = s0 + (s1 - s0) * (ju as f64 + 0.5) / n as f64;
+                let (st, ct) = (sq.sqrt(), (1.0 - sq).max(0.0).sqrt());
+                for jv in 0..n {
+                    let phi = p0 + (p1 - p0) * (jv as f64 + 0.5) / n as f64;
+                    s.nodes.push(DVec3::new(st * phi.cos(), st * phi.sin(), ct));
+                }
+            }
+        }
+        s
+    }
+
+    /// Number of judged bins.
+    pub fn len(&self) -> usize {
+        self.bins.len()
+    }
+
+    /// True when no bin is judged.
+    pub fn is_empty(&self) -> bool {
+        self.bins.is_empty()
+    }
+
+    /// The fit weight of each bin, Ω⊥/f_sim², so that Σ w (f_model − f_sim)² / Σ Ω⊥ is the
+    /// squared relative RMS error of [`rel_rms`].
+    pub fn weights(&self) -> Vec<f64> {
+        self.omega
+            .iter()
+            .zip(&self.value)
+            .map(|(o, v)| o / (v * v))
+            .collect()
+    }
+
+    /// The model's bin averages with the fit rule, one per judged bin.
+    pub fn fit_averages<B: Brdf + ?Sized>(&self, model: &B) -> Vec<f64> {
+        let w = 1.0 / self.nodes_per_bin as f64;
+        self.nodes
+            .chunks(self.nodes_per_bin)
+            .map(|c| c.iter().map(|&wo| model.eval(self.wi, wo)).sum::<f64>() * w)
+            .collect()
+    }
+
+    /// The model's bin averages with `rule`, one per judged bin.
+    pub fn averages_with<B: Brdf + ?Sized>(
+        &self,
+        model: &B,
+        binning: &Binning,
+        rule: BinRule,
+    ) -> Vec<f64> {
+        self.bins
+            .iter()
+            .map(|&b| bin_average_with(model, self.wi, binning, b, rule))
+            .collect()
+    }
+}
+
+/// sqrt(Σ Ω⊥ ((f_model − f_sim)/f_sim)² / Σ Ω⊥) over several directions' judged bins
+/// (`pred[k]` belongs to `sets[k]`). NaN when no bin is judged.
+pub fn rel_rms(sets: &[&BinSet], pred: &[Vec<f64>]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for (s, p) in sets.iter().zip(pred) {
+        for ((pi, v), o) in p.iter().zip(&s.value).zip(&s.omega) {
+            let r = (pi - v) / v;
+            num += o * r * r;
+            den += o;
+        }
+    }
+    (num / den).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analytic::{Phong, bin_average};
+    use crate::scene::Incident;
+    use crate::table::Counters;
+
+    #[test]
+    fn fit_rule_equals_the_analytic_midpoint_bin_average() {
+        let b = Binning::new(6, 12);
+        let n = b.len();
+        let inc = IncidentTable {
+            incident: Incident {
+                theta_i_deg: 35.0,
+                phi_i_deg: 10.0,
+            },
+            counters: Counters::default(),
+            albedo: vec![1.0],
+            albedo_stderr: vec![0.0],
+            albedo_by_bounce: vec![],
+            brdf: vec![0.3; n],
+            stderr: vec![0.01; n],
+            rays: (0..n as u64).map(|i| 50 + 10 * i).collect(),
+        };
+        let s = BinSet::new(&inc, &b, 0, 100, 3);
+        assert_eq!(s.len(), (0..n).filter(|&i| 50 + 10 * i >= 100).count());
+        let m = Phong::normalized(0.2, 0.7, 15.0);
+        let fit = s.fit_averages(&m);
+        for (k, &bin) in s.bins.iter().enumerate() {
+            let want = bin_average(&m, s.wi, &b, bin, 3);
+            assert!(
+                (fit[k] - want).abs() <= 1e-12 * want.abs().max(1.0),
+                "bin {bin}"
+            );
+        }
+    }
+}

@@ -1,0 +1,474 @@
+//! Simulated tables against the reference models: fits, predictions and their errors.
+//!
+//! This is the one module that sees both the simulator's output (a [`RunTable`], a [`Mesh`])
+//! and the analytic models ([`crate::analytic`]); the models stay independent of what they
+//! judge.
+//!
+//! For each incident direction, and for the table as a whole (one parameter set for every
+//! direction), [`compare_run`] reports, for the first channel by default:
+//!
+//! | model | parameters | fitted |
+//! |---|---|---|
+//! | `lambert` | k_d | 1 |
+//! | `phong` (energy-normalised, (n+2)/2π) | k_d, k_s, n | 3 |
+//! | `blinn-phong` (Giesen's exact normalisation) | k_d, k_s, n | 3 |
+//! | `beckmann-separable`, `beckmann-correlated` | α (F from the material) | 1 |
+//! | `ggx-separable`, `ggx-correlated` | α (F from the material) | 1 |
+//! | `beckmann-measured` | αx, αy measured on the mesh (run.json), height-correlated | 0 |
+//! | `measured-ndf` | the mesh's own facet histogram and Smith Λ, height-correlated | 0 |
+//!
+//! `measured-ndf` needs the mesh ([`compare_run`]'s `mesh`); for a run read from disk
+//! [`rebuild_mesh`] re-synthesises it from the scene (deterministic in the seed).
+//!
+//! Bins: those with at least `min_rays` paths (default 100), a positive value and a positive
+//! standard error ([`bins`]). Model values are bin averages ∫_bin f cos θo dωo / Ω⊥, never
+//! centre values: 3 × 3 midpoint nodes per bin while fitting, then 8 × 8 for the reported
+//! errors (fine enough for the piecewise-constant measured-NDF model).
+//!
+//! Errors:
+//! - `rel_rms` = sqrt(Σ Ω⊥ ((f_model − f_sim)/f_sim)² / Σ Ω⊥) over the judged bins: the relative
+//!   error averaged over projected solid angle (each bin counts by the share of the cosine-
+//!   weighted hemisphere it covers, so refining the table does not change the measure). The
+//!   fits minimise this same quantity ([`fit`]).
+//! - `chi2_per_dof` = Σ ((f_model − f_sim)/σ)² / (bins − fitted parameters) against the table's
+//!   standard errors ([`crate::stats::chi2_vs_prediction`]); 1 means the model is as good as
+//!   the noise can tell, and large values measure how many standard errors the model misses by.
+//!   The simulation includes multiple scattering, which no single-scattering model here has.
+
+pub mod bins;
+pub mod fit;
+pub mod sweep;
+pub mod write;
+
+pub use bins::BinSet;
+pub use write::{print_comparison, write_comparison};
+
+use crate::analytic::{
+    BinRule, BlinnPhong, Brdf, G2Form, HistogramSpec, LambdaTableSpec, Lambert, MeasuredNdf,
+    MicrofacetBrdf, Ndf, Phong,
+};
+use crate::mesh::Mesh;
+use crate::scene::{Fresnel, Incident};
+use crate::stats::{Estimates, WeightedOptions, chi2_vs_prediction};
+use crate::table::RunTable;
+use crate::{Error, Result};
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// How to compare.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CompareOptions {
+    /// Channel compared (index into the material's channels).
+    pub channel: usize,
+    /// Bins resting on fewer paths are not judged.
+    pub min_rays: u64,
+    /// Midpoint nodes per bin side while fitting.
+    pub fit_nodes: usize,
+    /// Midpoint nodes per bin side for the reported errors.
+    pub final_nodes: usize,
+}
+
+impl Default for CompareOptions {
+    fn default() -> Self {
+        Self {
+            channel: 0,
+            min_rays: crate::stats::DEFAULT_MIN_RAYS,
+            fit_nodes: 3,
+            final_nodes: 8,
+        }
+    }
+}
+
+/// Which model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModelKind {
+    Lambert,
+    Phong,
+    BlinnPhong,
+    BeckmannSeparable,
+    BeckmannCorrelated,
+    GgxSeparable,
+    GgxCorrelated,
+    /// Beckmann, height-correlated Smith, α measured on the mesh: no fit.
+    BeckmannMeasured,
+    /// The mesh's facet histogram with its exact Smith Λ, height-correlated: no fit.
+    MeasuredNdf,
+}
+
+impl ModelKind {
+    /// The name used in tables and files.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Lambert => "lambert",
+            ModelKind::Phong => "phong",
+            ModelKind::BlinnPhong => "blinn-phong",
+            ModelKind::BeckmannSeparable => "beckmann-separable",
+            ModelKind::BeckmannCorrelated => "beckmann-correlated",
+            ModelKind::GgxSeparable => "ggx-separable",
+            ModelKind::GgxCorrelated => "ggx-correlated",
+            ModelKind::BeckmannMeasured => "beckmann-measured",
+            ModelKind::MeasuredNdf => "measured-ndf",
+        }
+    }
+
+    /// Parameters fitted to the table.
+    pub fn fitted_params(self) -> usize {
+        match self {
+            ModelKind::Lambert => 1,
+            ModelKind::Phong | ModelKind::BlinnPhong => 3,
+            ModelKind::BeckmannSeparable
+            | ModelKind::BeckmannCorrelated
+            | ModelKind::GgxSeparable
+            | ModelKind::GgxCorrelated => 1,
+            ModelKind::BeckmannMeasured | ModelKind::MeasuredNdf => 0,
+        }
+    }
+}
+
+/// A model's parameters (those it has) and its errors against the judged bins.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelFit {
+    pub model: ModelKind,
+    pub kd: Option<f64>,
+    pub ks: Option<f64>,
+    pub exponent: Option<f64>,
+    pub alpha_x: Option<f64>,
+    pub alpha_y: Option<f64>,
+    /// Parameters fitted to this table (0 for a prediction).
+    pub fitted_params: usize,
+    /// Bins judged.
+    pub bins: usize,
+    /// Projected-solid-angle-weighted RMS relative error.
+    pub rel_rms: f64,
+    /// χ² against the standard errors.
+    pub chi2: f64,
+    pub dof: usize,
+    /// χ²/dof (NaN when no degree of freedom is left).
+    pub chi2_per_dof: f64,
+}
+
+impl ModelFit {
+    /// The fitted model as a BRDF (the material's first-channel reflectance for microfacet
+    /// models). `None` for the measured-NDF model, which needs its mesh.
+    pub fn brdf(&self, fresnel: &Fresnel, channel: usize) -> Option<Model> {
+        let p = |v: Option<f64>| v.unwrap_or(0.0);
+        let mf = |ndf: Ndf, g2| {
+            Model::Microfacet(MicrofacetBrdf::new(ndf, g2).with_fresnel(fresnel, channel))
+        };
+        Some(match self.model {
+            ModelKind::Lambert => Model::Lambert(Lambert::new(p(self.kd))),
+            ModelKind::Phong => {
+                Model::Phong(Phong::normalized(p(self.kd), p(self.ks), p(self.exponent)))
+            }
+            ModelKind::BlinnPhong => {
+                Model::Blinn(BlinnPhong::exact(p(self.kd), p(self.ks), p(self.exponent)))
+            }
+            ModelKind::BeckmannSeparable => mf(Ndf::beckmann(p(self.alpha_x)), G2Form::Separable),
+            ModelKind::BeckmannCorrelated => {
+                mf(Ndf::beckmann(p(self.alpha_x)), G2Form::HeightCorrelated)
+            }
+            ModelKind::GgxSeparable => mf(Ndf::ggx(p(self.alpha_x)), G2Form::Separable),
+            ModelKind::GgxCorrelated => mf(Ndf::ggx(p(self.alpha_x)), G2Form::HeightCorrelated),
+            ModelKind::BeckmannMeasured => mf(
+                Ndf::beckmann_aniso(p(self.alpha_x), p(self.alpha_y)),
+                G2Form::HeightCorrelated,
+            ),
+            ModelKind::MeasuredNdf => return None,
+        })
+    }
+}
+
+/// A closed-form model, ready to evaluate (Send + Sync, for plot overlays).
+#[derive(Debug, Clone)]
+pub enum Model {
+    Lambert(Lambert),
+    Phong(Phong),
+    Blinn(BlinnPhong),
+    Microfacet(MicrofacetBrdf<Ndf>),
+}
+
+impl Brdf for Model {
+    fn eval(&self, wi: DVec3, wo: DVec3) -> f64 {
+        match self {
+            Model::Lambert(m) => m.eval(wi, wo),
+            Model::Phong(m) => m.eval(wi, wo),
+            Model::Blinn(m) => m.eval(wi, wo),
+            Model::Microfacet(m) => m.eval(wi, wo),
+        }
+    }
+}
+
+/// One scope's results: an incident direction, or the whole table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScopeComparison {
+    /// The incident direction; `None` for the whole table.
+    pub incident: Option<Incident>,
+    /// Judged bins.
+    pub bins: usize,
+    pub fits: Vec<ModelFit>,
+}
+
+/// Everything [`compare_run`] found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    pub channel: String,
+    pub min_rays: u64,
+    pub alpha_requested: f64,
+    pub alpha_measured: f64,
+    pub alpha_x_measured: f64,
+    pub alpha_y_measured: f64,
+    /// Directional albedo of the compared channel, per incident direction.
+    pub albedo: Vec<f64>,
+    pub directions: Vec<ScopeComparison>,
+    pub overall: ScopeComparison,
+}
+
+impl Comparison {
+    /// The whole-table fit of `kind`, if reported.
+    pub fn overall_fit(&self, kind: ModelKind) -> Option<&ModelFit> {
+        self.overall.fits.iter().find(|f| f.model == kind)
+    }
+}
+
+/// Re-synthesises a run's mesh from its scene (deterministic in the seed).
+pub fn rebuild_mesh(table: &RunTable) -> Result<Mesh> {
+    Ok(
+        crate::pipeline::build_surface(&table.scene.surface, table.scene.seed)?
+            .0
+            .mesh,
+    )
+}
+
+/// The measured-NDF microfacet model of a mesh: facet normals and true areas, 90 uniform θm
+/// bins (1°), one φm bin for an isotropic surface and 36 otherwise, Λ from a cached table.
+pub fn measured_model(
+    mesh: &Mesh,
+    fresnel: &Fresnel,
+    channel: usize,
+    isotropic: bool,
+) -> Result<MicrofacetBrdf<MeasuredNdf>> {
+    let facets: Vec<(DVec3, f64)> = (0..mesh.triangles.len())
+        .map(|t| {
+            let c = mesh.cross(t);
+            let len = c.length();
+            (if len > 0.0 { c / len } else { DVec3::Z }, len / 2.0)
+        })
+        .collect();
+    let spec = if isotropic {
+        HistogramSpec::isotropic(90)
+    } else {
+        HistogramSpec::anisotropic(90, 36)
+    };
+    let ndf = MeasuredNdf::new(&facets, spec)?.with_lambda_table(LambdaTableSpec::default());
+    Ok(MicrofacetBrdf::new(ndf, G2Form::HeightCorrelated).with_fresnel(fresnel, channel))
+}
+
+/// Fits and judges every model against `table`; `mesh` (the run's own) adds the measured-NDF
+/// prediction.
+pub fn compare_run(
+    table: &RunTable,
+    mesh: Option<&Mesh>,
+    opts: &CompareOptions,
+) -> Result<Comparison> {
+    let channels = table.channels();
+    if opts.channel >= channels.len() {
+        return Err(Error::field(
+            "channel",
+            opts.channel,
+            format!("a channel index below {}", channels.len()),
+        ));
+    }
+    let fresnel = &table.scene.material.fresnel;
+    let sets: Vec<BinSet> = table
+        .incidents
+        .iter()
+        .map(|inc| {
+            BinSet::new(
+                inc,
+                &table.binning,
+                opts.channel,
+                opts.min_rays,
+                opts.fit_nodes,
+            )
+        })
+        .collect();
+    if sets.iter().all(|s| s.is_empty()) {
+        return Err(Error::field(
+            "compare",
+            format!("{} incident directions", sets.len()),
+            format!(
+                "at least one bin with {} or more rays; run more rays or use coarser bins",
+                opts.min_rays
+            ),
+        ));
+    }
+    let measured = match mesh {
+        Some(m) => Some(measured_model(m, fresnel, opts.channel, table.isotropic())?),
+        None => None,
+    };
+    let s = &table.surface;
+    let ctx = Ctx {
+        table,
+        fresnel,
+        opts,
+        measured: measured.as_ref(),
+        alpha: (s.alpha_x_measured, s.alpha_y_measured),
+    };
+    let directions = sets
+        .par_iter()
+        .zip(&table.incidents)
+        .map(|(set, inc)| ctx.scope(&[set], Some(inc.incident)))
+        .collect::<Result<Vec<_>>>()?;
+    let all: Vec<&BinSet> = sets.iter().collect();
+    let overall = ctx.scope(&all, None)?;
+    Ok(Comparison {
+        channel: channels[opts.channel].clone(),
+        min_rays: opts.min_rays,
+        alpha_requested: s.alpha_requested,
+        alpha_measured: s.alpha_measured,
+        alpha_x_measured: s.alpha_x_measured,
+        alpha_y_measured: s.alpha_y_measured,
+        albedo: table
+            .incidents
+            .iter()
+            .map(|i| i.albedo[opts.channel])
+            .collect(),
+        directions,
+        overall,
+    })
+}
+
+struct Ctx<'a> {
+    table: &'a RunTable,
+    fresnel: &'a Fresnel,
+    opts: &'a CompareOptions,
+    measured: Option<&'a MicrofacetBrdf<MeasuredNdf>>,
+    alpha: (f64, f64),
+}
+
+impl Ctx<'_> {
+    fn scope(&self, sets: &[&BinSet], incident: Option<Incident>) -> Result<ScopeComparison> {
+        let bins: usize = sets.iter().map(|s| s.len()).sum();
+        let mut fits = Vec::new();
+        if bins == 0 {
+            return Ok(ScopeComparison {
+                incident,
+                bins,
+                fits,
+            });
+        }
+        let ch = self.opts.channel;
+        let blank = |model: ModelKind| ModelFit {
+            model,
+            kd: None,
+            ks: None,
+            exponent: None,
+            alpha_x: None,
+            alpha_y: None,
+            fitted_params: model.fitted_params(),
+            bins,
+            rel_rms: f64::NAN,
+            chi2: f64::NAN,
+            dof: 0,
+            chi2_per_dof: f64::NAN,
+        };
+        let l = fit::fit_lambert(sets);
+        fits.push(ModelFit {
+            kd: Some(l.kd),
+            ..blank(ModelKind::Lambert)
+        });
+        let p = fit::fit_lobe(sets, |n| Phong::normalized(0.0, 1.0, n));
+        fits.push(ModelFit {
+            kd: Some(p.kd),
+            ks: Some(p.ks),
+            exponent: Some(p.param),
+            ..blank(ModelKind::Phong)
+        });
+        let b = fit::fit_lobe(sets, |n| BlinnPhong::exact(0.0, 1.0, n));
+        fits.push(ModelFit {
+            kd: Some(b.kd),
+            ks: Some(b.ks),
+            exponent: Some(b.param),
+            ..blank(ModelKind::BlinnPhong)
+        });
+        for (kind, ggx, g2) in [
+            (ModelKind::BeckmannSeparable, false, G2Form::Separable),
+            (
+                ModelKind::BeckmannCorrelated,
+                false,
+                G2Form::HeightCorrelated,
+            ),
+            (ModelKind::GgxSeparable, true, G2Form::Separable),
+            (ModelKind::GgxCorrelated, true, G2Form::HeightCorrelated),
+        ] {
+            let f = fit::fit_alpha(sets, |a| {
+                let ndf = if ggx { Ndf::ggx(a) } else { Ndf::beckmann(a) };
+                MicrofacetBrdf::new(ndf, g2).with_fresnel(self.fresnel, ch)
+            });
+            fits.push(ModelFit {
+                alpha_x: Some(f.param),
+                alpha_y: Some(f.param),
+                ..blank(kind)
+            });
+        }
+        fits.push(ModelFit {
+            alpha_x: Some(self.alpha.0),
+            alpha_y: Some(self.alpha.1),
+            ..blank(ModelKind::BeckmannMeasured)
+        });
+        for f in &mut fits {
+            if let Some(m) = f.brdf(self.fresnel, ch) {
+                self.judge(f, sets, &m)?;
+            }
+        }
+        if let Some(m) = self.measured {
+            let mut f = blank(ModelKind::MeasuredNdf);
+            self.judge(&mut f, sets, m)?;
+            fits.push(f);
+        }
+        Ok(ScopeComparison {
+            incident,
+            bins,
+            fits,
+        })
+    }
+
+    /// Fills in `f`'s errors from `model`'s bin averages with the final rule.
+    fn judge<B: Brdf + Sync + ?Sized>(
+        &self,
+        f: &mut ModelFit,
+        sets: &[&BinSet],
+        model: &B,
+    ) -> Result<()> {
+        let rule = BinRule::Midpoint(self.opts.final_nodes.max(1));
+        let pred: Vec<Vec<f64>> = sets
+            .par_iter()
+            .map(|s| s.averages_with(model, &self.table.binning, rule))
+            .collect();
+        f.rel_rms = bins::rel_rms(sets, &pred);
+        let cat = |g: fn(&BinSet) -> &[f64]| -> Vec<f64> {
+            sets.iter().flat_map(|s| g(s).iter().copied()).collect()
+        };
+        let values = cat(|s| &s.value);
+        let stderrs = cat(|s| &s.stderr);
+        let rays: Vec<u64> = sets.iter().flat_map(|s| s.rays.iter().copied()).collect();
+        let preds: Vec<f64> = pred.into_iter().flatten().collect();
+        let est = Estimates {
+            values: &values,
+            stderrs: &stderrs,
+            rays: &rays,
+        };
+        let w = WeightedOptions {
+            min_rays: self.opts.min_rays,
+            fitted_params: f.fitted_params,
+        };
+        if let Ok(t) = chi2_vs_prediction(est, &preds, &w) {
+            f.chi2 = t.statistic;
+            f.dof = t.dof;
+            f.chi2_per_dof = t.statistic / t.dof as f64;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,154 @@
+//! A comparison as text (stdout), compare.csv and compare.json, each file written atomically
+//! (temporary sibling + rename) into the run directory.
+//!
+//! compare.csv: header [`CSV_HEADER`], one row per scope × model. `scope` is `all` for the
+//! whole-table fit or `theta_i=<θ>_phi_i=<φ>`; `theta_i_deg`, `phi_i_deg` are empty for `all`.
+//! Parameters a model does not have are empty; `alpha_x`, `alpha_y` are the microfacet α (equal
+//! for the isotropic fits). `fitted_params` is 0 for the predictions (`beckmann-measured`,
+//! `measured-ndf`). `rel_rms` and `chi2_per_dof` are defined in [`super`].
+
+use super::{Comparison, ModelFit, ScopeComparison};
+use crate::{Error, Result};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// compare.csv's header.
+pub const CSV_HEADER: &str = "scope,theta_i_deg,phi_i_deg,model,fitted_params,kd,ks,exponent,alpha_x,alpha_y,bins,rel_rms,chi2,dof,chi2_per_dof";
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|x| format!("{x}")).unwrap_or_default()
+}
+
+fn num(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        String::new()
+    }
+}
+
+fn scope_name(s: &ScopeComparison) -> (String, String, String) {
+    match s.incident {
+        Some(i) => (
+            format!("theta_i={}_phi_i={}", i.theta_i_deg, i.phi_i_deg),
+            format!("{}", i.theta_i_deg),
+            format!("{}", i.phi_i_deg),
+        ),
+        None => ("all".into(), String::new(), String::new()),
+    }
+}
+
+/// compare.csv as text.
+pub fn csv_text(c: &Comparison) -> String {
+    let mut out = String::from(CSV_HEADER);
+    out.push('\n');
+    for s in c.directions.iter().chain(std::iter::once(&c.overall)) {
+        let (name, t, p) = scope_name(s);
+        for f in &s.fits {
+            let _ = writeln!(
+                out,
+                "{name},{t},{p},{},{},{},{},{},{},{},{},{},{},{},{}",
+                f.model.name(),
+                f.fitted_params,
+                opt(f.kd),
+                opt(f.ks),
+                opt(f.exponent),
+                opt(f.alpha_x),
+                opt(f.alpha_y),
+                f.bins,
+                num(f.rel_rms),
+                num(f.chi2),
+                f.dof,
+                num(f.chi2_per_dof)
+            );
+        }
+    }
+    out
+}
+
+/// compare.json as text (non-finite numbers become null).
+pub fn json_text(c: &Comparison) -> Result<String> {
+    serde_json::to_string_pretty(c).map_err(|e| Error::Encode {
+        what: "compare.json".into(),
+        message: e.to_string(),
+    })
+}
+
+/// Writes compare.csv and compare.json into `dir`. Returns the paths written.
+pub fn write_comparison(c: &Comparison, dir: &Path) -> Result<Vec<PathBuf>> {
+    let csv = dir.join("compare.csv");
+    crate::plot::write_atomic(&csv, csv_text(c).as_bytes())?;
+    let json = dir.join("compare.json");
+    crate::plot::write_atomic(&json, json_text(c)?.as_bytes())?;
+    Ok(vec![csv, json])
+}
+
+fn params(f: &ModelFit) -> String {
+    let mut s = Vec::new();
+    if let Some(v) = f.kd {
+        s.push(format!("kd={v:.4}"));
+    }
+    if let Some(v) = f.ks {
+        s.push(format!("ks={v:.4}"));
+    }
+    if let Some(v) = f.exponent {
+        s.push(format!("n={v:.2}"));
+    }
+    match (f.alpha_x, f.alpha_y) {
+        (Some(x), Some(y)) if x == y => s.push(format!("alpha={x:.4}")),
+        (Some(x), Some(y)) => s.push(format!("alpha_x={x:.4} alpha_y={y:.4}")),
+        _ => {}
+    }
+    if s.is_empty() {
+        s.push("(mesh facets)".into());
+    }
+    s.join(" ")
+}
+
+/// The comparison as a readable table.
+pub fn format_comparison(c: &Comparison) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "compare: channel {}, bins with >= {} rays; alpha requested {:.4}, measured {:.4} (x {:.4}, y {:.4})",
+        c.channel,
+        c.min_rays,
+        c.alpha_requested,
+        c.alpha_measured,
+        c.alpha_x_measured,
+        c.alpha_y_measured
+    );
+    let _ = writeln!(
+        out,
+        "rel RMS = sqrt(sum Ω⊥ ((model - sim)/sim)² / sum Ω⊥); chi2/dof against the standard errors; * = prediction, nothing fitted"
+    );
+    for s in c.directions.iter().chain(std::iter::once(&c.overall)) {
+        let head = match s.incident {
+            Some(i) => format!("theta_i {}°, phi_i {}°", i.theta_i_deg, i.phi_i_deg),
+            None => "whole table (one parameter set for every direction)".into(),
+        };
+        let _ = writeln!(out, "\n{head}: {} bins", s.bins);
+        let _ = writeln!(
+            out,
+            "  {:<21} {:<36} {:>9} {:>12}",
+            "model", "parameters", "rel RMS", "chi2/dof"
+        );
+        for f in &s.fits {
+            let star = if f.fitted_params == 0 { "*" } else { "" };
+            let _ = writeln!(
+                out,
+                "  {:<21} {:<36} {:>8.2} % {:>12.4}",
+                format!("{}{star}", f.model.name()),
+                params(f),
+                100.0 * f.rel_rms,
+                f.chi2_per_dof
+            );
+        }
+    }
+    out
+}
+
+/// Prints [`format_comparison`] to stdout.
+pub fn print_comparison(c: &Comparison) {
+    print!("{}", format_comparison(c));
+}
