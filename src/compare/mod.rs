@@ -242,12 +242,14 @@ pub fn rebuild_mesh(table: &RunTable) -> Result<Mesh> {
 }
 
 /// The measured-NDF microfacet model of a mesh: facet normals and true areas, 90 uniform θm
-/// bins (1°), one φm bin for an isotropic surface and 36 otherwise, Λ from a cached table.
+/// bins (1°) × 72 φm bins (5°), Λ from a cached table. The φm bins are needed even for an
+/// isotropic spectrum: one realisation's facets are not isotropic at the scale of a table bin
+/// (on a 16 384-point α = 0.1 surface with ~100 correlation patches, one φm bin gave 44 % rel
+/// RMS at θi = 0 and 72 bins 6 %, χ²/dof 1.5).
 pub fn measured_model(
     mesh: &Mesh,
     fresnel: &Fresnel,
     channel: usize,
-    isotropic: bool,
 ) -> Result<MicrofacetBrdf<MeasuredNdf>> {
     let facets: Vec<(DVec3, f64)> = (0..mesh.triangles.len())
         .map(|t| {
@@ -256,11 +258,7 @@ pub fn measured_model(
             (if len > 0.0 { c / len } else { DVec3::Z }, len / 2.0)
         })
         .collect();
-    let spec = if isotropic {
-        HistogramSpec::isotropic(90)
-    } else {
-        HistogramSpec::anisotropic(90, 36)
-    };
+    let spec = HistogramSpec::anisotropic(90, 72);
     let ndf = MeasuredNdf::new(&facets, spec)?.with_lambda_table(LambdaTableSpec::default());
     Ok(MicrofacetBrdf::new(ndf, G2Form::HeightCorrelated).with_fresnel(fresnel, channel))
 }
@@ -305,7 +303,7 @@ pub fn compare_run(
         ));
     }
     let measured = match mesh {
-        Some(m) => Some(measured_model(m, fresnel, opts.channel, table.isotropic())?),
+        Some(m) => Some(measured_model(m, fresnel, opts.channel)?),
         None => None,
     };
     let s = &table.surface;
