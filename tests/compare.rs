@@ -1,0 +1,441 @@
+//! Fitting and comparison: fits recover the parameters of synthetic tables made from the model
+//! itself, the fitted Blinn-Phong exponent follows Walter's 2/α² − 2 on simulated glossy
+//! surfaces, Lambert fits worse the smoother the surface, and the CLI's compare and sweep fail
+//! cleanly on bad input.
+
+use microsurf::analytic::{
+    BinRule, Brdf, G2Form, MicrofacetBrdf, Ndf, Phong, bin_averages_with, direction,
+};
+use microsurf::compare::{CompareOptions, ModelKind, compare_run};
+use microsurf::pipeline::{self, RunOptions};
+use microsurf::report::SurfaceReport;
+use microsurf::rng;
+use microsurf::scene::Scene;
+use microsurf::table::{Binning, Counters, IncidentTable, RunTable};
+use rand::RngExt;
+use std::path::Path;
+use std::process::Command;
+
+const SYNTHETIC: &str = r#"
+seed = 11
+[surface]
+alpha = 0.25
+[material]
+channels = ["r"]
+[beam]
+rays = 1000000
+theta_i_deg = [0, 30, 60]
+[table]
+theta_bins = 18
+phi_bins = 36
+"#;
+
+/// Relative noise per bin of the synthetic tables.
+const NOISE: f64 = 0.02;
+
+/// A table whose bins are `model`'s bin averages (16 × 16 Gauss-Legendre nodes, far finer
+/// than the fit's rule) times (1 + NOISE·N(0, 1)), standard error NOISE × value, and 1000
+/// rays in every bin above 1e-3 of the direction's peak (0 elsewhere, so those are not judged).
+fn synthetic_table<B: Brdf>(model: &B, seed: u64) -> (RunTable, Vec<Vec<f64>>) {
+    let scene = Scene::from_toml_str(SYNTHETIC, "<test>").unwrap();
+    let binning = Binning::new(18, 36);
+    let mut exact = vec![];
+    let incidents = scene
+        .beam
+        .incident
+        .iter()
+        .enumerate()
+        .map(|(k, inc)| {
+            let wi = direction(inc.theta_i_deg.to_radians(), inc.phi_i_deg.to_radians());
+            let avg = bin_averages_with(model, wi, &binning, BinRule::GaussLegendre(16));
+            let peak = avg.iter().copied().fold(0.0, f64::max);
+            let mut r = rng::stream(seed, rng::tag::TEST, &[k as u64]);
+            let mut gauss = || {
+                let (u, v): (f64, f64) = (r.random(), r.random());
+                (-2.0 * (1.0 - u).ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+            };
+            let brdf: Vec<f64> = avg.iter().map(|a| a * (1.0 + NOISE * gauss())).collect();
+            let table = IncidentTable {
+                incident: *inc,
+                counters: Counters::default(),
+                albedo: vec![1.0],
+                albedo_stderr: vec![0.0],
+                albedo_by_bounce: vec![],
+                stderr: avg.iter().map(|a| NOISE * a).collect(),
+                rays: avg
+                    .iter()
+                    .map(|&a| if a > 1e-3 * peak { 1000 } else { 0 })
+                    .collect(),
+                brdf,
+            };
+            exact.push(avg);
+            table
+        })
+        .collect();
+    let surface = SurfaceReport {
+        alpha_requested: 0.25,
+        alpha_measured: 0.25,
+        alpha_x_requested: 0.25,
+        alpha_y_requested: 0.25,
+        alpha_x_measured: 0.25,
+        alpha_y_measured: 0.25,
+        alpha_field: 0.25,
+        points: 0,
+        points_requested: 0,
+        duplicates_merged: 0,
+        triangles: 0,
+        modes: 0,
+        points_per_correlation_length: 0.0,
+        height_min: 0.0,
+        height_max: 0.0,
+        height_rms: 0.0,
+    };
+    let t = RunTable {
+        version: "test".into(),
+        scene,
+        surface,
+        binning,
+        incidents,
+    };
+    (t, exact)
+}
+
+/// Standard errors of the parameters of `make(p)` from the linearised fit: the inverse of
+/// JᵀWJ with J the derivative of the judged bins' averages (central differences of 1e-4
+/// relative) and W = 1/σ² = 1/(NOISE f)².
+fn param_stderrs<B: Brdf>(table: &RunTable, p: &[f64], make: impl Fn(&[f64]) -> B) -> Vec<f64> {
+    let k = p.len();
+    let rule = BinRule::GaussLegendre(8);
+    let mut rows: Vec<Vec<f64>> = vec![]; // one row of J per judged bin, pre-scaled by 1/σ
+    let mut cols: Vec<Vec<f64>> = vec![vec![]; k];
+    for (j, col) in cols.iter_mut().enumerate() {
+        let h = 1e-4 * p[j].abs().max(1e-3);
+        let (mut a, mut b) = (p.to_vec(), p.to_vec());
+        a[j] += h;
+        b[j] -= h;
+        let (ma, mb, m0) = (make(&a), make(&b), make(p));
+        for inc in &table.incidents {
+            let wi = direction(
+                inc.incident.theta_i_deg.to_radians(),
+                inc.incident.phi_i_deg.to_radians(),
+            );
+            let fa = bin_averages_with(&ma, wi, &table.binning, rule);
+            let fb = bin_averages_with(&mb, wi, &table.binning, rule);
+            let f0 = bin_averages_with(&m0, wi, &table.binning, rule);
+            for bin in 0..table.binning.len() {
+                if inc.rays[bin] >= 100 {
+                    col.push((fa[bin] - fb[bin]) / (2.0 * h) / (NOISE * f0[bin]));
+                }
+            }
+        }
+    }
+    for i in 0..cols[0].len() {
+        rows.push(cols.iter().map(|c| c[i]).collect());
+    }
+    let mut m = vec![vec![0.0; k]; k];
+    for r in &rows {
+        for a in 0..k {
+            for b in 0..k {
+                m[a][b] += r[a] * r[b];
+            }
+        }
+    }
+    invert(m)
+        .iter()
+        .enumerate()
+        .map(|(i, r)| r[i].sqrt())
+        .collect()
+}
+
+/// Gauss-Jordan inverse of a small symmetric positive definite matrix.
+fn invert(mut m: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+    let n = m.len();
+    let mut inv: Vec<Vec<f64>> = (0..n)
+        .map(|i| (0..n).map(|j| if i == j { 1.0 } else { 0.0 }).collect())
+        .collect();
+    for c in 0..n {
+        let p = m[c][c];
+        for j in 0..n {
+            m[c][j] /= p;
+            inv[c][j] /= p;
+        }
+        for r in 0..n {
+            if r != c {
+                let f = m[r][c];
+                for j in 0..n {
+                    m[r][j] -= f * m[c][j];
+                    inv[r][j] -= f * inv[c][j];
+                }
+            }
+        }
+    }
+    inv
+}
+
+// The fit rule (3 × 3 midpoint nodes per bin by default) has its own systematic error, which
+// with 2 % noise on ~1000 bins is larger than the statistical one: measured, the default rule
+// fits n = 39.83 for 40 (−0.42 %, 5σ) and α = 0.25010 for 0.25 (+0.04 %, 4σ). So the recovery
+// tests fit with 8 × 8 nodes (FINE), where what is left is the noise, and check the default
+// rule separately against a bias allowance (QUADRATURE_BIAS, relative).
+const FINE: CompareOptions = CompareOptions {
+    channel: 0,
+    min_rays: 100,
+    fit_nodes: 8,
+    final_nodes: 8,
+};
+const QUADRATURE_BIAS: f64 = 0.006;
+
+// Tolerance of the recovery tests: 4 standard errors of the linearised least-squares fit. The
+// fit weighs by Ω⊥/f_sim² rather than the optimal 1/σ² (here the same up to Ω⊥, which varies
+// by a factor ~20 over the rows), so its true spread is somewhat above the optimal one, and
+// dividing by the noisy f_sim biases amplitudes low by ~NOISE² = 0.04 %; 4σ covers both with
+// a false-failure rate far below 1 % for the fixed seeds used.
+const SIGMAS: f64 = 4.0;
+
+#[test]
+fn phong_fit_recovers_the_parameters_of_a_noisy_phong_table() {
+    let truth = [0.15, 0.7, 40.0];
+    let make = |p: &[f64]| Phong::normalized(p[0], p[1], p[2]);
+    let (table, _) = synthetic_table(&make(&truth), 5);
+    let c = compare_run(&table, None, &FINE).unwrap();
+    let f = c.overall_fit(ModelKind::Phong).unwrap();
+    let got = [f.kd.unwrap(), f.ks.unwrap(), f.exponent.unwrap()];
+    let se = param_stderrs(&table, &truth, make);
+    for i in 0..3 {
+        let z = (got[i] - truth[i]) / se[i];
+        eprintln!(
+            "param {i}: {} vs {} (stderr {}, z {z:.2})",
+            got[i], truth[i], se[i]
+        );
+        assert!(
+            z.abs() < SIGMAS,
+            "param {i}: {} vs {} ± {}",
+            got[i],
+            truth[i],
+            se[i]
+        );
+    }
+    let d = compare_run(&table, None, &CompareOptions::default()).unwrap();
+    let n = d.overall_fit(ModelKind::Phong).unwrap().exponent.unwrap();
+    let allowed = SIGMAS * se[2] + QUADRATURE_BIAS * truth[2];
+    assert!((n - truth[2]).abs() < allowed, "default rule: n = {n}");
+    // Every direction alone fits it too, within its own (larger) uncertainty: a loose 3 %.
+    for d in &c.directions {
+        let f = d.fits.iter().find(|f| f.model == ModelKind::Phong).unwrap();
+        let n = f.exponent.unwrap();
+        assert!(
+            (n / truth[2] - 1.0).abs() < 0.03,
+            "{:?}: n = {n}",
+            d.incident
+        );
+    }
+    // The fitted model is then as good as the noise: rel RMS ≈ NOISE, χ²/dof ≈ 1.
+    assert!(f.rel_rms < 1.2 * NOISE, "rel RMS {}", f.rel_rms);
+    assert!(
+        (f.chi2_per_dof - 1.0).abs() < 0.15,
+        "χ²/dof {}",
+        f.chi2_per_dof
+    );
+}
+
+#[test]
+fn beckmann_fit_recovers_alpha_of_a_noisy_beckmann_table() {
+    let truth = 0.25;
+    let make = |p: &[f64]| MicrofacetBrdf::new(Ndf::beckmann(p[0]), G2Form::HeightCorrelated);
+    let (table, _) = synthetic_table(&make(&[truth]), 6);
+    let c = compare_run(&table, None, &FINE).unwrap();
+    let f = c.overall_fit(ModelKind::BeckmannCorrelated).unwrap();
+    let got = f.alpha_x.unwrap();
+    let se = param_stderrs(&table, &[truth], make)[0];
+    eprintln!("alpha {got} vs {truth} ± {se}");
+    assert!(
+        ((got - truth) / se).abs() < SIGMAS,
+        "{got} vs {truth} ± {se}"
+    );
+    let d = compare_run(&table, None, &CompareOptions::default()).unwrap();
+    let a = d
+        .overall_fit(ModelKind::BeckmannCorrelated)
+        .unwrap()
+        .alpha_x
+        .unwrap();
+    let allowed = SIGMAS * se + QUADRATURE_BIAS * truth;
+    assert!((a - truth).abs() < allowed, "default rule: α = {a}");
+    // The prediction at the true α needs no fit and matches as well.
+    let p = c.overall_fit(ModelKind::BeckmannMeasured).unwrap();
+    assert!(
+        (p.chi2_per_dof - 1.0).abs() < 0.15,
+        "χ²/dof {}",
+        p.chi2_per_dof
+    );
+    // Blinn-Phong is a different lobe: it must not look as good as the truth.
+    let b = c.overall_fit(ModelKind::BlinnPhong).unwrap();
+    assert!(
+        b.chi2_per_dof > p.chi2_per_dof,
+        "{} vs {}",
+        b.chi2_per_dof,
+        p.chi2_per_dof
+    );
+}
+
+const GLOSSY: &str = r#"
+seed = 3
+[surface]
+alpha = ALPHA
+correlation_length = 0.1
+points = 16384
+[beam]
+rays = 100000
+theta_i_deg = [0, 30, 60]
+[table]
+theta_bins = 18
+phi_bins = 36
+"#;
+
+fn simulate(alpha: f64) -> microsurf::compare::Comparison {
+    let scene =
+        Scene::from_toml_str(&GLOSSY.replace("ALPHA", &alpha.to_string()), "<test>").unwrap();
+    let (report, mesh) = pipeline::run(&scene, &RunOptions::default()).unwrap();
+    let table = RunTable::from_report(&report);
+    compare_run(&table, Some(&mesh), &CompareOptions::default()).unwrap()
+}
+
+#[test]
+fn fitted_blinn_phong_exponent_tracks_walter_and_lambert_error_falls_with_alpha() {
+    // Measured on these scenes (seed 3): the whole-table Blinn-Phong exponent is 1.25, 1.27,
+    // 1.28 × (2/α² − 2) at α = 0.1, 0.2, 0.3 (measured α), i.e. consistently ~25 % sharper
+    // than Walter's correspondence, because the fit also has a diffuse term that takes the
+    // multiply scattered tails and weighs every judged bin's relative error alike. Tolerance:
+    // the ratio in [0.9, 1.5], and the exponent falls with α.
+    let mut last = f64::INFINITY;
+    let mut lambert = vec![];
+    for alpha in [0.1, 0.2, 0.3] {
+        let c = simulate(alpha);
+        let n = c
+            .overall_fit(ModelKind::BlinnPhong)
+            .unwrap()
+            .exponent
+            .unwrap();
+        let walter = 2.0 / c.alpha_measured.powi(2) - 2.0;
+        eprintln!("alpha {alpha}: Blinn-Phong n = {n:.2}, 2/α²−2 = {walter:.2}");
+        assert!(
+            (0.9..1.5).contains(&(n / walter)),
+            "α = {alpha}: {n} vs {walter}"
+        );
+        assert!(n < last, "α = {alpha}: {n} not below {last}");
+        last = n;
+        if alpha == 0.1 {
+            lambert.push(c.overall_fit(ModelKind::Lambert).unwrap().rel_rms);
+        }
+    }
+    // Lambert's error at α = 0.1, 0.4, 1.0: measured 0.75, 0.46, 0.25; each step must fall by
+    // at least 0.1.
+    for alpha in [0.4, 1.0] {
+        lambert.push(
+            simulate(alpha)
+                .overall_fit(ModelKind::Lambert)
+                .unwrap()
+                .rel_rms,
+        );
+    }
+    eprintln!("Lambert rel RMS at α = 0.1, 0.4, 1.0: {lambert:?}");
+    assert!(
+        lambert[0] > lambert[1] + 0.1 && lambert[1] > lambert[2] + 0.1,
+        "{lambert:?}"
+    );
+}
+
+fn microsurf(args: &[&str], cwd: &Path) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_microsurf"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("run microsurf");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const SMALL: &str = r#"
+seed = 3
+[surface]
+alpha = 0.4
+correlation_length = 0.1
+points = 2048
+[beam]
+rays = 20000
+theta_i_deg = [0, 45]
+[table]
+theta_bins = 9
+phi_bins = 18
+"#;
+
+#[test]
+fn compare_fails_cleanly_on_missing_or_malformed_run_directories() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, _, err) = microsurf(&["compare", "nowhere"], dir.path());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("nowhere"), "{err}");
+    std::fs::create_dir(dir.path().join("bad")).unwrap();
+    std::fs::write(dir.path().join("bad/run.json"), "{ not json").unwrap();
+    let (code, _, err) = microsurf(&["compare", "bad"], dir.path());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("run.json"), "{err}");
+    assert!(!dir.path().join("bad/compare.csv").exists());
+}
+
+#[test]
+fn compare_and_sweep_write_their_files() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), SMALL).unwrap();
+    let (code, _, err) = microsurf(&["run", "s.toml", "--out", "r", "--no-plots"], dir.path());
+    assert_eq!(code, 0, "{err}");
+    std::fs::remove_file(dir.path().join("r/compare.csv")).unwrap();
+    let (code, out, err) = microsurf(&["compare", "r"], dir.path());
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("measured-ndf"), "{out}");
+    let csv = std::fs::read_to_string(dir.path().join("r/compare.csv")).unwrap();
+    assert!(
+        csv.starts_with(microsurf::compare::write::CSV_HEADER),
+        "{csv}"
+    );
+    // 2 directions + the whole table, 9 models each.
+    assert_eq!(csv.lines().count(), 1 + 3 * 9, "{csv}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("r/compare.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["directions"].as_array().unwrap().len(), 2);
+
+    let args = ["sweep", "s.toml", "--alphas", "0.2,0.6", "--out", "sw"];
+    let (code, _, err) = microsurf(&args, dir.path());
+    assert_eq!(code, 0, "{err}");
+    let sweep = std::fs::read_to_string(dir.path().join("sw/sweep.csv")).unwrap();
+    assert!(sweep.starts_with("alpha_requested,alpha_measured,albedo_0,albedo_45,phong_n"));
+    assert_eq!(sweep.lines().count(), 3, "{sweep}");
+    for p in [
+        "sw/sweep.png",
+        "sw/alpha_0.2/run.json",
+        "sw/alpha_0.6/compare.csv",
+    ] {
+        assert!(dir.path().join(p).is_file(), "{p} missing");
+    }
+}
+
+#[test]
+fn sweep_rejects_bad_alphas_naming_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), SMALL).unwrap();
+    for bad in ["0.1,abc", "0,0.2", "0.1,,0.2", "0.2,0.2", "7", "nan", ""] {
+        let (code, _, err) = microsurf(
+            &["sweep", "s.toml", "--alphas", bad, "--out", "sw"],
+            dir.path(),
+        );
+        assert_eq!(code, 2, "{bad:?}: {err}");
+        assert!(err.contains("--alphas"), "{bad:?}: {err}");
+        assert!(!dir.path().join("sw").exists(), "{bad:?} left output");
+    }
+    let (code, _, err) = microsurf(&["sweep", "missing.toml", "--out", "sw"], dir.path());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("missing.toml"), "{err}");
+}
