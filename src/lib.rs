@@ -11,6 +11,7 @@
 
 pub mod accuracy;
 pub mod analytic;
+pub mod check;
 pub mod error;
 pub mod fresnel;
 pub mod gonio;

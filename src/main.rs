@@ -62,11 +62,22 @@ enum Command {
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: Option<u16>,
     },
+    /// Check the scene's surface against theory: NDF, NDF-only oracle, masking, single
+    /// scattering, furnace, reciprocity, isotropy. Prints one line per check (name, statistic,
+    /// threshold, PASS/FAIL/INFO); exits 0 if every asserted check passes, 1 if one fails.
+    /// Only the scene's seed and surface are used: the checks use their own effects, tables
+    /// and fixed ray counts (100 000 to 300 000 rays per direction, independent of beam.rays),
+    /// so the default scene checks in well under a minute on 2 cores.
+    Check {
+        /// The scene file (TOML).
+        scene: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
     match real_main() {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("error: {e}");
             for cause in e.chain().skip(1) {
@@ -77,8 +88,19 @@ fn main() -> ExitCode {
     }
 }
 
-fn real_main() -> Result<()> {
+/// Ok(false): a check failed (exit 1).
+fn real_main() -> Result<bool> {
     let cli = Cli::parse();
+    if let Some(Command::Check { scene }) = &cli.command {
+        let s = Scene::load(scene).with_context(|| format!("loading scene {}", scene.display()))?;
+        let lines = microsurf::check::run_battery(&s, microsurf::check::Sizes::default())?;
+        print!("{}", microsurf::check::format_lines(&lines));
+        return Ok(microsurf::check::all_pass(&lines));
+    }
+    real_main_run(cli).map(|()| true)
+}
+
+fn real_main_run(cli: Cli) -> Result<()> {
     match cli.command {
         None => {
             let scene = Scene::default_scene();
@@ -119,6 +141,7 @@ fn real_main() -> Result<()> {
                 .with_context(|| format!("loading scene {}", scene.display()))?;
             accuracy(&s, &out, points, threads.map(usize::from))
         }
+        Some(Command::Check { .. }) => unreachable!("handled in real_main"),
     }
 }
 

@@ -15,6 +15,8 @@ pub mod tag {
     pub const TEST: u64 = 4;
     /// Path starts of a batch: indices (incident direction, batch).
     pub const STARTS: u64 = 5;
+    /// Visibility samples of `microsurf check`: indices (direction).
+    pub const CHECK: u64 = 6;
 }
 
 /// SplitMix64 finaliser: a bijective mix of 64 bits.

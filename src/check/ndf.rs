@@ -1,0 +1,186 @@
+//! Check 1: the mesh's facet normals against Beckmann, and measured α against point density.
+//!
+//! **Histogram.** Facet normals are binned in θm (uniform bins over [0°, 90°)), each facet
+//! weighted by its projected (xy) area wₜ (the weights sum to 1, the tile's area). Beckmann
+//! with the measured (αx, αy) gives the projected-area fraction of each ring exactly:
+//! P(θm < T) = (1/2π) ∫ (1 − exp(−tan²T·k(φ))) / (αx αy k(φ)) dφ with
+//! k(φ) = cos²φ/αx² + sin²φ/αy² (isotropic: 1 − exp(−tan²T/α²)).
+//! Counts are replaced by effective counts n_eff·Wᵦ with Kish's n_eff = (Σw)²/Σw² and Wᵦ the
+//! bin's area fraction, and compared with n_eff·Pᵦ by Pearson χ² (cells under 5 pooled, the
+//! fitted α's removing degrees of freedom).
+//!
+//! This is a goodness-of-fit *measure*, not a test: neighbouring facets share vertices and the
+//! field is smooth over a correlation length, so facet normals are far from independent samples
+//! (the true effective sample size is nearer the number of correlation areas than the number of
+//! facets), and a piecewise-linear interpolant of a Gaussian field does not have exactly
+//! Gaussian slopes. Its p-value is reported, and the line is INFO.
+//!
+//! **α against point density.** The mesh is a linear interpolant of the field, which smooths
+//! it: the measured α falls short of the field's by a gap that shrinks like h² ∝ 1/(points·ℓ²),
+//! i.e. like (√points·ℓ)⁻². The surface is rebuilt at points/16 and points/4 (same seed) and the
+//! relative gap (α_measured − α_field)/α_field reported against √points·ℓ with
+//! gap·(√points·ℓ)², which is roughly constant when the interpolation error dominates.
+
+use super::{Context, Line, fmt_p, stats_err};
+use crate::error::Result;
+use crate::mesh::Mesh;
+use crate::pipeline::build_surface;
+use crate::stats::{PearsonOptions, pearson_with};
+use std::f64::consts::{FRAC_PI_2, TAU};
+
+/// θm bins of the histogram.
+pub const THETA_BINS: usize = 30;
+
+/// Beckmann's projected-area fraction of facets with θm < `t` (radians).
+pub fn beckmann_cdf(t: f64, ax: f64, ay: f64) -> f64 {
+    if t >= FRAC_PI_2 {
+        return 1.0;
+    }
+    let t2 = t.tan().powi(2);
+    if (ax - ay).abs() <= 1e-12 * ax {
+        return -(-t2 / (ax * ax)).exp_m1();
+    }
+    let n = 512;
+    (0..n)
+        .map(|j| {
+            let phi = (j as f64 + 0.5) / n as f64 * TAU;
+            let k = phi.cos().powi(2) / (ax * ax) + phi.sin().powi(2) / (ay * ay);
+            -(-t2 * k).exp_m1() / (ax * ay * k)
+        })
+        .sum::<f64>()
+        / n as f64
+}
+
+/// The area-weighted θm histogram (fractions summing to 1) and Kish's effective count.
+pub fn histogram(mesh: &Mesh, bins: usize) -> (Vec<f64>, f64) {
+    let mut h = vec![0.0; bins];
+    let (mut sw, mut sw2) = (0.0, 0.0);
+    for t in 0..mesh.triangles.len() {
+        let c = mesh.cross(t);
+        let w = c.z / 2.0;
+        let theta = (c.z / c.length()).clamp(-1.0, 1.0).acos();
+        let b = ((theta / FRAC_PI_2 * bins as f64) as usize).min(bins - 1);
+        h[b] += w;
+        sw += w;
+        sw2 += w * w;
+    }
+    for v in &mut h {
+        *v /= sw;
+    }
+    (h, sw * sw / sw2)
+}
+
+/// One (points, √points·ℓ, relative α gap to the field) row of the density study.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlphaGap {
+    pub points: usize,
+    pub points_per_correlation_length: f64,
+    pub alpha_measured: f64,
+    pub alpha_field: f64,
+    /// (α_measured − α_field)/α_field.
+    pub rel_gap: f64,
+}
+
+/// Measured against field α at each point count (same seed and spec otherwise).
+pub fn alpha_study(
+    spec: &crate::scene::SurfaceSpec,
+    seed: u64,
+    counts: &[usize],
+) -> Result<Vec<AlphaGap>> {
+    counts
+        .iter()
+        .map(|&n| {
+            let mut s = spec.clone();
+            s.points = n;
+            let (surf, _, _) = build_surface(&s, seed)?;
+            Ok(gap_of(&surf.report))
+        })
+        .collect()
+}
+
+fn gap_of(r: &crate::report::SurfaceReport) -> AlphaGap {
+    AlphaGap {
+        points: r.points_requested,
+        points_per_correlation_length: r.points_per_correlation_length,
+        alpha_measured: r.alpha_measured,
+        alpha_field: r.alpha_field,
+        rel_gap: (r.alpha_measured - r.alpha_field) / r.alpha_field,
+    }
+}
+
+/// The NDF lines (all INFO).
+pub fn check(ctx: &Context) -> Result<Vec<Line>> {
+    let (ax, ay) = ctx.alpha_measured();
+    let (h, n_eff) = histogram(&ctx.surface.mesh, THETA_BINS);
+    let w = FRAC_PI_2 / THETA_BINS as f64;
+    let expected: Vec<f64> = (0..THETA_BINS)
+        .map(|b| {
+            n_eff
+                * (beckmann_cdf((b + 1) as f64 * w, ax, ay) - beckmann_cdf(b as f64 * w, ax, ay))
+                    .max(0.0)
+        })
+        .collect();
+    let observed: Vec<f64> = h.iter().map(|v| v * n_eff).collect();
+    let fitted = if ctx.scene.surface.alpha_x == ctx.scene.surface.alpha_y {
+        1
+    } else {
+        2
+    };
+    let t = pearson_with(
+        &observed,
+        &expected,
+        &PearsonOptions {
+            fitted_params: fitted,
+            ..PearsonOptions::default()
+        },
+    )
+    .map_err(|e| stats_err("check.ndf", e))?;
+    let max_dev = h
+        .iter()
+        .zip(&expected)
+        .map(|(o, e)| (o - e / n_eff).abs())
+        .fold(0.0, f64::max);
+    let mut lines = vec![Line::info(
+        "ndf histogram vs Beckmann(measured alpha)",
+        format!(
+            "chi2/dof = {:.2} on {} dof, p = {} (n_eff = {:.0}; not independent samples), max |dW| = {:.2e}",
+            t.statistic / t.dof as f64,
+            t.dof,
+            fmt_p(t.p_value),
+            n_eff,
+            max_dev
+        ),
+    )];
+    let r = &ctx.surface.report;
+    lines.push(Line::info(
+        "ndf alpha measured vs requested",
+        format!(
+            "alpha {:.5} vs {:.5}: gap {:+.3} % (field {:.5})",
+            r.alpha_measured,
+            r.alpha_requested,
+            100.0 * (r.alpha_measured - r.alpha_requested) / r.alpha_requested,
+            r.alpha_field
+        ),
+    ));
+    if ctx.sizes.alpha_study {
+        let n = ctx.scene.surface.points;
+        let mut rows = alpha_study(
+            &ctx.scene.surface,
+            ctx.scene.seed,
+            &[(n / 16).max(16), (n / 4).max(16)],
+        )?;
+        rows.push(gap_of(r));
+        for g in rows {
+            lines.push(Line::info(
+                format!("ndf alpha gap at {} points", g.points),
+                format!(
+                    "sqrt(points)*l = {:.1}: gap {:+.4} %, gap*(sqrt(points)*l)^2 = {:+.3}",
+                    g.points_per_correlation_length,
+                    100.0 * g.rel_gap,
+                    g.rel_gap * g.points_per_correlation_length.powi(2)
+                ),
+            ));
+        }
+    }
+    Ok(lines)
+}
