@@ -12,8 +12,11 @@
 //! way). For an anisotropic scene (αx and αy more than 20 % apart) every θi must give
 //! p < 1e-6 (asserted). For an isotropic scene the line is INFO: isotropy holds for the
 //! *ensemble* of surfaces, not for one finite tile, whose slope distribution has random
-//! anisotropy of order 1/√(correlation areas) (≈ 5 % on a tile of 400 correlation areas); at
-//! this check's ray counts that is resolved, so the χ² measures the tile's own anisotropy.
+//! anisotropy of order 1/√(correlation areas) (≈ 5 % on a tile of 400 correlation areas), and
+//! a mesh of flat facets has a spiky BRDF, so a fixed light direction and its rotation read
+//! different windows of facet normals. At this check's ray counts both are resolved, so the χ²
+//! measures the tile's own structure (measured on the default scene: χ² ≈ 22 per dof), not the
+//! simulator's; the rotated-surface test above is the one that judges the simulator.
 
 use super::{Context, Line, Status, fmt_p, stats_err};
 use crate::error::Result;
@@ -162,7 +165,7 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
         lines.push(if isotropic {
             Line::new(
                 name,
-                stat + " (the tile's own anisotropy)",
+                stat + " (this tile's own anisotropy and facet graininess)",
                 "-",
                 Status::Info,
             )
