@@ -182,3 +182,39 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     }
     Ok(lines)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Pattern, SurfaceSpec};
+
+    /// Every rotated corner is the original corner rotated by 90°, translated by one integer
+    /// vector per triangle, and the rotated facets still cover the tile once.
+    #[test]
+    fn quarter_rotation_is_exact() {
+        let spec = SurfaceSpec {
+            alpha_x: 0.3,
+            alpha_y: 0.3,
+            correlation_length: 0.1,
+            points: 1024,
+            pattern: Pattern::Jittered,
+        };
+        let (s, _, _) = crate::pipeline::build_surface(&spec, 5).unwrap();
+        let m = &s.mesh;
+        let r = rotate_quarter(m);
+        let mut area = 0.0;
+        for t in 0..m.triangles.len() {
+            let (a, b) = (m.corners(t), r.corners(t));
+            let d0 = b[0] - glam::DVec3::new(-a[0].y, a[0].x, a[0].z);
+            assert_eq!(d0, d0.round(), "translation is integer");
+            for k in 0..3 {
+                let rk = glam::DVec3::new(-a[k].y, a[k].x, a[k].z) + d0;
+                assert_eq!(b[k], rk, "triangle {t} corner {k}");
+            }
+            assert!(r.cross(t).z > 0.0, "counter-clockwise");
+            area += r.cross(t).z / 2.0;
+        }
+        assert!((area - 1.0).abs() < 1e-12, "{area}");
+        assert!(r.vertices.iter().all(|v| (0.0..1.0).contains(&v.x)));
+    }
+}
