@@ -278,6 +278,7 @@ impl<'a> Context<'a> {
 
 /// Runs the whole battery on the scene's surface, in the order of the module list.
 pub fn run_battery(scene: &Scene, sizes: Sizes) -> Result<Vec<Line>> {
+    crate::pipeline::check_memory(scene)?;
     let ctx = Context::new(scene, sizes)?;
     let mut lines = ndf::check(&ctx)?;
     lines.extend(oracle::check(&ctx)?);
