@@ -10,8 +10,7 @@
 //! rounding of its neighbours. So:
 //! - the facet just left (same index and same translation) is excluded, and the path lifts its
 //!   departure point by [`LIFT`] so that it starts strictly above the (single-valued) surface;
-//! - a front-face crossing (d·n < 0) counts from t > −[`T_TOL`]; so does a ray lying exactly
-//!   in a facet's plane (d·n = 0), as a grazing contact;
+//! - a front-face crossing (d·n < 0) counts from t > −[`T_TOL`];
 //! - a back-face crossing (d·n > 0) means the ray is under the surface, unless a front-face
 //!   crossing lies no further than [`T_TOL`] beyond it (a tie at a shared edge or vertex, where
 //!   the front face wins); one within |t| ≤ [`T_TOL`] with no front face is rounding at the
@@ -128,16 +127,13 @@ impl Best {
         }
         let cr = (b - a).cross(c - a);
         let dn = ray.d.dot(cr);
-        // dn = 0: the ray lies in the facet's plane and runs along the surface; it counts as a
-        // (grazing) front-face contact, whose mirror reflection leaves the direction unchanged
-        // and whose lift puts the ray strictly above the surface, so that its next crossing into
-        // the surface is a proper one.
-        if dn <= 0.0 {
+        // dn = 0: the ray lies in the facet's plane and runs along the surface: a graze (below).
+        if dn < 0.0 {
             if t > -T_TOL && t < self.t_front {
                 self.t_front = t;
                 self.facet = facet;
             }
-        } else if dn > 0.0 {
+        } else {
             if t <= T_TOL {
                 if t > -T_TOL {
                     self.skipped = true;
@@ -181,13 +177,15 @@ pub enum Found {
     Nothing,
 }
 
-/// Most relaunches after grazing contacts before a ray is given up as leaked.
-const MAX_GRAZES: usize = 8;
+/// First height by which a grazing ray is raised (doubled at each further graze).
+const GRAZE_RAISE: f64 = 1e-9;
 
-/// Traces `o + t d` with `walk` (one search for the nearest crossing), relaunching a ray that
-/// grazes the surface from its contact point, lifted by [`LIFT`] so that it runs strictly above
-/// the surface from there (a ray along an edge would otherwise slip into the surface through the
-/// edge's lower vertex without any crossing). Returns the outcome and whether a skip or graze
+/// Most relaunches after grazing contacts before a ray is given up as leaked.
+const MAX_GRAZES: usize = 64;
+
+/// Traces `o + t d` with `walk` (one search for the nearest crossing). A ray that grazes the
+/// surface (runs along a facet's plane or an edge, where it would otherwise slip into the
+/// surface through a vertex without any crossing) is raised by a hair and traced again. Returns the outcome and whether a skip or graze
 /// happened.
 pub fn trace_with(
     o: DVec3,
@@ -200,7 +198,8 @@ pub fn trace_with(
     } else {
         Outcome::Leaked
     };
-    let (mut org, mut ex, mut skipped) = (o, exclude, false);
+    let (mut org, ex, mut skipped) = (o, exclude, false);
+    let mut grazes = 0u32;
     for _ in 0..=MAX_GRAZES {
         let best = walk(org, ex);
         skipped |= best.skipped;
@@ -214,9 +213,12 @@ pub fn trace_with(
                 };
                 return (Outcome::Hit(Hit { t, facet, p }), skipped);
             }
-            Found::Graze(t) => {
-                org = org + d * t + DVec3::new(0.0, 0.0, LIFT);
-                ex = None;
+            Found::Graze(_) => {
+                // The contact's t is ill-conditioned (the ray is nearly in the facet's plane),
+                // so the whole ray is raised instead, by 1e-9, 2e-9, 4e-9, …: it then passes
+                // strictly above the facet it touched and meets the surface properly.
+                org.z += GRAZE_RAISE * f64::from(1u32 << grazes.min(20));
+                grazes += 1;
                 skipped = true;
             }
             Found::Leak => return (Outcome::Leaked, skipped),

@@ -10,7 +10,7 @@
 //! - `single_rays.rs`: rays at vertices and edges, tangential arrivals at facets.
 //! - `fresnel_grazing.rs`: conductor and Schlick reflectance at grazing.
 //! - `scene_values.rs`: absurd scene values rejected on reading.
-//! - `known_bugs.rs`: simulator bugs found here, as ignored failing tests with reproductions.
+//! - `known_bugs.rs`: regression tests for the simulator bugs found here, with reproductions.
 //!
 //! Sizes are small (1 000 to 5 000 points, 2 000 to 20 000 rays) so that the suite runs in
 //! seconds; the property tests use a fixed seed, a fixed case count and no failure files, so
