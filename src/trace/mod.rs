@@ -10,6 +10,9 @@
 //! rounding of its neighbours. So:
 //! - the facet just left (same index and same translation) is excluded, and the path lifts its
 //!   departure point by [`LIFT`] so that it starts strictly above the (single-valued) surface;
+//! - a ray lying (to rounding, |d·n̂| ≤ [`COPLANAR`]) in the plane of a facet it meets runs along
+//!   the surface, and its t there is rounding-dominated: that contact is a graze (below), on
+//!   whichever side rounding put it;
 //! - a front-face crossing (d·n < 0) counts from t > −[`T_TOL`];
 //! - a back-face crossing (d·n > 0) means the ray is under the surface, unless a front-face
 //!   crossing lies no further than [`T_TOL`] beyond it (a tie at a shared edge or vertex, where
@@ -41,6 +44,9 @@ pub const T_TOL: f64 = 1e-9;
 /// Cosine below which a crossing from behind counts as grazing the surface (≈ 0.006° from
 /// tangent).
 pub const GRAZE: f64 = 1e-4;
+
+/// Cosine below which a contact counts as the ray lying in the facet's plane.
+pub const COPLANAR: f64 = 1e-12;
 
 /// Height by which a path lifts the point it leaves a facet from, so that rounding cannot put
 /// it under a neighbouring facet (a heightfield has nothing above a point of its surface).
@@ -86,6 +92,8 @@ pub struct Best {
     pub t_graze: f64,
     /// A back-face crossing within |t| ≤ T_TOL was seen.
     pub skipped: bool,
+    /// The ray lies (to rounding) in the plane of a facet it met: that contact's t means little.
+    pub coplanar: bool,
 }
 
 impl Default for Best {
@@ -99,6 +107,7 @@ impl Default for Best {
             t_back: f64::INFINITY,
             t_graze: f64::INFINITY,
             skipped: false,
+            coplanar: false,
         }
     }
 }
@@ -127,22 +136,29 @@ impl Best {
         }
         let cr = (b - a).cross(c - a);
         let dn = ray.d.dot(cr);
-        // dn = 0: the ray lies in the facet's plane and runs along the surface: a graze (below).
-        if dn < 0.0 {
+        let scale = cr.length() * ray.d.length();
+        if dn.abs() <= COPLANAR * scale {
+            // The ray lies (to rounding) in the facet's plane and runs along the surface: its t
+            // is rounding-dominated, so this is a graze, whichever side rounding put it on.
+            if t > T_TOL {
+                self.t_graze = self.t_graze.min(t);
+                self.coplanar = true;
+            } else if t > -T_TOL {
+                self.skipped = true;
+            }
+        } else if dn < 0.0 {
             if t > -T_TOL && t < self.t_front {
                 self.t_front = t;
                 self.facet = facet;
             }
-        } else {
-            if t <= T_TOL {
-                if t > -T_TOL {
-                    self.skipped = true;
-                }
-            } else if hit.on_boundary() || dn <= GRAZE * cr.length() * ray.d.length() {
-                self.t_graze = self.t_graze.min(t);
-            } else {
-                self.t_back = self.t_back.min(t);
+        } else if t <= T_TOL {
+            if t > -T_TOL {
+                self.skipped = true;
             }
+        } else if hit.on_boundary() || dn <= GRAZE * scale {
+            self.t_graze = self.t_graze.min(t);
+        } else {
+            self.t_back = self.t_back.min(t);
         }
     }
 
@@ -156,7 +172,9 @@ impl Best {
     pub fn resolve(&self) -> Found {
         if self.t_front.is_finite() && self.t_front <= self.t_back.min(self.t_graze) + T_TOL {
             Found::Hit(self.t_front, self.facet)
-        } else if self.t_graze < self.t_back {
+        } else if self.t_graze < self.t_back || (self.coplanar && self.t_back.is_finite()) {
+            // A ray in a facet's plane may have slipped under the surface through that facet at
+            // any point of it: raise it rather than call the later crossing from behind a leak.
             Found::Graze(self.t_graze)
         } else if self.t_back.is_finite() {
             Found::Leak

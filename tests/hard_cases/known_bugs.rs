@@ -115,8 +115,6 @@ fn beam_rays_along_edges_never_leak() {
 }
 
 #[test]
-#[ignore = "known limit: 2 of ~100 000 beam rays lying exactly in a facet's plane still leak \
-            (α = 3 mesh: 1 of 19 725; collinear mesh: 1 of 19 612)"]
 fn beam_rays_tangent_to_facets_never_leak() {
     tangent_or_along_edges(&["tangent to a facet"]);
 }
