@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use glam::DVec3;
 use microsurf::compare::{self, CompareOptions};
 use microsurf::pipeline::{self, RunOptions};
 use microsurf::plot;
@@ -22,6 +23,70 @@ struct Cli {
     command: Option<Command>,
 }
 
+/// Where the spheres of spheres.png are seen and lit from (local frame of the sphere picture:
+/// +z toward the default viewer). Each value is "x,y,z".
+#[derive(clap::Args, Clone, Debug)]
+struct SphereArgs {
+    /// Viewer position (looks at the sphere's centre).
+    #[arg(long, value_parser = parse_vec3, default_value = "0,0,6")]
+    viewer: DVec3,
+    /// Direction toward the directional light.
+    #[arg(long, value_parser = parse_vec3, default_value = "-1,1,1.2")]
+    light_dir: DVec3,
+    /// Position of the point light.
+    #[arg(long, value_parser = parse_vec3, default_value = "1.6,1.6,2.2")]
+    point_light: DVec3,
+    /// Position of the spotlight (aimed at the sphere's centre).
+    #[arg(long, value_parser = parse_vec3, default_value = "-1.5,2.5,3.5")]
+    spot: DVec3,
+    /// Ambient radiance added everywhere, >= 0.
+    #[arg(long, value_parser = parse_ambient, default_value = "0.02")]
+    ambient: f64,
+}
+
+fn parse_vec3(s: &str) -> std::result::Result<DVec3, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| format!("{s:?}: expected three numbers x,y,z ({e})"))?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) && (x, y, z) != (0.0, 0.0, 0.0) => {
+            Ok(DVec3::new(x, y, z))
+        }
+        _ => Err(format!(
+            "{s:?}: expected three finite numbers x,y,z, not all zero"
+        )),
+    }
+}
+
+fn parse_ambient(s: &str) -> std::result::Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(a) if a.is_finite() && a >= 0.0 => Ok(a),
+        _ => Err(format!("{s:?}: expected a finite number >= 0")),
+    }
+}
+
+impl SphereArgs {
+    /// The default lights with these positions.
+    fn lights(&self) -> plot::spheres::SphereLights {
+        use plot::spheres::Light;
+        let mut l = plot::spheres::SphereLights {
+            viewer: self.viewer,
+            ambient: self.ambient,
+            ..Default::default()
+        };
+        for light in &mut l.lights {
+            match light {
+                Light::Directional { to_light, .. } => *to_light = self.light_dir,
+                Light::Point { position, .. } => *position = self.point_light,
+                Light::Spot { position, .. } => *position = self.spot,
+            }
+        }
+        l
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Simulate a scene and write a run directory (run.json, table.csv, table.exr).
@@ -40,6 +105,8 @@ enum Command {
         /// Do not write the pictures (lobes.png, hemisphere.png, spheres.png).
         #[arg(long)]
         no_plots: bool,
+        #[command(flatten)]
+        spheres: SphereArgs,
     },
     /// Redraw the pictures of a run directory from its run.json and table.csv.
     Plot {
@@ -48,6 +115,8 @@ enum Command {
         /// Logarithmic lobes (hemisphere maps are logarithmic either way).
         #[arg(long)]
         log: bool,
+        #[command(flatten)]
+        spheres: SphereArgs,
     },
     /// Fit and judge the reference models (Lambert, Phong, Blinn-Phong, Beckmann, GGX, and the
     /// measured-α and measured-NDF predictions) against a run directory's table; print a table
@@ -82,6 +151,9 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: Option<u16>,
+        /// Do not draw sweep.png.
+        #[arg(long)]
+        no_plots: bool,
     },
     /// What accuracy costs in time: run the scene at increasing ray counts (rays/64 … rays)
     /// and write accuracy.csv (wall time, lobe error, albedo error, error against a reference).
@@ -143,7 +215,14 @@ fn real_main_run(cli: Cli) -> Result<()> {
             eprintln!(
                 "microsurf: no arguments, running the embedded default scene into ./microsurf-out"
             );
-            run(&scene, Path::new("microsurf-out"), false, None, true)
+            let lights = plot::spheres::SphereLights::default();
+            run(
+                &scene,
+                Path::new("microsurf-out"),
+                false,
+                None,
+                Some(lights),
+            )
         }
         Some(Command::Run {
             scene,
@@ -151,15 +230,22 @@ fn real_main_run(cli: Cli) -> Result<()> {
             ply,
             threads,
             no_plots,
+            spheres,
         }) => {
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
-            run(&s, &out, ply, threads.map(usize::from), !no_plots)
+            let lights = (!no_plots).then(|| spheres.lights());
+            run(&s, &out, ply, threads.map(usize::from), lights)
         }
-        Some(Command::Plot { run_dir, log }) => {
+        Some(Command::Plot {
+            run_dir,
+            log,
+            spheres,
+        }) => {
             let table = microsurf::io::read::read_run_dir(&run_dir)?;
             let opts = plot::PlotOptions {
                 log_lobes: log,
+                lights: spheres.lights(),
                 ..Default::default()
             };
             for p in plot::plot_table(&table, &run_dir, &opts)? {
@@ -179,11 +265,12 @@ fn real_main_run(cli: Cli) -> Result<()> {
             out,
             rays,
             threads,
+            no_plots,
         }) => {
             let alphas = compare::sweep::parse_alphas(&alphas)?;
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
-            sweep(&s, &out, alphas, rays, threads.map(usize::from))
+            sweep(&s, &out, alphas, rays, threads.map(usize::from), !no_plots)
         }
         Some(Command::Accuracy {
             scene,
@@ -199,7 +286,14 @@ fn real_main_run(cli: Cli) -> Result<()> {
     }
 }
 
-fn run(scene: &Scene, out: &Path, ply: bool, threads: Option<usize>, plots: bool) -> Result<()> {
+/// Runs `scene` into `out`; with `lights`, also draws the pictures (spheres lit by `lights`).
+fn run(
+    scene: &Scene,
+    out: &Path,
+    ply: bool,
+    threads: Option<usize>,
+    lights: Option<plot::spheres::SphereLights>,
+) -> Result<()> {
     let opts = RunOptions {
         threads,
         progress: std::io::stderr().is_terminal(),
@@ -214,9 +308,10 @@ fn run(scene: &Scene, out: &Path, ply: bool, threads: Option<usize>, plots: bool
     for p in compare::write_comparison(&c, out)? {
         println!("wrote {}", p.display());
     }
-    if plots {
+    if let Some(lights) = lights {
         let opts = plot::PlotOptions {
             models: compare::sweep::overlays(&c, &table, 0),
+            lights,
             ..Default::default()
         };
         plot::plot_table(&table, out, &opts)
@@ -264,12 +359,14 @@ fn sweep(
     alphas: Vec<f64>,
     rays: Option<u64>,
     threads: Option<usize>,
+    plots: bool,
 ) -> Result<()> {
     let opts = compare::sweep::SweepOptions {
         alphas,
         rays,
         threads,
         compare: CompareOptions::default(),
+        plots,
     };
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {

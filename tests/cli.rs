@@ -140,6 +140,16 @@ fn a_scene_runs_into_a_complete_run_directory() {
     }
     let csv = std::fs::read_to_string(run.join("table.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 9 * 18 * 3);
+    // The pictures' viewer and lights are options; a malformed one is refused with exit 2.
+    let (code, _, err) = microsurf(&["plot", "run", "--viewer", "1,2"], dir.path());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--viewer"), "{err}");
+    let (code, _, err) = microsurf(
+        &["plot", "run", "--light-dir", "0,0,1", "--spot", "0,1,4"],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(run.join("spheres.png").is_file());
     // Running again replaces the previous run directory.
     let (code, _, err) = microsurf(
         &["run", scene.to_str().unwrap(), "--out", "run"],

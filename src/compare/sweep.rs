@@ -23,6 +23,8 @@ pub struct SweepOptions {
     /// Worker threads (`None`: all cores).
     pub threads: Option<usize>,
     pub compare: CompareOptions,
+    /// Draw sweep.png.
+    pub plots: bool,
 }
 
 /// One α of a sweep.
@@ -166,15 +168,17 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
         opts.rays.unwrap_or(scene.beam.rays),
         scene.surface.points
     );
-    plot::render_sweep(
-        &title,
-        &data,
-        &LobeOptions {
-            log_scale: false,
-            decades: 4.0,
-        },
-        &out.join("sweep.png"),
-    )?;
+    if opts.plots {
+        plot::render_sweep(
+            &title,
+            &data,
+            &LobeOptions {
+                log_scale: false,
+                decades: 4.0,
+            },
+            &out.join("sweep.png"),
+        )?;
+    }
     Ok(rows)
 }
 
