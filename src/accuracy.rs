@@ -113,14 +113,7 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
         let (res, trace_s) = trace(scene, &surface.mesh, &grid, rays, false);
         runs.push((rays, res, trace_s, t.elapsed().as_secs_f64()));
     }
-    let largest: Vec<Vec<f64>> = runs
-        .last()
-        .map(|(_, res, _, _)| {
-            res.iter()
-                .map(|r| (0..binning.len()).map(|b| r.tally.brdf(b, 0)).collect())
-                .collect()
-        })
-        .unwrap_or_default();
+    let largest = runs.last().map(|r| brdf_table(&r.1)).unwrap_or_default();
     let n = runs.len();
     for (i, (rays, res, trace_s, wall_s)) in runs.into_iter().enumerate() {
         let (reference, err) = match &exact_ref {
@@ -155,14 +148,7 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
             let (res, trace_s) = trace(&s, &surf.mesh, &g, s.beam.rays, false);
             runs.push((surf.report, res, trace_s, t.elapsed().as_secs_f64()));
         }
-        let largest: Vec<Vec<f64>> = runs
-            .last()
-            .map(|(_, res, _, _)| {
-                res.iter()
-                    .map(|r| (0..binning.len()).map(|b| r.tally.brdf(b, 0)).collect())
-                    .collect()
-            })
-            .unwrap_or_default();
+        let largest = runs.last().map(|r| brdf_table(&r.1)).unwrap_or_default();
         let n = runs.len();
         for (i, (rep, res, trace_s, wall_s)) in runs.into_iter().enumerate() {
             rows.push(AccuracyRow {
@@ -181,6 +167,18 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
         }
     }
     Ok(rows)
+}
+
+/// First-channel BRDF per incident direction and bin.
+fn brdf_table(results: &[IncidentResult]) -> Vec<Vec<f64>> {
+    results
+        .iter()
+        .map(|r| {
+            (0..r.tally.binning.len())
+                .map(|b| r.tally.brdf(b, 0))
+                .collect()
+        })
+        .collect()
 }
 
 /// Header of accuracy.csv.

@@ -9,9 +9,10 @@ use microsurf::analytic::{
 use microsurf::compare::{CompareOptions, ModelKind, compare_run};
 use microsurf::pipeline::{self, RunOptions};
 use microsurf::report::SurfaceReport;
+use microsurf::report::{IncidentTable, RunTable};
 use microsurf::rng;
 use microsurf::scene::Scene;
-use microsurf::table::{Binning, Counters, IncidentTable, RunTable};
+use microsurf::table::{Binning, Counters};
 use rand::RngExt;
 use std::path::Path;
 use std::process::Command;

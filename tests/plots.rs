@@ -13,7 +13,7 @@ use microsurf::plot::lobes::lobes_size;
 use microsurf::plot::spheres::spheres_size;
 use microsurf::plot::{self, Light, NamedBrdf, PlotOptions, SphereLights, TableBrdf};
 use microsurf::report::RunReport;
-use microsurf::table::RunTable;
+use microsurf::report::RunTable;
 use std::path::Path;
 use std::process::Command;
 

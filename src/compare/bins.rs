@@ -12,7 +12,8 @@
 //! [`crate::analytic::bin_average_with`].
 
 use crate::analytic::{BinRule, Brdf, bin_average_with};
-use crate::table::{Binning, IncidentTable};
+use crate::report::IncidentTable;
+use crate::table::Binning;
 use glam::DVec3;
 
 /// The judged bins of one incident direction.

@@ -48,9 +48,9 @@ use crate::analytic::{
     MicrofacetBrdf, Ndf, Phong,
 };
 use crate::mesh::Mesh;
+use crate::report::RunTable;
 use crate::scene::{Fresnel, Incident};
 use crate::stats::{Estimates, WeightedOptions, chi2_vs_prediction};
-use crate::table::RunTable;
 use crate::{Error, Result};
 use glam::DVec3;
 use rayon::prelude::*;

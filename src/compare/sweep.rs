@@ -7,8 +7,8 @@
 use super::{CompareOptions, Comparison, ModelKind, compare_run, write_comparison};
 use crate::pipeline::{self, RunOptions};
 use crate::plot::{self, LobeOptions, NamedBrdf, SweepData, SweepLobe};
+use crate::report::RunTable;
 use crate::scene::Scene;
-use crate::table::RunTable;
 use crate::{Error, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -13,8 +13,9 @@
 
 use super::csv::HEADER;
 use crate::report::SurfaceReport;
+use crate::report::{IncidentTable, RunTable};
 use crate::scene::Scene;
-use crate::table::{Binning, Counters, IncidentTable, RunTable};
+use crate::table::{Binning, Counters};
 use crate::{Error, Result};
 use serde::Deserialize;
 use serde_json::Value;

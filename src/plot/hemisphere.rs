@@ -12,7 +12,8 @@
 use super::canvas::{
     self, Area, DrawResult, Scale, font, text, text_centred, text_right, tick_label, viridis,
 };
-use crate::table::{Binning, IncidentTable, RunTable};
+use crate::report::{IncidentTable, RunTable};
+use crate::table::Binning;
 use crate::{Error, Result};
 use glam::DVec3;
 use plotters::prelude::*;

@@ -34,7 +34,7 @@ pub use sweep::{FitErrors, SweepData, SweepLobe, render_sweep};
 pub use table_brdf::TableBrdf;
 
 use crate::report::RunReport;
-use crate::table::RunTable;
+use crate::report::RunTable;
 use crate::{Error, Result};
 pub(crate) use canvas::write_atomic;
 use glam::DVec3;
@@ -195,8 +195,9 @@ fn title(t: &RunTable, channel: usize) -> String {
 #[cfg(test)]
 pub(crate) mod testing {
     use crate::report::SurfaceReport;
+    use crate::report::{IncidentTable, RunTable};
     use crate::scene::*;
-    use crate::table::{Binning, Counters, IncidentTable, RunTable};
+    use crate::table::{Binning, Counters};
     use glam::DVec3;
 
     /// A Beckmann-like lobe: D(h) / (4 cos θi cos θo) with slope parameters `ax`, `ay`, plus

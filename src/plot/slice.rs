@@ -12,8 +12,9 @@
 //! symmetric; its standard error is then √(s₁² + s₂²)/2 and its ray count the sum.
 
 use super::Brdf;
+use crate::report::IncidentTable;
 use crate::scene::Incident;
-use crate::table::{Binning, IncidentTable};
+use crate::table::Binning;
 use glam::DVec3;
 
 /// One table bin on a slice.

@@ -40,7 +40,8 @@
 //!    alone). lobes.png and hemisphere.png show the unpooled bins.
 
 use super::Brdf;
-use crate::table::{Binning, IncidentTable, RunTable};
+use crate::report::{IncidentTable, RunTable};
+use crate::table::Binning;
 use crate::{Error, Result};
 use glam::DVec3;
 use std::f64::consts::{FRAC_PI_2, TAU};

@@ -1,8 +1,8 @@
 //! Incident directions: the product `theta_i_deg` × `phi_i_deg` (θ-major) or an explicit
 //! `incident` list; every angle in range, no direction repeated, and the total ray count bounded.
 
+use super::field::{MAX_INCIDENT, MAX_RAYS, MAX_TOTAL_RAYS, fmt_num, integer, number};
 use super::raw::{NumOrList, RawBeam, RawIncident};
-use super::validate::{MAX_INCIDENT, MAX_RAYS, MAX_TOTAL_RAYS, fmt_num, integer, number};
 use super::{Beam, Incident};
 use crate::{Error, Result};
 

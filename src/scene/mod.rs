@@ -10,6 +10,7 @@
 //! - `incident.rs`: incident directions (product or list) and the ray budget.
 //! - `presets.rs`: named conductors.
 
+mod field;
 mod incident;
 mod presets;
 mod raw;

@@ -4,6 +4,8 @@
 //! and what is accepted. Numbers must be finite (TOML allows `nan` and `inf` literals).
 //! `[beam]` is checked in `incident.rs`.
 
+pub use super::field::{MAX_INCIDENT, MAX_RAYS, MAX_TOTAL_RAYS};
+use super::field::{fmt_num, integer, number};
 use super::presets::{PRESET_NAMES, conductor_preset};
 use super::raw::{NumOrList, RawEffects, RawMaterial, RawScene, RawSeed, RawSurface, RawTable};
 use super::{Effects, Fresnel, Material, Pattern, Scene, SurfaceSpec, TableSpec};
@@ -35,12 +37,6 @@ pub const MAX_POINTS: u64 = 50_000_000;
 pub const MAX_BOUNCES: u64 = 1024;
 /// Most channels in `material.channels`.
 pub const MAX_CHANNELS: usize = 32;
-/// Largest accepted `beam.rays` (per incident direction).
-pub const MAX_RAYS: u64 = 100_000_000_000;
-/// Largest accepted total: `beam.rays` × number of incident directions.
-pub const MAX_TOTAL_RAYS: u64 = 1_000_000_000_000;
-/// Most incident directions in one scene.
-pub const MAX_INCIDENT: usize = 100_000;
 /// Largest accepted `table.theta_bins`.
 pub const MAX_THETA_BINS: u64 = 1800;
 /// Largest accepted `table.phi_bins`.
@@ -395,36 +391,6 @@ fn table(raw: RawTable) -> Result<TableSpec> {
     })
 }
 
-/// `v` when finite and `ok`, with −0 made +0.
-pub(super) fn number(field: &str, v: f64, ok: bool, expected: &str) -> Result<f64> {
-    if v.is_finite() && ok {
-        Ok(v + 0.0)
-    } else {
-        Err(Error::field(field, fmt_num(v), expected))
-    }
-}
-
-/// An integer in `min..=max`, `default` when absent.
-pub(super) fn integer(
-    field: &str,
-    v: Option<i64>,
-    default: u64,
-    min: u64,
-    max: u64,
-) -> Result<u64> {
-    let Some(v) = v else {
-        return Ok(default);
-    };
-    match u64::try_from(v) {
-        Ok(u) if (min..=max).contains(&u) => Ok(u),
-        _ => Err(Error::field(
-            field,
-            v,
-            format!("an integer from {min} to {max}"),
-        )),
-    }
-}
-
 /// One value per channel: a number broadcast to all, or a list of exactly `n`.
 fn per_channel(
     field: &str,
@@ -450,19 +416,6 @@ fn per_channel(
             .enumerate()
             .map(|(i, &v)| number(&format!("{field}[{i}]"), v, ok(v), &expected))
             .collect(),
-    }
-}
-
-/// A number as a user would write it: `1`, `0.3`, `1e-20`, `nan`, `inf`.
-pub(super) fn fmt_num(v: f64) -> String {
-    if v.is_nan() {
-        "nan".to_owned()
-    } else if v.is_infinite() {
-        if v > 0.0 { "inf" } else { "-inf" }.to_owned()
-    } else if v == v.trunc() && v.abs() < 1e15 {
-        format!("{v}")
-    } else {
-        format!("{v:?}")
     }
 }
 

@@ -7,9 +7,9 @@
 //! `io::read::read_run_dir` reads it back from a run directory. Everything that only looks at
 //! a finished table (the plots) takes a `RunTable`.
 
-use super::{Binning, Counters, Tally};
-use crate::report::{RunReport, SurfaceReport};
+use super::{RunReport, SurfaceReport};
 use crate::scene::{Incident, Scene};
+use crate::table::{Binning, Counters, Tally};
 
 /// One incident direction's table.
 #[derive(Debug, Clone, PartialEq)]

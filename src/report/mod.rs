@@ -1,5 +1,8 @@
 //! The in-memory result of a run: everything run.json, table.csv and table.exr are written from.
 
+mod run_table;
+pub use run_table::{IncidentTable, RunTable};
+
 use crate::scene::{Incident, Scene};
 use crate::table::Tally;
 use serde::{Deserialize, Serialize};
