@@ -1,21 +1,8 @@
 //! The command line: bad input exits 2 with a message naming the field and leaves no output;
 //! a good scene writes a complete run directory.
 
-use std::path::Path;
-use std::process::Command;
-
-fn microsurf(args: &[&str], cwd: &Path) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_microsurf"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("run microsurf");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::microsurf;
 
 const SMALL: &str = r#"
 seed = 3

@@ -3,6 +3,9 @@
 //! surfaces, Lambert fits worse the smoother the surface, and the CLI's compare and sweep fail
 //! cleanly on bad input.
 
+mod common;
+use common::microsurf;
+
 use microsurf::analytic::{
     BinRule, Brdf, G2Form, MicrofacetBrdf, Ndf, Phong, bin_averages_with, direction,
 };
@@ -14,8 +17,6 @@ use microsurf::rng;
 use microsurf::scene::Scene;
 use microsurf::table::{Binning, Counters};
 use rand::RngExt;
-use std::path::Path;
-use std::process::Command;
 
 const SYNTHETIC: &str = r#"
 seed = 11
@@ -343,19 +344,6 @@ fn fitted_blinn_phong_exponent_tracks_walter_and_lambert_error_falls_with_alpha(
         lambert[0] > lambert[1] + 0.1 && lambert[1] > lambert[2] + 0.1,
         "{lambert:?}"
     );
-}
-
-fn microsurf(args: &[&str], cwd: &Path) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_microsurf"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("run microsurf");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 const SMALL: &str = r#"

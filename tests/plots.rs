@@ -4,6 +4,7 @@
 //! read back from disk draws the same pictures (or fails naming what is wrong).
 
 mod common;
+use common::microsurf;
 
 use glam::DVec3;
 use microsurf::io::read::read_run_dir;
@@ -15,7 +16,6 @@ use microsurf::plot::{self, Light, NamedBrdf, PlotOptions, SphereLights, TableBr
 use microsurf::report::RunReport;
 use microsurf::report::RunTable;
 use std::path::Path;
-use std::process::Command;
 
 /// A small run: `points` jittered points at α = `alpha`, up to 8 bounces, θi in `thetas`.
 fn small_run(alpha: f64, thetas: &[f64], rays: u64, bins: (usize, usize)) -> RunReport {
@@ -226,19 +226,6 @@ fn a_sphere_lit_from_the_viewer_is_brightest_at_the_centre() {
             v(40, 8)
         );
     }
-}
-
-fn microsurf(args: &[&str], cwd: &Path) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_microsurf"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("run microsurf");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

@@ -170,19 +170,10 @@ impl<D: Distribution> Brdf for MicrofacetBrdf<D> {
 mod tests {
     use super::*;
     use crate::analytic::direction;
-    use crate::analytic::test_support::{albedo, graded_around, horizon_kinks, integrate_sphere};
+    use crate::analytic::test_support::{
+        albedo, graded_around, horizon_kinks, integrate_sphere, test_ndfs,
+    };
     use std::f64::consts::{FRAC_PI_2, PI};
-
-    fn ndfs() -> Vec<Ndf> {
-        let mut v = vec![];
-        for a in [0.05, 0.3, 1.0, 2.0] {
-            v.push(Ndf::beckmann(a));
-            v.push(Ndf::ggx(a));
-        }
-        v.push(Ndf::beckmann_aniso(0.1, 0.5));
-        v.push(Ndf::ggx_aniso(0.1, 0.5));
-        v
-    }
 
     #[test]
     fn weak_white_furnace_over_the_full_sphere_of_wi() {
@@ -190,7 +181,7 @@ mod tests {
         // sphere. Breakpoints: the mirror direction (θi = θo, φi = φo + π) where D(h) peaks, and
         // θi = π − θo where h crosses the horizon (GGX's D jumps to 0 there). Converged to
         // 1e-9; tolerance 1e-7.
-        for d in ndfs() {
+        for d in test_ndfs() {
             for to in [0.0f64, 30.0, 60.0, 80.0] {
                 for po in [0.0, 1.0] {
                     let wo = direction(to.to_radians(), po);
@@ -216,7 +207,7 @@ mod tests {
 
     #[test]
     fn visible_normals_integrate_to_one() {
-        for d in ndfs() {
+        for d in test_ndfs() {
             for t in [0.0f64, 45.0, 85.0] {
                 let w = direction(t.to_radians(), 0.4);
                 let a = d.alpha_x.max(d.alpha_y);

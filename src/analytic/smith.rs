@@ -109,23 +109,12 @@ impl Ndf {
 mod tests {
     use super::*;
     use crate::analytic::direction;
-    use crate::analytic::test_support::smith_integral;
+    use crate::analytic::test_support::{smith_integral, test_ndfs};
     use std::f64::consts::FRAC_PI_2;
-
-    fn all_ndfs() -> Vec<Ndf> {
-        let mut v = vec![];
-        for a in [0.05, 0.3, 1.0, 2.0] {
-            v.push(Ndf::beckmann(a));
-            v.push(Ndf::ggx(a));
-        }
-        v.push(Ndf::beckmann_aniso(0.1, 0.5));
-        v.push(Ndf::ggx_aniso(0.1, 0.5));
-        v
-    }
 
     #[test]
     fn lambda_is_zero_at_normal_incidence_finite_to_89_99_deg_and_g1_vanishes_at_90_deg() {
-        for d in all_ndfs() {
+        for d in test_ndfs() {
             assert_eq!(d.lambda(DVec3::Z), 0.0, "{d:?}");
             for phi in [0.0, 0.9, FRAC_PI_2, 4.0] {
                 let mut last = 0.0;
@@ -155,7 +144,7 @@ mod tests {
         // 1 + Λ(ω) = ∫ max(0, ω·m) D(m) dm / cos θω. The quadrature converges to ~1e-11
         // absolute in the integral; the brief asks 1e-4, we hold 1e-7 relative to 1 + Λ (the
         // division by cos θω at 89° amplifies the quadrature error ~60×).
-        for d in all_ndfs() {
+        for d in test_ndfs() {
             let (lo, hi) = (d.alpha_x.min(d.alpha_y), d.alpha_x.max(d.alpha_y));
             let lobe = [lo.atan() / 3.0, lo.atan(), hi.atan(), (3.0 * hi).atan()];
             for t in [10.0f64, 30.0, 50.0, 70.0, 80.0, 85.0, 89.0] {

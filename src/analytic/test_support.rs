@@ -1,7 +1,7 @@
 //! Test helpers: adaptive integrals over the sphere and hemisphere (tests only).
 
 use super::quadrature::integrate;
-use super::{Brdf, direction};
+use super::{Brdf, Ndf, direction};
 use glam::DVec3;
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -94,4 +94,17 @@ pub fn smith_integral<F: Fn(DVec3) -> f64>(d: F, w: DVec3, lobe_thetas: &[f64], 
         tol,
     );
     i / w.z
+}
+
+/// The distributions the model tests sweep: Beckmann and GGX at α = 0.05, 0.3, 1, 2, and both
+/// anisotropic at (αx, αy) = (0.1, 0.5).
+pub fn test_ndfs() -> Vec<Ndf> {
+    let mut v = vec![];
+    for a in [0.05, 0.3, 1.0, 2.0] {
+        v.push(Ndf::beckmann(a));
+        v.push(Ndf::ggx(a));
+    }
+    v.push(Ndf::beckmann_aniso(0.1, 0.5));
+    v.push(Ndf::ggx_aniso(0.1, 0.5));
+    v
 }

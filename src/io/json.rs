@@ -24,22 +24,25 @@ struct RunJson<'a> {
     incident: Vec<IncidentJson>,
 }
 
-#[derive(Serialize)]
-struct IncidentJson {
-    theta_i_deg: f64,
-    phi_i_deg: f64,
-    launched: u64,
-    escaped: u64,
-    terminated: u64,
-    leaked: u64,
-    invalid: u64,
+/// One object of run.json's `incident` array: written by this module, read back by `io::read`.
+#[derive(Serialize, serde::Deserialize)]
+pub(crate) struct IncidentJson {
+    pub theta_i_deg: f64,
+    pub phi_i_deg: f64,
+    pub launched: u64,
+    pub escaped: u64,
+    pub terminated: u64,
+    pub leaked: u64,
+    pub invalid: u64,
     /// Directional albedo per channel.
-    albedo: Vec<f64>,
-    albedo_stderr: Vec<f64>,
+    pub albedo: Vec<f64>,
+    pub albedo_stderr: Vec<f64>,
     /// Energy fraction (first channel) leaving after exactly 1, 2, … bounces.
-    albedo_by_bounce: Vec<f64>,
-    segments: u64,
-    edge_skips: u64,
+    pub albedo_by_bounce: Vec<f64>,
+    #[serde(default)]
+    pub segments: u64,
+    #[serde(default)]
+    pub edge_skips: u64,
 }
 
 impl IncidentJson {

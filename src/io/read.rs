@@ -12,6 +12,7 @@
 //! from what run.json's scene implies), or too few or too many rows.
 
 use super::csv::HEADER;
+use super::json::IncidentJson;
 use crate::report::SurfaceReport;
 use crate::report::{IncidentTable, RunTable};
 use crate::scene::Scene;
@@ -29,21 +30,7 @@ struct RunJsonIn {
     seed: u64,
     scene: Value,
     surface: SurfaceReport,
-    incident: Vec<IncidentIn>,
-}
-
-#[derive(Deserialize)]
-struct IncidentIn {
-    theta_i_deg: f64,
-    phi_i_deg: f64,
-    launched: u64,
-    escaped: u64,
-    terminated: u64,
-    leaked: u64,
-    invalid: u64,
-    albedo: Vec<f64>,
-    albedo_stderr: Vec<f64>,
-    albedo_by_bounce: Vec<f64>,
+    incident: Vec<IncidentJson>,
 }
 
 fn bad(path: &Path, message: impl Into<String>) -> Error {

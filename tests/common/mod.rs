@@ -66,3 +66,17 @@ pub fn effects(shadowing: bool, masking: bool, max_bounces: u32) -> Effects {
         max_bounces,
     }
 }
+
+/// Runs the microsurf binary with `args` in `cwd`: (exit code, stdout, stderr).
+pub fn microsurf(args: &[&str], cwd: &std::path::Path) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_microsurf"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("run microsurf");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
