@@ -68,7 +68,11 @@ fn grid_matches_brute_force_on_beam_and_bounce_rays() {
                 same(a, b),
                 "alpha {alpha} ray {i}: grid {a:?} brute {b:?} (z range {zmin}..{zmax})"
             );
-            hits += matches!(a, Outcome::Hit(_)) as usize;
+            if let Outcome::Hit(h) = a {
+                // The hit carries its facet's normal, bit for bit the mesh's.
+                assert_eq!(h.n, mesh.normal(h.facet.tri as usize), "normal on ray {i}");
+                hits += 1;
+            }
             assert!(!matches!(a, Outcome::Leaked), "leak on ray {i}");
         }
         assert!(hits > 750, "too few hits to be a test: {hits}");
@@ -117,7 +121,7 @@ fn rays_at_vertices_and_shared_edges_never_leak() {
         let end = match hit {
             Outcome::Hit(h) => {
                 let mut w = [1.0];
-                ctx.bounce_loop(h.p, -wi, h.facet, &mut w, &mut st)
+                ctx.bounce_loop(h.p, -wi, h.facet, h.n, &mut w, &mut st)
             }
             _ => End::Leaked,
         };

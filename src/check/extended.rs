@@ -94,7 +94,7 @@ pub fn run(
                 let o = DVec3::new(r.random(), r.random(), z_top);
                 w[0] = 1.0;
                 let end = match grid.closest(o, -wi, None).0 {
-                    Outcome::Hit(h) => ctx.bounce_loop(h.p, -wi, h.facet, &mut w, &mut st),
+                    Outcome::Hit(h) => ctx.bounce_loop(h.p, -wi, h.facet, h.n, &mut w, &mut st),
                     Outcome::Escaped | Outcome::Leaked => End::Leaked,
                 };
                 match end {

@@ -224,7 +224,7 @@ impl<'a> Gonio<'a> {
                     st.segments += 1;
                     st.edge_skips += u64::from(skipped);
                     match hit {
-                        Outcome::Hit(h) => ctx.bounce_loop(h.p, d, h.facet, w, &mut st),
+                        Outcome::Hit(h) => ctx.bounce_loop(h.p, d, h.facet, h.n, w, &mut st),
                         // A descending beam ray must meet the surface.
                         Outcome::Escaped | Outcome::Leaked => End::Leaked,
                     }
@@ -240,7 +240,7 @@ impl<'a> Gonio<'a> {
                         tri: t as u32,
                         shift: [0, 0],
                     };
-                    ctx.bounce_loop(p, d, facet, w, &mut st)
+                    ctx.bounce_loop(p, d, facet, self.normals[t], w, &mut st)
                 }
             };
             match end {

@@ -40,19 +40,21 @@ pub struct PathStats {
 }
 
 impl PathContext<'_> {
-    /// Traces a path that arrives at `p` on `facet` travelling along `d` (unit), with per-channel
-    /// weights `w` (updated in place), through at most `max_bounces` reflections.
+    /// Traces a path that arrives at `p` on `facet` (unit normal `n`) travelling along `d`
+    /// (unit), with per-channel weights `w` (updated in place), through at most `max_bounces`
+    /// reflections.
+    #[allow(clippy::too_many_arguments)]
     pub fn bounce_loop(
         &self,
         mut p: DVec3,
         mut d: DVec3,
         mut facet: FacetRef,
+        mut n: DVec3,
         w: &mut [f64],
         st: &mut PathStats,
     ) -> End {
         let max = self.effects.max_bounces;
         for b in 1..=max {
-            let n = self.normals[facet.tri as usize];
             let dn = d.dot(n);
             apply_fresnel(self.fresnel, -dn, w);
             let r = (d - 2.0 * dn * n).normalize();
@@ -93,6 +95,7 @@ impl PathContext<'_> {
                     }
                     p = h.p;
                     facet = h.facet;
+                    n = h.n;
                     d = r;
                 }
             }

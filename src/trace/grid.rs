@@ -13,7 +13,7 @@
 //! adding a translation is exact and triangles that share an edge evaluate it from identical
 //! numbers, which keeps the watertight test watertight across tile borders.
 
-use super::{Best, FacetRef, Outcome, WoopRay};
+use super::{Best, FacetRef, Outcome, WoopRay, floor_i64};
 use crate::mesh::Mesh;
 use glam::DVec3;
 
@@ -220,34 +220,47 @@ impl Grid {
     /// to level that this takes more than 100 000 tiles is cut short: escaped when rising or
     /// level, leaked when falling.
     pub fn closest(&self, o: DVec3, d: DVec3, exclude: Option<FacetRef>) -> (Outcome, bool) {
-        super::trace_with(o, d, exclude, |o, ex| self.walk(o, d, ex))
+        // One walk per permutation of the axes (see `WoopRay::intersect_axes`).
+        macro_rules! walk {
+            ($kx:literal, $ky:literal, $kz:literal) => {
+                super::trace_with(o, d, exclude, |o, ex| self.walk::<$kx, $ky, $kz>(o, d, ex))
+            };
+        }
+        match WoopRay::new(o, d).axes() {
+            (1, 2, 0) => walk!(1, 2, 0),
+            (2, 1, 0) => walk!(2, 1, 0),
+            (2, 0, 1) => walk!(2, 0, 1),
+            (0, 2, 1) => walk!(0, 2, 1),
+            (0, 1, 2) => walk!(0, 1, 2),
+            _ => walk!(1, 0, 2),
+        }
     }
 
-    /// One walk: the nearest crossings of `o + t d` (any o; plane cells map onto the tile).
-    fn walk(&self, o: DVec3, d: DVec3, exclude: Option<FacetRef>) -> Best {
+    /// One walk: the nearest crossings of `o + t d` (any o; plane cells map onto the tile), for
+    /// a ray whose Woop permutation is `(KX, KY, KZ)`.
+    fn walk<const KX: usize, const KY: usize, const KZ: usize>(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        exclude: Option<FacetRef>,
+    ) -> Best {
         let g = self.g as i64;
         let gf = self.g as f64;
         let ray = WoopRay::new(o, d);
-        let mut ix = (o.x * gf).floor() as i64;
-        let mut iy = (o.y * gf).floor() as i64;
-        let step_x = if d.x > 0.0 {
-            1
-        } else if d.x < 0.0 {
-            -1
-        } else {
-            0
-        };
-        let step_y = if d.y > 0.0 {
-            1
-        } else if d.y < 0.0 {
-            -1
-        } else {
-            0
-        };
-        let (inv_x, inv_y) = (1.0 / d.x, 1.0 / d.y);
-        // Parameter at which the ray crosses the plane line x = i / G (or y = j / G).
-        let cross_x = |i: i64| (i as f64 / gf - o.x) * inv_x;
-        let cross_y = |j: i64| (j as f64 / gf - o.y) * inv_y;
+        // Plane cell (ix, iy), kept split as ix = tx·G + lx with 0 ≤ lx < G (tile and cell in
+        // the tile) by carrying at the tile edges, so that no step divides.
+        let mut ix = floor_i64(o.x * gf);
+        let mut iy = floor_i64(o.y * gf);
+        let (mut tx, mut ty) = (ix.div_euclid(g), iy.div_euclid(g));
+        let (mut lx, mut ly) = (ix - tx * g, iy - ty * g);
+        let sign = |v: f64| i64::from(v > 0.0) - i64::from(v < 0.0);
+        let (step_x, step_y) = (sign(d.x), sign(d.y));
+        // Parameter at which the ray crosses the plane line x = i / G (or y = j / G), as
+        // i·kx + cx: no division per step. Only used along an axis the ray moves on.
+        let (kx, cx) = (1.0 / (gf * d.x), -o.x / d.x);
+        let (ky, cy) = (1.0 / (gf * d.y), -o.y / d.y);
+        let cross_x = |i: i64| i as f64 * kx + cx;
+        let cross_y = |j: i64| j as f64 * ky + cy;
         let next_x = |i: i64| {
             if step_x == 0 {
                 f64::INFINITY
@@ -263,12 +276,12 @@ impl Grid {
             }
         };
         let (mut t_max_x, mut t_max_y) = (next_x(ix), next_y(iy));
-        let (t_dx, t_dy) = ((1.0 / (gf * d.x)).abs(), (1.0 / (gf * d.y)).abs());
         let nb = if self.blocks.is_empty() { 0 } else { g / B };
         let mut block_checked = (i64::MIN, i64::MIN);
         let mut t_enter = 0.0f64;
         let mut best = Best::default();
         let eps = 1e-12 * (1.0 + self.zmax.abs().max(self.zmin.abs()));
+        let (z_stop_hi, z_stop_lo) = (self.zmax + eps, self.zmin - eps);
         let t_slab = if d.z > 0.0 {
             (self.zmax - o.z) / d.z
         } else if d.z < 0.0 {
@@ -276,15 +289,27 @@ impl Grid {
         } else {
             f64::INFINITY
         };
-        let tiles = (t_slab.max(0.0) * d.x.hypot(d.y)).min(MAX_TILES);
+        let tiles = (t_slab.max(0.0) * (d.x * d.x + d.y * d.y).sqrt()).min(MAX_TILES);
         let max_steps = ((tiles + 2.0) * 2.0 * gf) as u64 + 16;
         let z_range = |t0: f64, t1: f64| {
             let (za, zb) = (o.z + d.z * t0, o.z + d.z * t1.min(1e300));
             if d.z >= 0.0 { (za, zb) } else { (zb, za) }
         };
+        // Re-splits a plane cell after a move of at most a few cells.
+        let resplit = |i: i64, t: &mut i64, l: &mut i64| {
+            *l = i - *t * g;
+            while *l >= g {
+                *l -= g;
+                *t += 1;
+            }
+            while *l < 0 {
+                *l += g;
+                *t -= 1;
+            }
+        };
         for _ in 0..max_steps {
             let z_in = o.z + d.z * t_enter;
-            if (d.z > 0.0 && z_in > self.zmax + eps) || (d.z < 0.0 && z_in < self.zmin - eps) {
+            if (d.z > 0.0 && z_in > z_stop_hi) || (d.z < 0.0 && z_in < z_stop_lo) {
                 break;
             }
             if nb > 0 {
@@ -302,21 +327,23 @@ impl Grid {
                         cross_y((by + i64::from(step_y > 0)) * B)
                     };
                     let t_bexit = t_bx.min(t_by);
-                    let [bzlo, bzhi] =
-                        self.blocks[(by.rem_euclid(nb) * nb + bx.rem_euclid(nb)) as usize];
+                    // The tile's blocks: G is a multiple of B, so lx / B is the block column.
+                    let [bzlo, bzhi] = self.blocks[((ly / B) * nb + lx / B) as usize];
                     let (zlo, zhi) = z_range(t_enter, t_bexit);
                     if t_bexit.is_finite() && (zhi < bzlo - eps || zlo > bzhi + eps) {
                         // Nothing in this block can be hit: continue at its exit.
                         t_enter = t_bexit;
                         if t_bx <= t_by {
                             ix = (bx + step_x) * B + if step_x > 0 { 0 } else { B - 1 };
-                            let y = ((o.y + d.y * t_enter) * gf).floor() as i64;
+                            let y = floor_i64((o.y + d.y * t_enter) * gf);
                             iy = y.clamp(by * B, by * B + B - 1);
                         } else {
                             iy = (by + step_y) * B + if step_y > 0 { 0 } else { B - 1 };
-                            let x = ((o.x + d.x * t_enter) * gf).floor() as i64;
+                            let x = floor_i64((o.x + d.x * t_enter) * gf);
                             ix = x.clamp(bx * B, bx * B + B - 1);
                         }
+                        resplit(ix, &mut tx, &mut lx);
+                        resplit(iy, &mut ty, &mut ly);
                         t_max_x = next_x(ix);
                         t_max_y = next_y(iy);
                         if best.settled_at() <= t_enter {
@@ -328,15 +355,20 @@ impl Grid {
             }
             let t_exit = t_max_x.min(t_max_y);
             let (zlo, zhi) = z_range(t_enter, t_exit);
-            let (tx, ty) = (ix.div_euclid(g), iy.div_euclid(g));
-            let cell = &self.cells[(iy.rem_euclid(g) * g + ix.rem_euclid(g)) as usize];
+            let cell = &self.cells[(ly * g + lx) as usize];
             if zhi >= cell.zlo - eps && zlo <= cell.zhi + eps {
                 for r in &self.refs[cell.start as usize..cell.end as usize] {
-                    let shift = [r.sx as i64 + tx, r.sy as i64 + ty];
+                    let shift = [i64::from(r.sx) + tx, i64::from(r.sy) + ty];
+                    let facet = FacetRef { tri: r.tri, shift };
+                    if exclude == Some(facet) {
+                        continue;
+                    }
                     let off = DVec3::new(shift[0] as f64, shift[1] as f64, 0.0);
                     let tr = &self.tris[r.tri as usize];
-                    let facet = FacetRef { tri: r.tri, shift };
-                    best.consider(&ray, facet, tr[0] + off, tr[1] + off, tr[2] + off, exclude);
+                    let (a, b, c) = (tr[0] + off, tr[1] + off, tr[2] + off);
+                    if let Some(hit) = ray.intersect_axes::<KX, KY, KZ>(a, b, c) {
+                        best.take(d, facet, a, b, c, hit);
+                    }
                 }
             }
             if best.settled_at() <= t_exit {
@@ -344,12 +376,24 @@ impl Grid {
             }
             if t_max_x < t_max_y {
                 ix += step_x;
+                lx += step_x;
+                if lx == g {
+                    (lx, tx) = (0, tx + 1);
+                } else if lx < 0 {
+                    (lx, tx) = (g - 1, tx - 1);
+                }
                 t_enter = t_max_x;
-                t_max_x += t_dx;
+                t_max_x = next_x(ix);
             } else {
                 iy += step_y;
+                ly += step_y;
+                if ly == g {
+                    (ly, ty) = (0, ty + 1);
+                } else if ly < 0 {
+                    (ly, ty) = (g - 1, ty - 1);
+                }
                 t_enter = t_max_y;
-                t_max_y += t_dy;
+                t_max_y = next_y(iy);
             }
             if !t_enter.is_finite() {
                 break;

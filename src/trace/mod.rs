@@ -35,7 +35,7 @@ pub mod triangle;
 
 use glam::DVec3;
 pub use grid::Grid;
-pub use triangle::WoopRay;
+pub use triangle::{WoopHit, WoopRay};
 
 /// Distance (torus units along a unit direction) within which crossings count as the same point.
 /// Facets are ~1/√points ≫ this in size.
@@ -52,6 +52,14 @@ pub const COPLANAR: f64 = 1e-12;
 /// it under a neighbouring facet (a heightfield has nothing above a point of its surface).
 pub const LIFT: f64 = 1e-12;
 
+/// ⌊x⌋ as an integer, for |x| < 2⁶³ (no libm call: the baseline x86-64 has no rounding
+/// instruction).
+#[inline(always)]
+pub fn floor_i64(x: f64) -> i64 {
+    let i = x as i64;
+    i - i64::from((i as f64) > x)
+}
+
 /// A triangle copy: index into the mesh and the integer translation it is met at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FacetRef {
@@ -67,6 +75,9 @@ pub struct Hit {
     pub facet: FacetRef,
     /// The hit point, in the frame of the ray's origin.
     pub p: DVec3,
+    /// Unit normal of the facet (bit-identical to [`crate::mesh::Mesh::normal`]), carried so
+    /// that a path need not fetch it again.
+    pub n: DVec3,
 }
 
 /// How a traced ray segment ends.
@@ -86,6 +97,8 @@ pub struct Best {
     /// Nearest front-face crossing.
     pub t_front: f64,
     pub facet: FacetRef,
+    /// (b − a) × (c − a) of that facet.
+    pub cross: DVec3,
     /// Nearest back-face crossing beyond T_TOL through a facet's interior at a clear angle.
     pub t_back: f64,
     /// Nearest back-face crossing beyond T_TOL through a facet's boundary or at a grazing angle.
@@ -104,6 +117,7 @@ impl Default for Best {
                 tri: u32::MAX,
                 shift: [0, 0],
             },
+            cross: DVec3::ZERO,
             t_back: f64::INFINITY,
             t_graze: f64::INFINITY,
             skipped: false,
@@ -127,16 +141,22 @@ impl Best {
         if exclude == Some(facet) {
             return;
         }
-        let Some(hit) = ray.intersect_full(a, b, c) else {
-            return;
-        };
+        if let Some(hit) = ray.intersect_full(a, b, c) {
+            self.take(ray.d, facet, a, b, c, hit);
+        }
+    }
+
+    /// Applies the hit rule to `hit`, the crossing of the ray along `d` with triangle copy
+    /// `facet` (corners `a, b, c`, translation applied).
+    #[inline(always)]
+    pub fn take(&mut self, d: DVec3, facet: FacetRef, a: DVec3, b: DVec3, c: DVec3, hit: WoopHit) {
         let t = hit.t;
         if t >= self.t_front && t >= self.t_back {
             return;
         }
         let cr = (b - a).cross(c - a);
-        let dn = ray.d.dot(cr);
-        let scale = cr.length() * ray.d.length();
+        let dn = d.dot(cr);
+        let scale = cr.length() * d.length();
         if dn.abs() <= COPLANAR * scale {
             // The ray lies (to rounding) in the facet's plane and runs along the surface: its t
             // is rounding-dominated, so this is a graze, whichever side rounding put it on.
@@ -150,6 +170,7 @@ impl Best {
             if t > -T_TOL && t < self.t_front {
                 self.t_front = t;
                 self.facet = facet;
+                self.cross = cr;
             }
         } else if t <= T_TOL {
             if t > -T_TOL {
@@ -171,7 +192,7 @@ impl Best {
     /// What the search found.
     pub fn resolve(&self) -> Found {
         if self.t_front.is_finite() && self.t_front <= self.t_back.min(self.t_graze) + T_TOL {
-            Found::Hit(self.t_front, self.facet)
+            Found::Hit(self.t_front, self.facet, self.cross)
         } else if self.t_graze < self.t_back || (self.coplanar && self.t_back.is_finite()) {
             // A ray in a facet's plane may have slipped under the surface through that facet at
             // any point of it: raise it rather than call the later crossing from behind a leak.
@@ -187,7 +208,8 @@ impl Best {
 /// What one walk of a ray found.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Found {
-    Hit(f64, FacetRef),
+    /// Parameter, facet and its (b − a) × (c − a).
+    Hit(f64, FacetRef, DVec3),
     /// The nearest event is a crossing from behind at a facet's boundary or at a grazing angle:
     /// the ray ran along the surface (tangent to a facet or along an edge) to there.
     Graze(f64),
@@ -222,14 +244,15 @@ pub fn trace_with(
         let best = walk(org, ex);
         skipped |= best.skipped;
         match best.resolve() {
-            Found::Hit(t, facet) => {
+            Found::Hit(t, facet, cross) => {
                 let p = org + d * t;
                 let t = if org == o {
                     t
                 } else {
                     (p - o).dot(d) / d.length_squared()
                 };
-                return (Outcome::Hit(Hit { t, facet, p }), skipped);
+                let n = cross.normalize();
+                return (Outcome::Hit(Hit { t, facet, p, n }), skipped);
             }
             Found::Graze(_) => {
                 // The contact's t is ill-conditioned (the ray is nearly in the facet's plane),
@@ -244,4 +267,37 @@ pub fn trace_with(
         }
     }
     (Outcome::Leaked, true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_i64;
+
+    #[test]
+    fn floor_i64_is_floor() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1e-300,
+            -1e-300,
+            2.0f64.powi(52) + 0.5,
+        ];
+        for k in -2000..2000 {
+            let x = k as f64 / 7.0;
+            xs.extend([
+                x,
+                x.next_up(),
+                x.next_down(),
+                k as f64,
+                (k as f64).next_down(),
+            ]);
+        }
+        for x in xs {
+            assert_eq!(floor_i64(x), x.floor() as i64, "x = {x:e}");
+        }
+    }
 }

@@ -59,19 +59,45 @@ impl WoopRay {
         self.intersect_full(a, b, c).map(|h| h.t)
     }
 
+    /// The axis permutation (kx, ky, kz): the ray runs along +kz after the shear.
+    #[inline]
+    pub fn axes(&self) -> (usize, usize, usize) {
+        (self.kx, self.ky, self.kz)
+    }
+
     /// Like [`WoopRay::intersect`], with the edge functions of the hit.
     #[inline(always)]
     pub fn intersect_full(&self, a: DVec3, b: DVec3, c: DVec3) -> Option<WoopHit> {
+        match self.axes() {
+            (1, 2, 0) => self.intersect_axes::<1, 2, 0>(a, b, c),
+            (2, 1, 0) => self.intersect_axes::<2, 1, 0>(a, b, c),
+            (2, 0, 1) => self.intersect_axes::<2, 0, 1>(a, b, c),
+            (0, 2, 1) => self.intersect_axes::<0, 2, 1>(a, b, c),
+            (0, 1, 2) => self.intersect_axes::<0, 1, 2>(a, b, c),
+            _ => self.intersect_axes::<1, 0, 2>(a, b, c),
+        }
+    }
+
+    /// [`WoopRay::intersect_full`] with the permutation fixed at compile time, so that the
+    /// component selection costs nothing; `(KX, KY, KZ)` must equal [`WoopRay::axes`]. The
+    /// tracer dispatches on the permutation once per ray and runs its whole walk with it.
+    #[inline(always)]
+    pub fn intersect_axes<const KX: usize, const KY: usize, const KZ: usize>(
+        &self,
+        a: DVec3,
+        b: DVec3,
+        c: DVec3,
+    ) -> Option<WoopHit> {
+        debug_assert_eq!((KX, KY, KZ), self.axes());
         let a = a - self.o;
         let b = b - self.o;
         let c = c - self.o;
-        let (kx, ky, kz) = (self.kx, self.ky, self.kz);
-        let ax = a[kx] - self.sx * a[kz];
-        let ay = a[ky] - self.sy * a[kz];
-        let bx = b[kx] - self.sx * b[kz];
-        let by = b[ky] - self.sy * b[kz];
-        let cx = c[kx] - self.sx * c[kz];
-        let cy = c[ky] - self.sy * c[kz];
+        let ax = a[KX] - self.sx * a[KZ];
+        let ay = a[KY] - self.sy * a[KZ];
+        let bx = b[KX] - self.sx * b[KZ];
+        let by = b[KY] - self.sy * b[KZ];
+        let cx = c[KX] - self.sx * c[KZ];
+        let cy = c[KY] - self.sy * c[KZ];
         let u = cx * by - cy * bx;
         let v = ax * cy - ay * cx;
         let w = bx * ay - by * ax;
@@ -82,9 +108,9 @@ impl WoopRay {
         if det == 0.0 || !det.is_finite() {
             return None;
         }
-        let az = self.sz * a[kz];
-        let bz = self.sz * b[kz];
-        let cz = self.sz * c[kz];
+        let az = self.sz * a[KZ];
+        let bz = self.sz * b[KZ];
+        let cz = self.sz * c[KZ];
         Some(WoopHit {
             t: (u * az + v * bz + w * cz) / det,
             u,

@@ -75,7 +75,8 @@ impl<'a> Shooter<'a> {
             Outcome::Hit(h) => {
                 let mut w = [1.0];
                 let mut st = PathStats::default();
-                self.ctx().bounce_loop(h.p, d, h.facet, &mut w, &mut st)
+                self.ctx()
+                    .bounce_loop(h.p, d, h.facet, h.n, &mut w, &mut st)
             }
             Outcome::Escaped | Outcome::Leaked => End::Leaked,
         };
@@ -88,7 +89,8 @@ impl<'a> Shooter<'a> {
     pub fn arrive(&self, ends: &mut Ends, p: DVec3, d: DVec3, facet: FacetRef) {
         let mut w = [1.0];
         let mut st = PathStats::default();
-        let end = self.ctx().bounce_loop(p, d, facet, &mut w, &mut st);
+        let n = self.normals[facet.tri as usize];
+        let end = self.ctx().bounce_loop(p, d, facet, n, &mut w, &mut st);
         Self::record(ends, end, || {
             format!("arrival at p {p:?} along d {d:?} on {facet:?}")
         });
