@@ -22,7 +22,7 @@ use crate::table::{Binning, Counters, Tally};
 use crate::trace::{FacetRef, Grid, Outcome};
 use alias::Alias;
 use glam::DVec3;
-use path::{End, MAX_CHANNELS, PathContext, PathStats};
+use path::{End, MAX_CHANNELS, PathContext, PathState, PathStats};
 use rand::RngExt;
 use rayon::prelude::*;
 
@@ -30,6 +30,11 @@ use rayon::prelude::*;
 pub const CHUNK: u64 = 8192;
 /// Chunks whose starts are drawn and sorted together, then traced in parallel.
 pub const BATCH: u64 = 64;
+/// Paths of a chunk traced together, breadth first (see `Gonio::run_chunk`). Measured with
+/// the peer bench's simulation (10⁶ points, 2 threads): 4 to 32 are alike and about 10 %
+/// faster than 1 (depth first); 256 loses a little, 8192 loses 10 % (paths' surroundings
+/// are out of cache by their next sweep).
+pub const WAVE: usize = 16;
 
 /// Direction toward (θ, φ) in radians.
 pub fn direction(theta: f64, phi: f64) -> DVec3 {
@@ -166,29 +171,42 @@ impl<'a> Gonio<'a> {
         }
     }
 
-    /// The `n` path starts of batch `batch`, sorted for locality.
+    /// The `n` path starts of batch `batch`, sorted for locality. The batch's stream is drawn
+    /// in parallel pieces, each generator advanced to its piece's place in the stream, so the
+    /// numbers are those of drawing them one after another.
     fn starts(&self, index: usize, batch: u64, n: u64, lit: Option<&Lit>) -> Vec<Start> {
-        let mut r = rng::stream(self.seed, rng::tag::STARTS, &[index as u64, batch]);
-        let mut v: Vec<Start> = (0..n)
-            .map(|i| {
-                let (a, b): (f64, f64) = (r.random(), r.random());
-                let key = match lit {
-                    None => {
-                        let q = |x: f64| ((x * 65536.0) as u32).min(65535);
-                        crate::mesh::periodic::morton(q(a), q(b)) as u64
+        let stream = rng::stream(self.seed, rng::tag::STARTS, &[index as u64, batch]);
+        let v: Vec<Start> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .flat_map_iter(|piece| {
+                let mut r = stream.clone();
+                // Two draws of one 64-bit step each per start.
+                r.advance(u128::from(2 * piece * CHUNK));
+                (piece * CHUNK..n.min((piece + 1) * CHUNK)).map(move |i| {
+                    let (a, b): (f64, f64) = (r.random(), r.random());
+                    let key = match lit {
+                        None => {
+                            let q = |x: f64| ((x * 65536.0) as u32).min(65535);
+                            crate::mesh::periodic::morton(q(a), q(b)) as u64
+                        }
+                        Some(l) => l.alias.sample(a, b) as u64,
+                    };
+                    // The ray index breaks ties: the order is total, whatever the sort algorithm.
+                    Start {
+                        key: key << 32 | i,
+                        a,
+                        b,
                     }
-                    Some(l) => l.alias.sample(a, b) as u64,
-                };
-                // The ray index breaks ties: the order is total, whatever the sort algorithm.
-                Start {
-                    key: key << 32 | i,
-                    a,
-                    b,
-                }
+                })
             })
             .collect();
-        v.par_sort_unstable_by_key(|s| s.key);
-        v
+        // Sort the 8-byte keys, then gather: moving 24-byte starts through the sort costs more.
+        // The low 32 bits of a key are the start's index.
+        let mut keys: Vec<u64> = v.par_iter().map(|s| s.key).collect();
+        keys.par_sort_unstable();
+        keys.par_iter()
+            .map(|&k| v[(k & 0xFFFF_FFFF) as usize])
+            .collect()
     }
 
     fn run_chunk(
@@ -211,51 +229,234 @@ impl<'a> Gonio<'a> {
         let (zmin, zmax) = self.grid.height_range();
         let z_top = zmax + (1e-6 * (zmax - zmin)).max(1e-9);
         let d = -wi;
-        let mut w = [0.0f64; MAX_CHANNELS];
-        let w = &mut w[..self.channels];
+        let ch = self.channels;
         let mut st = PathStats::default();
-        for s in starts {
-            out.counters.launched += 1;
-            let end = match lit {
-                None => {
-                    w.fill(1.0);
-                    let o = DVec3::new(s.a, s.b, z_top);
-                    let (hit, skipped) = self.grid.closest(o, d, None);
-                    st.segments += 1;
-                    st.edge_skips += u64::from(skipped);
-                    match hit {
-                        Outcome::Hit(h) => ctx.bounce_loop(h.p, d, h.facet, h.n, w, &mut st),
-                        // A descending beam ray must meet the surface.
-                        Outcome::Escaped | Outcome::Leaked => End::Leaked,
+        // Paths are traced a wave at a time, breadth first: every live path of the wave makes
+        // one reflection per sweep. Consecutive rays of a sweep are independent, so the
+        // processor overlaps one ray's memory accesses with the next one's work, where a
+        // depth-first path waits on each hit before it can start its next ray. A wave is
+        // small enough that a path's surroundings are still in cache at its next sweep. Each
+        // path's arithmetic and the order of its random numbers and of the recorded ends are
+        // those of depth-first tracing.
+        let mut w = vec![0.0f64; WAVE * ch];
+        let mut ends: Vec<End> = Vec::with_capacity(WAVE);
+        let mut live: Vec<(usize, PathState)> = Vec::with_capacity(WAVE);
+        for wave in starts.chunks(WAVE) {
+            ends.clear();
+            for (i, s) in wave.iter().enumerate() {
+                out.counters.launched += 1;
+                let wi = &mut w[i * ch..(i + 1) * ch];
+                let first = match lit {
+                    None => {
+                        wi.fill(1.0);
+                        let o = DVec3::new(s.a, s.b, z_top);
+                        let (hit, skipped) = self.grid.closest(o, d, None);
+                        st.segments += 1;
+                        st.edge_skips += u64::from(skipped);
+                        match hit {
+                            Outcome::Hit(h) => Ok(PathState::arriving(h.p, d, h.facet, h.n)),
+                            // A descending beam ray must meet the surface.
+                            Outcome::Escaped | Outcome::Leaked => Err(End::Leaked),
+                        }
                     }
+                    Some(lit) => {
+                        wi.fill(lit.weight);
+                        let t = (s.key >> 32) as usize;
+                        let [a, b, c] = self.mesh.corners(t);
+                        let su = r.random::<f64>().sqrt();
+                        let v: f64 = r.random();
+                        let p = a * (1.0 - su) + b * (su * (1.0 - v)) + c * (su * v);
+                        let facet = FacetRef {
+                            tri: t as u32,
+                            shift: [0, 0],
+                        };
+                        Ok(PathState::arriving(p, d, facet, self.normals[t]))
+                    }
+                };
+                match first {
+                    Ok(path) => {
+                        // Overwritten when the path ends.
+                        ends.push(End::Terminated);
+                        live.push((i, path));
+                    }
+                    Err(end) => ends.push(end),
                 }
-                Some(lit) => {
-                    w.fill(lit.weight);
-                    let t = (s.key >> 32) as usize;
-                    let [a, b, c] = self.mesh.corners(t);
-                    let su = r.random::<f64>().sqrt();
-                    let v: f64 = r.random();
-                    let p = a * (1.0 - su) + b * (su * (1.0 - v)) + c * (su * v);
-                    let facet = FacetRef {
-                        tri: t as u32,
-                        shift: [0, 0],
-                    };
-                    ctx.bounce_loop(p, d, facet, self.normals[t], w, &mut st)
+            }
+            while !live.is_empty() {
+                live.retain_mut(|(i, path)| {
+                    match ctx.bounce_step(path, &mut w[*i * ch..(*i + 1) * ch], &mut st) {
+                        Some(end) => {
+                            ends[*i] = end;
+                            false
+                        }
+                        None => true,
+                    }
+                });
+            }
+            for (i, end) in ends.iter().enumerate() {
+                match *end {
+                    End::Escaped { bin, bounces } => {
+                        out.counters.escaped += 1;
+                        out.escapes.push((bin, bounces));
+                        out.weights.extend_from_slice(&w[i * ch..(i + 1) * ch]);
+                    }
+                    End::Terminated => out.counters.terminated += 1,
+                    End::Leaked => out.counters.leaked += 1,
+                    End::Invalid => out.counters.invalid += 1,
                 }
-            };
-            match end {
-                End::Escaped { bin, bounces } => {
-                    out.counters.escaped += 1;
-                    out.escapes.push((bin, bounces));
-                    out.weights.extend_from_slice(w);
-                }
-                End::Terminated => out.counters.terminated += 1,
-                End::Leaked => out.counters.leaked += 1,
-                End::Invalid => out.counters.invalid += 1,
             }
         }
         out.segments = st.segments;
         out.edge_skips = st.edge_skips;
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::build_surface;
+    use crate::scene::{Pattern, SurfaceSpec};
+
+    /// The breadth-first waves give bit for bit the tally of tracing each path depth first
+    /// with `bounce_loop`, in start order, with and without shadowing and with 3 channels.
+    #[test]
+    fn waves_equal_depth_first_paths() {
+        let spec = SurfaceSpec {
+            alpha_x: 0.6,
+            alpha_y: 0.4,
+            correlation_length: 0.2,
+            points: 2000,
+            pattern: Pattern::Jittered,
+        };
+        let (surface, _, _) = build_surface(&spec, 5).unwrap();
+        let mesh = &surface.mesh;
+        let grid = Grid::build(mesh);
+        let gold = Fresnel::Conductor {
+            preset: None,
+            eta: vec![0.143, 0.37, 1.44],
+            k: vec![3.98, 2.38, 1.6],
+        };
+        for shadowing in [true, false] {
+            let effects = Effects {
+                shadowing,
+                masking: true,
+                max_bounces: 8,
+            };
+            let binning = Binning::new(9, 36);
+            let gonio = Gonio::new(mesh, &grid, effects, gold.clone(), 3, binning, 11);
+            let inc = Incident {
+                theta_i_deg: 75.0,
+                phi_i_deg: 20.0,
+            };
+            let rays = 3 * CHUNK + 100;
+            let got = gonio.run_incident(2, inc, rays, &|_| {});
+
+            // Reference: the same starts, each path traced to its end before the next.
+            let wi = direction(75f64.to_radians(), 20f64.to_radians());
+            let lit = (!shadowing).then(|| gonio.lit_facets(wi));
+            let ctx = PathContext {
+                grid: &grid,
+                normals: &gonio.normals,
+                effects: &gonio.effects,
+                fresnel: &gonio.fresnel,
+                binning,
+            };
+            let mut want = Tally::new(binning, 3, 8);
+            let mut segments = 0;
+            let starts = gonio.starts(2, 0, rays, lit.as_ref());
+            let (zmin, zmax) = grid.height_range();
+            let z_top = zmax + (1e-6 * (zmax - zmin)).max(1e-9);
+            for (c, chunk) in starts.chunks(CHUNK as usize).enumerate() {
+                let mut r = rng::stream(11, rng::tag::BEAM, &[2, c as u64]);
+                for s in chunk {
+                    let mut st = PathStats::default();
+                    let mut w = [0.0; 3];
+                    let end = match &lit {
+                        None => {
+                            w.fill(1.0);
+                            let o = DVec3::new(s.a, s.b, z_top);
+                            st.segments += 1;
+                            match grid.closest(o, -wi, None).0 {
+                                Outcome::Hit(h) => {
+                                    ctx.bounce_loop(h.p, -wi, h.facet, h.n, &mut w, &mut st)
+                                }
+                                _ => End::Leaked,
+                            }
+                        }
+                        Some(l) => {
+                            w.fill(l.weight);
+                            let t = (s.key >> 32) as usize;
+                            let [a, b, c] = mesh.corners(t);
+                            let su = r.random::<f64>().sqrt();
+                            let v: f64 = r.random();
+                            let p = a * (1.0 - su) + b * (su * (1.0 - v)) + c * (su * v);
+                            let facet = FacetRef {
+                                tri: t as u32,
+                                shift: [0, 0],
+                            };
+                            ctx.bounce_loop(p, -wi, facet, mesh.normal(t), &mut w, &mut st)
+                        }
+                    };
+                    segments += st.segments;
+                    want.counters.launched += 1;
+                    match end {
+                        End::Escaped { bin, bounces } => {
+                            want.add_escaped(bin as usize, bounces, &w)
+                        }
+                        End::Terminated => want.counters.terminated += 1,
+                        End::Leaked => want.counters.leaked += 1,
+                        End::Invalid => want.counters.invalid += 1,
+                    }
+                }
+            }
+            assert!(
+                want.counters.escaped > rays / 2,
+                "too few escapes to be a test"
+            );
+            assert_eq!(got.segments, segments, "shadowing {shadowing}");
+            assert_eq!(got.tally.counters, want.counters, "shadowing {shadowing}");
+            assert_eq!(got.tally.sum_w, want.sum_w, "shadowing {shadowing}");
+            assert_eq!(got.tally.sum_w2, want.sum_w2, "shadowing {shadowing}");
+            assert_eq!(got.tally.by_bounce, want.by_bounce, "shadowing {shadowing}");
+        }
+    }
+
+    /// Drawing the starts in parallel pieces gives the numbers of one sequential stream.
+    #[test]
+    fn parallel_starts_are_the_sequential_draws() {
+        let spec = SurfaceSpec {
+            alpha_x: 0.3,
+            alpha_y: 0.3,
+            correlation_length: 0.2,
+            points: 500,
+            pattern: Pattern::Jittered,
+        };
+        let (surface, _, _) = build_surface(&spec, 2).unwrap();
+        let grid = Grid::build(&surface.mesh);
+        let fresnel = Fresnel::None {
+            reflectance: vec![1.0],
+        };
+        let gonio = Gonio::new(
+            &surface.mesh,
+            &grid,
+            Effects {
+                shadowing: true,
+                masking: true,
+                max_bounces: 4,
+            },
+            fresnel,
+            1,
+            Binning::new(9, 36),
+            4,
+        );
+        let n = 2 * CHUNK + 5;
+        let got = gonio.starts(3, 1, n, None);
+        let mut r = rng::stream(4, rng::tag::STARTS, &[3, 1]);
+        let mut want: Vec<(f64, f64)> = (0..n).map(|_| (r.random(), r.random())).collect();
+        let mut got: Vec<(f64, f64)> = got.iter().map(|s| (s.a, s.b)).collect();
+        want.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        got.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        assert_eq!(got, want);
     }
 }

@@ -3,7 +3,7 @@
 use crate::fresnel;
 use crate::scene::{Effects, Fresnel};
 use crate::table::Binning;
-use crate::trace::{FacetRef, Grid, LIFT, Outcome};
+use crate::trace::{FacetRef, Grid, LIFT, Outcome, floor_i64};
 use glam::DVec3;
 
 /// The most channels a path carries (weights live on the stack).
@@ -39,6 +39,31 @@ pub struct PathStats {
     pub edge_skips: u64,
 }
 
+/// A path between reflections: at `p` on `facet` (unit normal `n`), arriving along `d` (unit),
+/// about to make reflection number `bounce` (from 1).
+#[derive(Debug, Clone, Copy)]
+pub struct PathState {
+    pub p: DVec3,
+    pub d: DVec3,
+    pub facet: FacetRef,
+    pub n: DVec3,
+    pub bounce: u32,
+}
+
+impl PathState {
+    /// A path arriving at `p` on `facet` (unit normal `n`) along `d`, before its first
+    /// reflection.
+    pub fn arriving(p: DVec3, d: DVec3, facet: FacetRef, n: DVec3) -> Self {
+        Self {
+            p,
+            d,
+            facet,
+            n,
+            bounce: 1,
+        }
+    }
+}
+
 impl PathContext<'_> {
     /// Traces a path that arrives at `p` on `facet` (unit normal `n`) travelling along `d`
     /// (unit), with per-channel weights `w` (updated in place), through at most `max_bounces`
@@ -46,61 +71,77 @@ impl PathContext<'_> {
     #[allow(clippy::too_many_arguments)]
     pub fn bounce_loop(
         &self,
-        mut p: DVec3,
-        mut d: DVec3,
-        mut facet: FacetRef,
-        mut n: DVec3,
+        p: DVec3,
+        d: DVec3,
+        facet: FacetRef,
+        n: DVec3,
         w: &mut [f64],
         st: &mut PathStats,
     ) -> End {
-        let max = self.effects.max_bounces;
-        for b in 1..=max {
-            let dn = d.dot(n);
-            apply_fresnel(self.fresnel, -dn, w);
-            let r = (d - 2.0 * dn * n).normalize();
-            if !(r.is_finite() && p.is_finite() && w.iter().all(|x| x.is_finite())) {
-                return End::Invalid;
-            }
-            if !self.effects.masking {
-                return if r.z > 0.0 {
-                    End::Escaped {
-                        bin: self.binning.bin_of(r) as u32,
-                        bounces: b,
-                    }
-                } else {
-                    End::Terminated
-                };
-            }
-            // Re-enter the tile: translate the origin and the facet copy by the same integers.
-            let f = p.floor();
-            p.x -= f.x;
-            p.y -= f.y;
-            facet.shift[0] -= f.x as i64;
-            facet.shift[1] -= f.y as i64;
-            p.z += LIFT;
-            let (out, skipped) = self.grid.closest(p, r, Some(facet));
-            st.segments += 1;
-            st.edge_skips += u64::from(skipped);
-            match out {
-                Outcome::Escaped => {
-                    return End::Escaped {
-                        bin: self.binning.bin_of(r) as u32,
-                        bounces: b,
-                    };
-                }
-                Outcome::Leaked => return End::Leaked,
-                Outcome::Hit(h) => {
-                    if b == max {
-                        return End::Terminated;
-                    }
-                    p = h.p;
-                    facet = h.facet;
-                    n = h.n;
-                    d = r;
-                }
+        let mut s = PathState::arriving(p, d, facet, n);
+        loop {
+            if let Some(end) = self.bounce_step(&mut s, w, st) {
+                return end;
             }
         }
-        End::Terminated
+    }
+
+    /// Makes reflection number `s.bounce` and traces the reflected ray: returns how the path
+    /// ended, or None with `s` moved on to the next facet. [`PathContext::bounce_loop`] is this
+    /// step repeated; the gonioreflectometer interleaves the steps of many paths instead.
+    #[inline]
+    pub fn bounce_step(&self, s: &mut PathState, w: &mut [f64], st: &mut PathStats) -> Option<End> {
+        let max = self.effects.max_bounces;
+        let b = s.bounce;
+        if b > max {
+            return Some(End::Terminated);
+        }
+        let (mut p, d, n) = (s.p, s.d, s.n);
+        let dn = d.dot(n);
+        apply_fresnel(self.fresnel, -dn, w);
+        let r = (d - 2.0 * dn * n).normalize();
+        if !(r.is_finite() && p.is_finite() && w.iter().all(|x| x.is_finite())) {
+            return Some(End::Invalid);
+        }
+        if !self.effects.masking {
+            return Some(if r.z > 0.0 {
+                End::Escaped {
+                    bin: self.binning.bin_of(r) as u32,
+                    bounces: b,
+                }
+            } else {
+                End::Terminated
+            });
+        }
+        // Re-enter the tile: translate the origin and the facet copy by the same integers.
+        let (fx, fy) = (floor_i64(p.x), floor_i64(p.y));
+        p.x -= fx as f64;
+        p.y -= fy as f64;
+        let mut facet = s.facet;
+        facet.shift[0] -= fx;
+        facet.shift[1] -= fy;
+        p.z += LIFT;
+        let (out, skipped) = self.grid.closest(p, r, Some(facet));
+        st.segments += 1;
+        st.edge_skips += u64::from(skipped);
+        match out {
+            Outcome::Escaped => Some(End::Escaped {
+                bin: self.binning.bin_of(r) as u32,
+                bounces: b,
+            }),
+            Outcome::Leaked => Some(End::Leaked),
+            Outcome::Hit(_) if b == max => Some(End::Terminated),
+            Outcome::Hit(h) => {
+                *s = PathState {
+                    p: h.p,
+                    d: r,
+                    facet: h.facet,
+                    n: h.n,
+                    bounce: b + 1,
+                };
+                None
+            }
+        }
     }
 }
 
