@@ -54,6 +54,36 @@ pub struct Grid {
     zmax: f64,
 }
 
+/// Blocks per side of a `g × g` grid: g / B when the grid holds at least two blocks per side
+/// and B divides it, else 0 (no blocks).
+fn blocks_per_side(g: usize) -> usize {
+    if g as i64 % B == 0 && g as i64 >= 2 * B {
+        g / B as usize
+    } else {
+        0
+    }
+}
+
+/// Storage index of tile cell (x, y) of a `g × g` grid with `nb` blocks per side. With blocks,
+/// cells are stored block by block (each block's B × B cells row by row, blocks row by row), so
+/// that a ray crossing a block reads one small stretch of memory whichever way it goes; without,
+/// row by row.
+#[inline(always)]
+fn cell_index(g: i64, nb: i64, x: i64, y: i64) -> usize {
+    if nb > 0 {
+        (((y / B) * nb + x / B) * (B * B) + (y % B) * B + x % B) as usize
+    } else {
+        (y * g + x) as usize
+    }
+}
+
+/// Storage index of block (x, y) of `nb × nb`: blocks are stored in squares of 8 × 8.
+#[inline(always)]
+fn block_index(nb: i64, x: i64, y: i64) -> usize {
+    let sq = (nb + 7) / 8;
+    (((y / 8) * sq + x / 8) * 64 + (y % 8) * 8 + x % 8) as usize
+}
+
 /// Whether the closed triangle `tr` (padded by PAD) overlaps the square [x0, x1] × [y0, y1]:
 /// bounding boxes overlap and no triangle edge separates the square (separating axis test).
 fn overlaps(tr: &[DVec3; 3], x0: f64, x1: f64, y0: f64, y1: f64) -> bool {
@@ -98,6 +128,7 @@ impl Grid {
         assert!(g >= 1, "a grid needs at least one cell");
         let gf = g as f64;
         let gi = g as i64;
+        let nb = blocks_per_side(g);
         let tris: Vec<[DVec3; 3]> = (0..mesh.triangles.len()).map(|t| mesh.corners(t)).collect();
         // Calls f(cell, shift x, shift y) for every tile cell the triangle overlaps.
         let visit = |tr: &[DVec3; 3], f: &mut dyn FnMut(usize, i8, i8)| {
@@ -118,7 +149,7 @@ impl Grid {
                     if (i1 > i0 || j1 > j0) && !overlaps(tr, x0, x1, y0, y1) {
                         continue;
                     }
-                    let c = (j.rem_euclid(gi) * gi + i.rem_euclid(gi)) as usize;
+                    let c = cell_index(gi, nb as i64, i.rem_euclid(gi), j.rem_euclid(gi));
                     f(c, -i.div_euclid(gi) as i8, -j.div_euclid(gi) as i8);
                 }
             }
@@ -162,16 +193,15 @@ impl Grid {
                 cells[c].zhi = cells[c].zhi.max(zhi);
             });
         }
-        let nb = if g as i64 % B == 0 && g as i64 >= 2 * B {
-            g / B as usize
-        } else {
-            0
-        };
-        let mut blocks = vec![[f64::INFINITY, f64::NEG_INFINITY]; nb * nb];
-        for (c, cell) in cells.iter().enumerate() {
-            if nb > 0 {
-                let (cx, cy) = (c % g, c / g);
-                let b = &mut blocks[(cy / B as usize) * nb + cx / B as usize];
+        let mut blocks = vec![
+            [f64::INFINITY, f64::NEG_INFINITY];
+            nb.div_ceil(8).pow(2) * 64 * usize::from(nb > 0)
+        ];
+        if nb > 0 {
+            // Block b's cells are stored at b·B², …, (b + 1)·B² − 1.
+            for (c, cell) in cells.iter().enumerate() {
+                let b = c / (B * B) as usize;
+                let b = &mut blocks[block_index(nb as i64, (b % nb) as i64, (b / nb) as i64)];
                 b[0] = b[0].min(cell.zlo);
                 b[1] = b[1].max(cell.zhi);
             }
@@ -328,7 +358,7 @@ impl Grid {
                     };
                     let t_bexit = t_bx.min(t_by);
                     // The tile's blocks: G is a multiple of B, so lx / B is the block column.
-                    let [bzlo, bzhi] = self.blocks[((ly / B) * nb + lx / B) as usize];
+                    let [bzlo, bzhi] = self.blocks[block_index(nb, lx / B, ly / B)];
                     let (zlo, zhi) = z_range(t_enter, t_bexit);
                     if t_bexit.is_finite() && (zhi < bzlo - eps || zlo > bzhi + eps) {
                         // Nothing in this block can be hit: continue at its exit.
@@ -355,7 +385,7 @@ impl Grid {
             }
             let t_exit = t_max_x.min(t_max_y);
             let (zlo, zhi) = z_range(t_enter, t_exit);
-            let cell = &self.cells[(ly * g + lx) as usize];
+            let cell = &self.cells[cell_index(g, nb, lx, ly)];
             if zhi >= cell.zlo - eps && zlo <= cell.zhi + eps {
                 for r in &self.refs[cell.start as usize..cell.end as usize] {
                     let shift = [i64::from(r.sx) + tx, i64::from(r.sy) + ty];
