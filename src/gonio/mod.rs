@@ -176,15 +176,26 @@ impl<'a> Gonio<'a> {
     /// numbers are those of drawing them one after another.
     fn starts(&self, index: usize, batch: u64, n: u64, lit: Option<&Lit>) -> Vec<Start> {
         let stream = rng::stream(self.seed, rng::tag::STARTS, &[index as u64, batch]);
-        let v: Vec<Start> = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .flat_map_iter(|piece| {
+        let mut v = vec![
+            Start {
+                key: 0,
+                a: 0.0,
+                b: 0.0
+            };
+            n as usize
+        ];
+        let mut keys = vec![0u64; n as usize];
+        v.par_chunks_mut(CHUNK as usize)
+            .zip(keys.par_chunks_mut(CHUNK as usize))
+            .enumerate()
+            .for_each(|(piece, (v, keys))| {
+                let first = piece as u64 * CHUNK;
                 let mut r = stream.clone();
                 // Two draws of one 64-bit step each per start.
-                r.advance(u128::from(2 * piece * CHUNK));
-                (piece * CHUNK..n.min((piece + 1) * CHUNK)).map(move |i| {
+                r.advance(u128::from(2 * first));
+                for (k, (s, key)) in v.iter_mut().zip(keys.iter_mut()).enumerate() {
                     let (a, b): (f64, f64) = (r.random(), r.random());
-                    let key = match lit {
+                    let place = match lit {
                         None => {
                             let q = |x: f64| ((x * 65536.0) as u32).min(65535);
                             crate::mesh::periodic::morton(q(a), q(b)) as u64
@@ -192,17 +203,12 @@ impl<'a> Gonio<'a> {
                         Some(l) => l.alias.sample(a, b) as u64,
                     };
                     // The ray index breaks ties: the order is total, whatever the sort algorithm.
-                    Start {
-                        key: key << 32 | i,
-                        a,
-                        b,
-                    }
-                })
-            })
-            .collect();
+                    *key = place << 32 | (first + k as u64);
+                    *s = Start { key: *key, a, b };
+                }
+            });
         // Sort the 8-byte keys, then gather: moving 24-byte starts through the sort costs more.
         // The low 32 bits of a key are the start's index.
-        let mut keys: Vec<u64> = v.par_iter().map(|s| s.key).collect();
         keys.par_sort_unstable();
         keys.par_iter()
             .map(|&k| v[(k & 0xFFFF_FFFF) as usize])
