@@ -1,6 +1,7 @@
 //! What each effect costs: one surface, one incident direction, the tracer run with effect
 //! sets switched on one after another. Prints the median over repeats of rays/s and ray
-//! segments/s, and each set's time relative to the NDF-only set.
+//! segments/s, and each set's time relative to the NDF-only set (median of per-repeat ratios;
+//! each repeat runs every set once, in turn).
 //!
 //! cargo bench --bench effects -- [POINTS] [RAYS] [REPEATS] [THREADS]
 //! (defaults: 1 000 000 points, 400 000 rays, 5 repeats, all cores; α = 0.3, θi = 45°)
@@ -60,31 +61,41 @@ fn main() {
             ("+fresnel, 16 ch", Effects { shadowing: true, masking: true, max_bounces: 32 }, gold(16), 16),
         ];
         let inc = Incident { theta_i_deg: 45.0, phi_i_deg: 0.0 };
-        let mut base = 0.0;
-        println!("{:<18} {:>12} {:>12} {:>14} {:>10}", "effects", "median s", "M rays/s", "M segments/s", "x ndf-only");
-        for (name, eff, fr, ch) in sets {
-            let gonio = Gonio::new(&surface.mesh, &grid, eff, fr, ch, Binning::new(45, 90), 1);
-            let mut times = Vec::new();
-            let mut segs = 0;
-            for _ in 0..repeats {
+        // Every repeat runs each set once, in turn, so that a drift in the machine's speed
+        // falls on all sets alike; each set's figure is its median over the repeats, and its
+        // cost relative to NDF-only is the median of the per-repeat ratios.
+        let gonios: Vec<(&str, Gonio)> = sets
+            .into_iter()
+            .map(|(name, eff, fr, ch)| {
+                (name, Gonio::new(&surface.mesh, &grid, eff, fr, ch, Binning::new(45, 90), 1))
+            })
+            .collect();
+        let mut times = vec![Vec::new(); gonios.len()];
+        let mut segs = vec![0; gonios.len()];
+        for _ in 0..repeats {
+            for (k, (_, gonio)) in gonios.iter().enumerate() {
                 let t = Instant::now();
                 let r = gonio.run_incident(0, inc, rays, &|_| {});
-                times.push(t.elapsed().as_secs_f64());
-                segs = r.segments;
+                times[k].push(t.elapsed().as_secs_f64());
+                segs[k] = r.segments;
                 assert_eq!(r.tally.counters.leaked + r.tally.counters.invalid, 0);
             }
-            times.sort_by(f64::total_cmp);
-            let med = times[times.len() / 2];
-            if base == 0.0 {
-                base = med;
-            }
+        }
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        println!("{:<18} {:>12} {:>12} {:>14} {:>10}", "effects", "median s", "M rays/s", "M segments/s", "x ndf-only");
+        for (k, (name, _)) in gonios.iter().enumerate() {
+            let med = median(times[k].clone());
+            let ratio = median(times[k].iter().zip(&times[0]).map(|(t, b)| t / b).collect());
             println!(
                 "{:<18} {:>12.4} {:>12.3} {:>14.3} {:>10.2}",
                 name,
                 med,
                 rays as f64 / med / 1e6,
-                segs as f64 / med / 1e6,
-                med / base
+                segs[k] as f64 / med / 1e6,
+                ratio
             );
         }
     });
