@@ -9,6 +9,55 @@ use glam::DVec3;
 use serde::Serialize;
 use std::f64::consts::{FRAC_PI_2, TAU};
 
+/// Angle (radians) within which [`Binning::bin_of`] leaves a direction to libm: more than
+/// twice the error of [`acos_approx`] and [`phi_approx`] (a test measures both).
+pub const FAST_MARGIN: f64 = 1e-6;
+
+/// acos(z) for z in [0, 1] as √(1 − z) times a degree-7 least-squares polynomial: error
+/// below 1.5e-8.
+#[inline]
+pub fn acos_approx(z: f64) -> f64 {
+    const C: [f64; 8] = [
+        1.570_796_312_510_952,
+        -0.214_599_689_730_710_4,
+        0.088_995_616_810_968_93,
+        -0.050_288_470_951_090_26,
+        0.031_259_076_299_435_49,
+        -0.017_686_781_270_227_5,
+        0.007_149_185_552_292_56,
+        -0.001_411_865_587_636_958,
+    ];
+    let p = C.iter().rev().fold(0.0, |acc, &c| acc * z + c);
+    (1.0 - z).sqrt() * p
+}
+
+/// The azimuth atan2(y, x) in [0, 2π), from atan on [0, 1] as t times a degree-6 least-squares
+/// polynomial in t²: error below 3e-7. (x, y) must not be (0, 0).
+#[inline]
+pub fn phi_approx(x: f64, y: f64) -> f64 {
+    const C: [f64; 7] = [
+        0.999_996_634_619_214_7,
+        -0.333_183_026_056_758_3,
+        0.198_132_107_048_163_45,
+        -0.132_475_116_950_990_5,
+        0.079_810_996_780_773_25,
+        -0.033_725_753_083_084_57,
+        0.006_842_562_354_744_595,
+    ];
+    let (ax, ay) = (x.abs(), y.abs());
+    let t = ax.min(ay) / ax.max(ay);
+    let t2 = t * t;
+    let a = t * C.iter().rev().fold(0.0, |acc, &c| acc * t2 + c);
+    // Angle within the quadrant, then the quadrant.
+    let a = if ay > ax { FRAC_PI_2 - a } else { a };
+    match (x >= 0.0, y >= 0.0) {
+        (true, true) => a,
+        (false, true) => std::f64::consts::PI - a,
+        (false, false) => std::f64::consts::PI + a,
+        (true, false) => TAU - a,
+    }
+}
+
 /// Uniform bins in θo ∈ [0, π/2] (rows) and φo ∈ [0, 2π) (columns).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Binning {
@@ -40,8 +89,30 @@ impl Binning {
 
     /// The bin of an upward direction (wo.z ≥ 0; a horizontal direction falls in the last row).
     /// Index = θ row × phi_bins + φ column.
+    ///
+    /// Always equal to [`Binning::bin_of_exact`], at a fraction of its cost: θ and φ come from
+    /// polynomial approximations, and only a direction within [`FAST_MARGIN`] of a bin edge
+    /// (about 1 in 10⁴) is binned with libm's acos and atan2.
     #[inline]
     pub fn bin_of(&self, wo: DVec3) -> usize {
+        if (0.0..=1.0).contains(&wo.z) && (wo.x != 0.0 || wo.y != 0.0) {
+            let (n, m) = (self.theta_bins as f64, self.phi_bins as f64);
+            let u = acos_approx(wo.z) * (n / FRAC_PI_2);
+            let v = phi_approx(wo.x, wo.y) * (m / TAU);
+            // u, v ≥ 0, so truncation is the floor.
+            let (fu, fv) = ((u as u64) as f64, (v as u64) as f64);
+            let (mu, mv) = (FAST_MARGIN * n / FRAC_PI_2, FAST_MARGIN * m / TAU);
+            if u - fu > mu && fu + 1.0 - u > mu && v - fv > mv && fv + 1.0 - v > mv {
+                let (ti, pi) = (fu as usize, fv as usize);
+                return ti.min(self.theta_bins - 1) * self.phi_bins + pi.min(self.phi_bins - 1);
+            }
+        }
+        self.bin_of_exact(wo)
+    }
+
+    /// [`Binning::bin_of`] from libm's acos and atan2: θ row ⌊θ / (π/2) · θ bins⌋ and φ column
+    /// ⌊φ / 2π · φ bins⌋, capped at the last row and column.
+    pub fn bin_of_exact(&self, wo: DVec3) -> usize {
         let theta = wo.z.clamp(-1.0, 1.0).acos();
         let mut phi = wo.y.atan2(wo.x);
         if phi < 0.0 {
@@ -257,6 +328,70 @@ fn add_all(a: &mut [f64], b: &[f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rng;
+    use rand::RngExt;
+
+    #[test]
+    fn angle_approximations_are_within_half_the_margin() {
+        let (mut ea, mut ep) = (0.0f64, 0.0f64);
+        for i in 0..=1_000_000 {
+            let z = i as f64 / 1e6;
+            ea = ea.max((acos_approx(z) - z.acos()).abs());
+            let phi = i as f64 / 1e6 * TAU;
+            let (y, x) = phi.sin_cos();
+            let mut want = y.atan2(x);
+            if want < 0.0 {
+                want += TAU;
+            }
+            // Near φ = 0 the two may sit on either side of 2π.
+            let d = (phi_approx(x, y) - want).abs();
+            ep = ep.max(d.min(TAU - d));
+        }
+        assert!(ea < FAST_MARGIN / 2.0, "acos error {ea:e}");
+        assert!(ep < FAST_MARGIN / 2.0, "atan2 error {ep:e}");
+    }
+
+    /// Seed 9: random upward directions, and directions on and beside every bin edge.
+    #[test]
+    fn fast_binning_equals_libm_binning() {
+        let mut r = rng::stream(9, rng::tag::TEST, &[]);
+        for b in [
+            Binning::new(45, 90),
+            Binning::new(9, 36),
+            Binning::new(90, 360),
+            Binning::new(1, 1),
+            Binning::new(7, 5),
+        ] {
+            let mut dirs = Vec::new();
+            for _ in 0..200_000 {
+                let z: f64 = r.random();
+                let phi = r.random::<f64>() * TAU;
+                let s = (1.0 - z * z).sqrt();
+                dirs.push(DVec3::new(s * phi.cos(), s * phi.sin(), z));
+            }
+            for k in 0..=b.theta_bins {
+                for j in 0..=b.phi_bins {
+                    for e in [0.0, 1e-12, -1e-12, 1e-9, -1e-9, 1e-6, -1e-6, 3e-6, -3e-6] {
+                        let t =
+                            (k as f64 * FRAC_PI_2 / b.theta_bins as f64 + e).clamp(0.0, FRAC_PI_2);
+                        let p = j as f64 * TAU / b.phi_bins as f64 + 0.37 * e;
+                        dirs.push(DVec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()));
+                    }
+                }
+            }
+            dirs.extend([
+                DVec3::Z,
+                DVec3::X,
+                -DVec3::X,
+                DVec3::Y,
+                -DVec3::Y,
+                DVec3::new(1.0, -0.0, 0.0),
+            ]);
+            for w in dirs {
+                assert_eq!(b.bin_of(w), b.bin_of_exact(w), "{b:?} {w:?}");
+            }
+        }
+    }
 
     #[test]
     fn projected_solid_angles_sum_to_pi() {
