@@ -84,6 +84,53 @@ fn block_index(nb: i64, x: i64, y: i64) -> usize {
     (((y / 8) * sq + x / 8) * 64 + (y % 8) * 8 + x % 8) as usize
 }
 
+/// The heights a triangle can have over a square, for narrowing a cell's height range to the
+/// part of the triangle over the cell.
+#[derive(Debug, Clone, Copy)]
+struct Heights {
+    zlo: f64,
+    zhi: f64,
+    /// Plane z = z0 + gx·x + gy·y, or None for a (near-)vertical facet.
+    plane: Option<[f64; 3]>,
+    margin: f64,
+}
+
+impl Heights {
+    fn of(tr: &[DVec3; 3]) -> Self {
+        let n = (tr[1] - tr[0]).cross(tr[2] - tr[0]);
+        let slope = (n.x.abs() + n.y.abs()) / n.z;
+        let a = tr[0];
+        let (gx, gy) = (-n.x / n.z, -n.y / n.z);
+        Self {
+            zlo: tr[0].z.min(tr[1].z).min(tr[2].z),
+            zhi: tr[0].z.max(tr[1].z).max(tr[2].z),
+            plane: (n.z > 0.0 && slope < 1e6).then(|| [a.z - gx * a.x - gy * a.y, gx, gy]),
+            margin: 1e-11 * (1.0 + a.z.abs() + slope * (1.0 + a.x.abs() + a.y.abs())),
+        }
+    }
+
+    /// Heights the triangle can have over [x0, x1] × [y0, y1] padded by PAD: its range,
+    /// narrowed to its plane's range over the padded square (widened for rounding). A cell's
+    /// range is the union of these, so a ray is only tested against a cell's triangles when it
+    /// passes at the height of the surface over that cell, not at the height of the far ends
+    /// of triangles that merely reach into it.
+    fn over(&self, [x0, x1, y0, y1]: [f64; 4]) -> (f64, f64) {
+        let Some([z0, gx, gy]) = self.plane else {
+            return (self.zlo, self.zhi);
+        };
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let (hx, hy) = (0.5 * (x1 - x0) + PAD, 0.5 * (y1 - y0) + PAD);
+        let mid = z0 + gx * cx + gy * cy;
+        let half = gx.abs() * hx + gy.abs() * hy + self.margin;
+        let (lo, hi) = (self.zlo.max(mid - half), self.zhi.min(mid + half));
+        if lo <= hi {
+            (lo, hi)
+        } else {
+            (self.zlo, self.zhi)
+        }
+    }
+}
+
 /// Whether the closed triangle `tr` (padded by PAD) overlaps the square [x0, x1] × [y0, y1]:
 /// bounding boxes overlap and no triangle edge separates the square (separating axis test).
 fn overlaps(tr: &[DVec3; 3], x0: f64, x1: f64, y0: f64, y1: f64) -> bool {
@@ -130,8 +177,9 @@ impl Grid {
         let gi = g as i64;
         let nb = blocks_per_side(g);
         let tris: Vec<[DVec3; 3]> = (0..mesh.triangles.len()).map(|t| mesh.corners(t)).collect();
-        // Calls f(cell, shift x, shift y) for every tile cell the triangle overlaps.
-        let visit = |tr: &[DVec3; 3], f: &mut dyn FnMut(usize, i8, i8)| {
+        // Calls f(cell, shift x, shift y, square) for every tile cell the triangle overlaps,
+        // with the cell's square [x0, x1] × [y0, y1] where the triangle meets it.
+        let visit = |tr: &[DVec3; 3], f: &mut dyn FnMut(usize, i8, i8, [f64; 4])| {
             let lo = tr[0].min(tr[1]).min(tr[2]);
             let hi = tr[0].max(tr[1]).max(tr[2]);
             let (i0, i1) = (
@@ -150,14 +198,19 @@ impl Grid {
                         continue;
                     }
                     let c = cell_index(gi, nb as i64, i.rem_euclid(gi), j.rem_euclid(gi));
-                    f(c, -i.div_euclid(gi) as i8, -j.div_euclid(gi) as i8);
+                    f(
+                        c,
+                        -i.div_euclid(gi) as i8,
+                        -j.div_euclid(gi) as i8,
+                        [x0, x1, y0, y1],
+                    );
                 }
             }
         };
         // Pass 1: count references per cell; pass 2: fill (CSR layout).
         let mut count = vec![0u32; g * g + 1];
         for tr in &tris {
-            visit(tr, &mut |c, _, _| count[c + 1] += 1);
+            visit(tr, &mut |c, _, _, _| count[c + 1] += 1);
         }
         for c in 0..g * g {
             count[c + 1] += count[c];
@@ -180,17 +233,17 @@ impl Grid {
             cells.last().map_or(0, |c| c.end as usize)
         ];
         for (t, tr) in tris.iter().enumerate() {
-            let zlo = tr[0].z.min(tr[1].z).min(tr[2].z);
-            let zhi = tr[0].z.max(tr[1].z).max(tr[2].z);
-            visit(tr, &mut |c, sx, sy| {
+            let heights = Heights::of(tr);
+            visit(tr, &mut |c, sx, sy, square| {
                 refs[fill[c] as usize] = CellRef {
                     tri: t as u32,
                     sx,
                     sy,
                 };
                 fill[c] += 1;
-                cells[c].zlo = cells[c].zlo.min(zlo);
-                cells[c].zhi = cells[c].zhi.max(zhi);
+                let (lo, hi) = heights.over(square);
+                cells[c].zlo = cells[c].zlo.min(lo);
+                cells[c].zhi = cells[c].zhi.max(hi);
             });
         }
         let mut blocks = vec![
@@ -430,5 +483,58 @@ impl Grid {
             }
         }
         best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng;
+    use rand::RngExt;
+
+    /// Seed 3: every point of a triangle over a padded square lies within `Heights::over`, for
+    /// random triangles (gentle to near-vertical) and squares that cut them anywhere.
+    #[test]
+    fn heights_cover_the_triangle_over_the_square() {
+        let mut r = rng::stream(3, rng::tag::TEST, &[]);
+        let mut narrowed = 0;
+        for _ in 0..20_000 {
+            let steep = [0.1, 1.0, 30.0][r.random_range(0..3)];
+            let mut v = [DVec3::ZERO; 3];
+            for p in &mut v {
+                *p = DVec3::new(r.random(), r.random(), steep * (r.random::<f64>() - 0.5));
+            }
+            // Counter-clockwise, as in a mesh.
+            if (v[1] - v[0]).cross(v[2] - v[0]).z < 0.0 {
+                v.swap(1, 2);
+            }
+            let (x0, y0): (f64, f64) = (r.random(), r.random());
+            let w = 0.02 + 0.3 * r.random::<f64>();
+            let sq = [x0, x0 + w, y0, y0 + w];
+            let zlo = v[0].z.min(v[1].z).min(v[2].z);
+            let zhi = v[0].z.max(v[1].z).max(v[2].z);
+            let (lo, hi) = Heights::of(&v).over(sq);
+            assert!(zlo <= lo && hi <= zhi);
+            narrowed += usize::from(hi - lo < 0.9 * (zhi - zlo));
+            for _ in 0..50 {
+                let s = r.random::<f64>().sqrt();
+                let t: f64 = r.random();
+                let p = v[0] * (1.0 - s) + v[1] * (s * (1.0 - t)) + v[2] * (s * t);
+                let inside = p.x >= sq[0] - PAD
+                    && p.x <= sq[1] + PAD
+                    && p.y >= sq[2] - PAD
+                    && p.y <= sq[3] + PAD;
+                if inside {
+                    assert!(
+                        p.z >= lo && p.z <= hi,
+                        "{p:?} outside {lo}..{hi} for {v:?} over {sq:?}"
+                    );
+                }
+            }
+        }
+        assert!(
+            narrowed > 5_000,
+            "the narrowing is not exercised: {narrowed}"
+        );
     }
 }
