@@ -104,7 +104,7 @@ impl Heights {
         Self {
             zlo: tr[0].z.min(tr[1].z).min(tr[2].z),
             zhi: tr[0].z.max(tr[1].z).max(tr[2].z),
-            plane: (n.z > 0.0 && slope < 1e6).then(|| [a.z - gx * a.x - gy * a.y, gx, gy]),
+            plane: (n.z > 0.0 && slope < 1e6).then_some([a.z - gx * a.x - gy * a.y, gx, gy]),
             margin: 1e-11 * (1.0 + a.z.abs() + slope * (1.0 + a.x.abs() + a.y.abs())),
         }
     }
