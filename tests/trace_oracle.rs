@@ -5,7 +5,7 @@ mod common;
 use glam::DVec3;
 use microsurf::gonio::{direction, path::End, path::PathContext, path::PathStats};
 use microsurf::rng;
-use microsurf::scene::Fresnel;
+use microsurf::scene::{Fresnel, Pattern};
 use microsurf::table::Binning;
 use microsurf::trace::{FacetRef, Grid, Outcome, brute};
 use rand::RngExt;
@@ -135,4 +135,132 @@ fn rays_at_vertices_and_shared_edges_never_leak() {
     assert_eq!(leaked, 0, "leaked rays");
     assert_eq!(invalid, 0, "invalid rays");
     assert!(escaped > 990_000, "escaped {escaped}");
+}
+
+/// The grid's shortcuts (blocks passed over in one step, rays rising clear of the highest
+/// nearby block and of the highest vertex stopped early) against a grid without blocks, on a
+/// mesh with enough blocks for the shortcuts to act: beam rays, upward rays leaving facets
+/// (mostly beyond 70°), and free rays rising at 0.5° to 5° just below the highest vertex.
+/// Seed 7.
+#[test]
+fn grid_shortcuts_match_a_grid_without_blocks() {
+    let mut spec = common::spec(0.4, 60_000);
+    spec.correlation_length = 0.02;
+    let mesh = common::mesh(&spec, 7);
+    let fine = Grid::build(&mesh);
+    let g = fine.cells_per_axis();
+    assert!(g >= 40 * 8, "too few blocks: {g}");
+    // One more cell per side: not a multiple of the block size, so no blocks.
+    let coarse = Grid::with_cells(&mesh, g + 1);
+    let (_, zmax) = mesh.height_range();
+    let mut r = rng::stream(7, rng::tag::TEST, &[]);
+    let (mut hits, mut escapes) = (0, 0);
+    for i in 0..12_000 {
+        // Mostly shallow: a ray low over the surface is the one a wrong shortcut lets escape.
+        let theta = if i % 4 == 0 {
+            r.random::<f64>() * 70.0
+        } else {
+            70.0 + 18.0 * r.random::<f64>()
+        };
+        let theta = theta.to_radians();
+        let phi = r.random::<f64>() * std::f64::consts::TAU;
+        let (o, d, ex) = if i % 3 == 0 {
+            let o = DVec3::new(r.random(), r.random(), zmax + 1e-3);
+            (o, -direction(theta, phi), None)
+        } else if i % 3 == 1 {
+            // Free rays just below the highest vertex, rising at 0.5° to 5°: the ones the
+            // early stop decides for, and a wrong stop lets escape past a distant peak.
+            let h = zmax - 0.01 * r.random::<f64>();
+            let o = DVec3::new(r.random(), r.random(), h);
+            let elev = (0.5 + 4.5 * r.random::<f64>()).to_radians();
+            (o, direction(std::f64::consts::FRAC_PI_2 - elev, phi), None)
+        } else {
+            let t = r.random_range(0..mesh.triangles.len());
+            let [a, b, c] = mesh.corners(t);
+            let s = r.random::<f64>().sqrt();
+            let v: f64 = r.random();
+            let mut p = a * (1.0 - s) + b * (s * (1.0 - v)) + c * (s * v);
+            let n = mesh.normal(t);
+            let mut d = direction(theta, phi);
+            if d.dot(n) < 0.0 {
+                d = d - 2.0 * d.dot(n) * n;
+            }
+            let f = p.floor();
+            p.x -= f.x;
+            p.y -= f.y;
+            let ex = FacetRef {
+                tri: t as u32,
+                shift: [-f.x as i64, -f.y as i64],
+            };
+            (p, d, Some(ex))
+        };
+        let (a, _) = fine.closest(o, d, ex);
+        let (b, _) = coarse.closest(o, d, ex);
+        assert!(same(a, b), "ray {i}: grid {a:?} coarse grid {b:?}");
+        hits += matches!(a, Outcome::Hit(_)) as usize;
+        escapes += matches!(a, Outcome::Escaped) as usize;
+    }
+    assert!(
+        hits > 1000 && escapes > 1000,
+        "hits {hits}, escapes {escapes}"
+    );
+}
+
+/// The early stop of rising rays, where it decides: low terrain with one tall peak, and rays at
+/// 0.05 to 0.45 from the peak aimed at its flank from just above the terrain, or at its summit
+/// nearly level from just below the highest vertex. Seed 11. Every ray must hit the
+/// peak (or terrain before it), never escape: a stop that trusted a wider neighbourhood than
+/// it checked would let the far ones out. The no-blocks grid gives the same outcomes.
+#[test]
+fn rising_rays_are_not_stopped_short_of_a_distant_peak() {
+    let pts = microsurf::surface::points::generate(Pattern::Jittered, 60_000, 3);
+    let t = microsurf::mesh::triangulate(&pts).unwrap();
+    let (px, py) = (0.5, 0.5);
+    let height = |x: f64, y: f64| {
+        let r2 = (x - px).powi(2) + (y - py).powi(2);
+        0.001 * (std::f64::consts::TAU * 7.0 * x).sin() * (std::f64::consts::TAU * 5.0 * y).cos()
+            + 0.08 * (-r2 / (0.04f64 * 0.04)).exp()
+    };
+    let h: Vec<f64> = t.points.iter().map(|p| height(p[0], p[1])).collect();
+    let mesh = microsurf::mesh::Mesh::from_triangulation(t, &h);
+    let grid = Grid::build(&mesh);
+    let plain = Grid::with_cells(&mesh, grid.cells_per_axis() + 1);
+    let mut r = rng::stream(11, rng::tag::TEST, &[]);
+    let (_, zmax) = mesh.height_range();
+    let top = *mesh
+        .vertices
+        .iter()
+        .max_by(|a, b| a.z.total_cmp(&b.z))
+        .unwrap();
+    for i in 0..6000 {
+        let dist = 0.05 + 0.4 * r.random::<f64>();
+        let ang = r.random::<f64>() * std::f64::consts::TAU;
+        let (cx, cy) = if i % 2 == 0 { (px, py) } else { (top.x, top.y) };
+        let (x, y) = (cx + dist * ang.cos(), cy + dist * ang.sin());
+        let (z0, target) = if i % 2 == 0 {
+            // From just above the terrain into the flank: 0.03 from the peak's axis, at 0.3 to
+            // 0.7 of its height there.
+            let z0 = height(x, y) + 0.0005;
+            let zt = (0.3 + 0.4 * r.random::<f64>()) * height(px + 0.03, py);
+            (
+                z0,
+                DVec3::new(px + 0.03 * ang.cos(), py + 0.03 * ang.sin(), zt),
+            )
+        } else {
+            // Nearly level, just below the summit, aimed under the highest vertex a tenth of
+            // the way up from the start: the ray meets the summit while still below the
+            // highest vertex, up to twice as far away as the stop's neighbourhood reaches.
+            let delta = 0.0005 + 0.0035 * r.random::<f64>();
+            (zmax - delta, DVec3::new(top.x, top.y, zmax - 0.1 * delta))
+        };
+        let o = DVec3::new(x.rem_euclid(1.0), y.rem_euclid(1.0), z0);
+        let d = (target - DVec3::new(x, y, z0)).normalize();
+        let (a, _) = grid.closest(o, d, None);
+        let (b, _) = plain.closest(o, d, None);
+        assert!(
+            matches!(a, Outcome::Hit(_)),
+            "ray {i} from {dist:.3} away: {a:?}, plain {b:?}, o {o:?} d {d:?}"
+        );
+        assert!(same(a, b), "ray {i}: grid {a:?} plain grid {b:?}");
+    }
 }

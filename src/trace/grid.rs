@@ -24,6 +24,9 @@ const PAD: f64 = 1e-9;
 const MAX_TILES: f64 = 100_000.0;
 /// Cells per block side.
 const B: i64 = 8;
+/// Blocks on each side of a block whose highest point bounds a rising ray's escape test (see
+/// [`Grid::closest`]).
+const NEAR: i64 = 8;
 
 #[derive(Debug, Clone, Copy)]
 struct CellRef {
@@ -48,8 +51,12 @@ pub struct Grid {
     tris: Vec<[DVec3; 3]>,
     cells: Vec<Cell>,
     refs: Vec<CellRef>,
-    /// Height range per block of B × B cells (empty when the grid is smaller than two blocks).
-    blocks: Vec<[f64; 2]>,
+    /// Per block of B × B cells (empty when the grid is smaller than two blocks): its height
+    /// range, and the highest height of the blocks within NEAR blocks of it (periodic).
+    blocks: Vec<[f64; 3]>,
+    /// Distance from any point of a block to the edge of its NEAR neighbourhood, shortened a
+    /// hair for rounding.
+    near_reach: f64,
     zmin: f64,
     zmax: f64,
 }
@@ -247,7 +254,7 @@ impl Grid {
             });
         }
         let mut blocks = vec![
-            [f64::INFINITY, f64::NEG_INFINITY];
+            [f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
             nb.div_ceil(8).pow(2) * 64 * usize::from(nb > 0)
         ];
         if nb > 0 {
@@ -258,6 +265,26 @@ impl Grid {
                 b[0] = b[0].min(cell.zlo);
                 b[1] = b[1].max(cell.zhi);
             }
+            // Highest height within NEAR blocks (a square, wrapping round the tile): a sliding
+            // maximum along rows, then along columns.
+            let n = nb as i64;
+            let top = |x: i64, y: i64| blocks[block_index(n, x.rem_euclid(n), y.rem_euclid(n))][1];
+            let mut rows = vec![f64::NEG_INFINITY; nb * nb];
+            for y in 0..n {
+                for x in 0..n {
+                    rows[(y * n + x) as usize] = (-NEAR..=NEAR)
+                        .map(|k| top(x + k, y))
+                        .fold(f64::NEG_INFINITY, f64::max);
+                }
+            }
+            for y in 0..n {
+                for x in 0..n {
+                    let near = (-NEAR..=NEAR)
+                        .map(|k| rows[((y + k).rem_euclid(n) * n + x) as usize])
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    blocks[block_index(n, x, y)][2] = near;
+                }
+            }
         }
         let (zmin, zmax) = mesh.height_range();
         Self {
@@ -266,6 +293,7 @@ impl Grid {
             cells,
             refs,
             blocks,
+            near_reach: (NEAR * B) as f64 / gf * (1.0 - 1e-9),
             zmin,
             zmax,
         }
@@ -291,7 +319,7 @@ impl Grid {
         self.tris.len() * std::mem::size_of::<[DVec3; 3]>()
             + self.cells.len() * std::mem::size_of::<Cell>()
             + self.refs.len() * std::mem::size_of::<CellRef>()
-            + self.blocks.len() * 16
+            + self.blocks.len() * 24
     }
 
     /// Nearest acceptable crossing of the ray `o + t d` (o.x, o.y in [0, 1)) with the periodic
@@ -372,7 +400,8 @@ impl Grid {
         } else {
             f64::INFINITY
         };
-        let tiles = (t_slab.max(0.0) * (d.x * d.x + d.y * d.y).sqrt()).min(MAX_TILES);
+        let dxy = (d.x * d.x + d.y * d.y).sqrt();
+        let tiles = (t_slab.max(0.0) * dxy).min(MAX_TILES);
         let max_steps = ((tiles + 2.0) * 2.0 * gf) as u64 + 16;
         let z_range = |t0: f64, t1: f64| {
             let (za, zb) = (o.z + d.z * t0, o.z + d.z * t1.min(1e300));
@@ -411,7 +440,15 @@ impl Grid {
                     };
                     let t_bexit = t_bx.min(t_by);
                     // The tile's blocks: G is a multiple of B, so lx / B is the block column.
-                    let [bzlo, bzhi] = self.blocks[block_index(nb, lx / B, ly / B)];
+                    let [bzlo, bzhi, bnear] = self.blocks[block_index(nb, lx / B, ly / B)];
+                    if d.z > 0.0
+                        && z_in > bnear + eps
+                        && (z_stop_hi - z_in) * dxy <= self.near_reach * d.z
+                    {
+                        // Rising, above everything within NEAR blocks, and above the highest
+                        // vertex before it can leave them: nothing more can be crossed.
+                        break;
+                    }
                     let (zlo, zhi) = z_range(t_enter, t_bexit);
                     if t_bexit.is_finite() && (zhi < bzlo - eps || zlo > bzhi + eps) {
                         // Nothing in this block can be hit: continue at its exit.
