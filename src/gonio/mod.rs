@@ -251,10 +251,10 @@ impl<'a> Gonio<'a> {
             ends.clear();
             for (i, s) in wave.iter().enumerate() {
                 out.counters.launched += 1;
-                let wi = &mut w[i * ch..(i + 1) * ch];
+                let wp = &mut w[i * ch..(i + 1) * ch];
                 let first = match lit {
                     None => {
-                        wi.fill(1.0);
+                        wp.fill(1.0);
                         let o = DVec3::new(s.a, s.b, z_top);
                         let (hit, skipped) = self.grid.closest(o, d, None);
                         st.segments += 1;
@@ -266,7 +266,7 @@ impl<'a> Gonio<'a> {
                         }
                     }
                     Some(lit) => {
-                        wi.fill(lit.weight);
+                        wp.fill(lit.weight);
                         let t = (s.key >> 32) as usize;
                         let [a, b, c] = self.mesh.corners(t);
                         let su = r.random::<f64>().sqrt();
