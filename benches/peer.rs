@@ -72,9 +72,6 @@ fn main() {
     let (surface, _, _) = build_surface(&spec, 1).unwrap();
     let mesh = &surface.mesh;
     let grid = Grid::build(mesh);
-    let mut ply = std::io::BufWriter::new(std::fs::File::create(out.join("surface.ply")).unwrap());
-    microsurf::io::ply::write_surface_ply(mesh, &mut ply).unwrap();
-    drop(ply);
     let effects = Effects {
         shadowing: true,
         masking: true,
@@ -151,7 +148,6 @@ fn main() {
             ray_bytes.extend_from_slice(&(v as f32).to_le_bytes());
         }
     }
-    write_npy(&out.join("rays.npy"), "<f4", 6, &ray_bytes, n);
 
     // 3. Bare closest-hit queries on exactly those rays, in parallel like the simulation.
     let run = |order: &[usize]| -> (f64, Vec<(f64, f64)>) {
@@ -190,6 +186,12 @@ fn main() {
         hit_bytes.extend_from_slice(&tri.to_le_bytes());
         hit_bytes.extend_from_slice(&t.to_le_bytes());
     }
+    // Files are written after all timing, so that the kernel's write-back of them does not
+    // run during it.
+    let mut ply = std::io::BufWriter::new(std::fs::File::create(out.join("surface.ply")).unwrap());
+    microsurf::io::ply::write_surface_ply(mesh, &mut ply).unwrap();
+    drop(ply);
+    write_npy(&out.join("rays.npy"), "<f4", 6, &ray_bytes, n);
     write_npy(&out.join("hits.npy"), "<f8", 2, &hit_bytes, n);
     let json = format!(
         "{{\n  \"points\": {points},\n  \"triangles\": {},\n  \"beam_rays\": {rays},\n  \"segments\": {n},\n  \"threads\": {threads},\n  \"repeats\": {repeats},\n  \"simulation_segments_per_s\": {},\n  \"closest_hit_per_s\": {},\n  \"closest_hit_shuffled_per_s\": {}\n}}\n",
