@@ -4,6 +4,7 @@ mod common;
 
 use glam::DVec3;
 use microsurf::gonio::{direction, path::End, path::PathContext, path::PathStats};
+use microsurf::mesh::Mesh;
 use microsurf::rng;
 use microsurf::scene::{Fresnel, Pattern};
 use microsurf::table::Binning;
@@ -17,6 +18,34 @@ fn same(a: Outcome, b: Outcome) -> bool {
         }
         _ => a == b,
     }
+}
+
+/// A ray leaving a uniformly drawn point of a random facet toward (θ, φ), mirrored to the
+/// facet's front side, with its origin in the tile and the facet excluded.
+fn leaving_facet(
+    mesh: &Mesh,
+    r: &mut impl rand::Rng,
+    theta: f64,
+    phi: f64,
+) -> (DVec3, DVec3, Option<FacetRef>) {
+    let t = r.random_range(0..mesh.triangles.len());
+    let [a, b, c] = mesh.corners(t);
+    let s = r.random::<f64>().sqrt();
+    let v: f64 = r.random();
+    let mut p = a * (1.0 - s) + b * (s * (1.0 - v)) + c * (s * v);
+    let n = mesh.normal(t);
+    let mut d = direction(theta, phi);
+    if d.dot(n) < 0.0 {
+        d = d - 2.0 * d.dot(n) * n;
+    }
+    let f = p.floor();
+    p.x -= f.x;
+    p.y -= f.y;
+    let ex = FacetRef {
+        tri: t as u32,
+        shift: [-f.x as i64, -f.y as i64],
+    };
+    (p, d, Some(ex))
 }
 
 #[test]
@@ -43,24 +72,7 @@ fn grid_matches_brute_force_on_beam_and_bounce_rays() {
                 (o, -direction(theta, phi), None)
             } else {
                 // Leaving a facet, upward on its front side.
-                let t = r.random_range(0..mesh.triangles.len());
-                let [a, b, c] = mesh.corners(t);
-                let s = r.random::<f64>().sqrt();
-                let v: f64 = r.random();
-                let mut p = a * (1.0 - s) + b * (s * (1.0 - v)) + c * (s * v);
-                let n = mesh.normal(t);
-                let mut d = direction(theta, phi);
-                if d.dot(n) < 0.0 {
-                    d = d - 2.0 * d.dot(n) * n;
-                }
-                let f = p.floor();
-                p.x -= f.x;
-                p.y -= f.y;
-                let ex = FacetRef {
-                    tri: t as u32,
-                    shift: [-f.x as i64, -f.y as i64],
-                };
-                (p, d, Some(ex))
+                leaving_facet(&mesh, &mut r, theta, phi)
             };
             let (a, _) = grid.closest(o, d, ex);
             let (b, _) = brute::closest(&mesh, o, d, ex);
@@ -175,24 +187,7 @@ fn grid_shortcuts_match_a_grid_without_blocks() {
             let elev = (0.5 + 4.5 * r.random::<f64>()).to_radians();
             (o, direction(std::f64::consts::FRAC_PI_2 - elev, phi), None)
         } else {
-            let t = r.random_range(0..mesh.triangles.len());
-            let [a, b, c] = mesh.corners(t);
-            let s = r.random::<f64>().sqrt();
-            let v: f64 = r.random();
-            let mut p = a * (1.0 - s) + b * (s * (1.0 - v)) + c * (s * v);
-            let n = mesh.normal(t);
-            let mut d = direction(theta, phi);
-            if d.dot(n) < 0.0 {
-                d = d - 2.0 * d.dot(n) * n;
-            }
-            let f = p.floor();
-            p.x -= f.x;
-            p.y -= f.y;
-            let ex = FacetRef {
-                tri: t as u32,
-                shift: [-f.x as i64, -f.y as i64],
-            };
-            (p, d, Some(ex))
+            leaving_facet(&mesh, &mut r, theta, phi)
         };
         let (a, _) = fine.closest(o, d, ex);
         let (b, _) = coarse.closest(o, d, ex);
