@@ -3,11 +3,13 @@
 //! A ray is walked through the cells of the plane in order (2D DDA); a plane cell maps to the
 //! tile cell `(i mod G, j mod G)` at translation `(i div G, j div G)`, so a ray that leaves the
 //! tile through a side re-enters from the opposite side without any special case. Each cell lists
-//! the triangle copies that overlap it (padded), and is only opened when the ray's height over
-//! the cell overlaps the cell's height range. Cells are grouped in blocks of 8 × 8 with their own
-//! height range: a ray that passes over (or under) a whole block jumps to the block's exit. The
-//! walk ends at the first cell whose exit lies beyond the nearest hit found, when an upward ray
-//! is above the highest vertex (escaped), or when a downward ray is below the lowest (leaked).
+//! the triangle copies that overlap it (padded) and the heights they have over the cell, and is
+//! only opened when the ray's height over the cell meets that range. Cells are grouped in blocks
+//! of 8 × 8 with their own height range: a ray that passes over (or under) a whole block jumps
+//! to the block's exit. The walk ends at the first cell whose exit lies beyond the nearest hit
+//! found; when an upward ray is above the highest vertex, or above everything within NEAR
+//! blocks and bound to clear the highest vertex before it leaves them (escaped); or when a
+//! downward ray is below the lowest vertex (leaked).
 //!
 //! Triangle corners are stored with their shifts applied; corner x, y are multiples of 2⁻²⁶, so
 //! adding a translation is exact and triangles that share an edge evaluate it from identical
@@ -24,8 +26,8 @@ const PAD: f64 = 1e-9;
 const MAX_TILES: f64 = 100_000.0;
 /// Cells per block side.
 const B: i64 = 8;
-/// Blocks on each side of a block whose highest point bounds a rising ray's escape test (see
-/// [`Grid::closest`]).
+/// Blocks on each side of a block whose highest point bounds a rising ray's early stop (see the
+/// module documentation).
 const NEAR: i64 = 8;
 
 #[derive(Debug, Clone, Copy)]
@@ -54,6 +56,8 @@ pub struct Grid {
     /// Per block of B × B cells (empty when the grid is smaller than two blocks): its height
     /// range, and the highest height of the blocks within NEAR blocks of it (periodic).
     blocks: Vec<[f64; 3]>,
+    /// Blocks per side (0: none).
+    nb: usize,
     /// Distance from any point of a block to the edge of its NEAR neighbourhood, shortened a
     /// hair for rounding.
     near_reach: f64,
@@ -164,9 +168,10 @@ fn overlaps(tr: &[DVec3; 3], x0: f64, x1: f64, y0: f64, y1: f64) -> bool {
 
 impl Grid {
     /// Builds a grid with 1.5² cells per vertex (a multiple of the block size when it has at
-    /// least two blocks per side): about 4.8 triangle references per cell. Measured with
-    /// `cargo bench --bench effects` on 10⁶ points, 2 threads: 1.5 traced 1.7× the segments/s
-    /// of 1.0 (7.2 references per cell) and about the same as 2.0 (3.7 per cell, more steps).
+    /// least two blocks per side): about 4.8 triangle references per cell. Measured at 10⁶
+    /// points, 2 threads, with cell height ranges narrowed to the surface over the cell: 1.5
+    /// simulates about 3 % faster than 1.0 (which needs 57 MiB less), and its bare closest-hit
+    /// is 7 % faster than 2.0's.
     pub fn build(mesh: &Mesh) -> Self {
         let s = 1.5 * (mesh.vertices.len() as f64).sqrt();
         let g = if s >= 2.0 * B as f64 {
@@ -293,6 +298,7 @@ impl Grid {
             cells,
             refs,
             blocks,
+            nb,
             near_reach: (NEAR * B) as f64 / gf * (1.0 - 1e-9),
             zmin,
             zmax,
@@ -387,7 +393,7 @@ impl Grid {
             }
         };
         let (mut t_max_x, mut t_max_y) = (next_x(ix), next_y(iy));
-        let nb = if self.blocks.is_empty() { 0 } else { g / B };
+        let nb = self.nb as i64;
         let mut block_checked = (i64::MIN, i64::MIN);
         let mut t_enter = 0.0f64;
         let mut best = Best::default();
