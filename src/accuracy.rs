@@ -14,7 +14,6 @@ use crate::scene::Scene;
 use crate::table::Binning;
 use crate::trace::Grid;
 use std::io::Write;
-use std::path::Path;
 use std::time::Instant;
 
 /// Energy-weighted relative standard error over the lobe (see the module docs).
@@ -205,21 +204,5 @@ pub fn write_csv<W: Write>(rows: &[AccuracyRow], w: &mut W) -> std::io::Result<(
             r.alpha_measured
         )?;
     }
-    Ok(())
-}
-
-/// Writes accuracy.csv into `dir` atomically (temp file + rename).
-pub fn write_csv_file(rows: &[AccuracyRow], dir: &Path) -> Result<()> {
-    let path = dir.join("accuracy.csv");
-    let tmp = dir.join(format!(".accuracy.csv.tmp-{}", std::process::id()));
-    let io = |e| crate::Error::io("writing", &path, e);
-    std::fs::create_dir_all(dir).map_err(io)?;
-    let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(io)?);
-    write_csv(rows, &mut f).map_err(io)?;
-    f.into_inner()
-        .map_err(|e| io(e.into_error()))?
-        .sync_all()
-        .map_err(io)?;
-    std::fs::rename(&tmp, &path).map_err(io)?;
     Ok(())
 }

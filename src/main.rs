@@ -4,6 +4,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use glam::DVec3;
 use microsurf::compare::{self, CompareOptions};
+use microsurf::io::atomic::{DirKind, Staging};
 use microsurf::pipeline::{self, RunOptions};
 use microsurf::plot;
 use microsurf::report::RunReport;
@@ -93,9 +94,13 @@ enum Command {
     Run {
         /// The scene file (TOML); see the README for every field.
         scene: PathBuf,
-        /// Output run directory (replaced if it holds a previous run).
+        /// Output run directory (replaced only if it is empty or a previous run directory).
         #[arg(long, default_value = "microsurf-out")]
         out: PathBuf,
+        /// Replace a previous run directory even when it holds files microsurf did not write
+        /// (they are deleted).
+        #[arg(long)]
+        force: bool,
         /// Also write the surface mesh as surface.ply.
         #[arg(long)]
         ply: bool,
@@ -142,9 +147,13 @@ enum Command {
         /// Comma-separated Beckmann α values in (0, 5].
         #[arg(long, default_value = "0.05,0.1,0.2,0.3,0.5,0.7,1.0")]
         alphas: String,
-        /// Output directory.
+        /// Output directory (replaced only if it is empty or a previous sweep directory).
         #[arg(long, default_value = "microsurf-sweep")]
         out: PathBuf,
+        /// Replace a previous sweep directory even when it holds files microsurf did not write
+        /// (they are deleted).
+        #[arg(long)]
+        force: bool,
         /// Rays per incident direction (default: the scene's).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         rays: Option<u64>,
@@ -160,9 +169,14 @@ enum Command {
     Accuracy {
         /// The scene file (TOML).
         scene: PathBuf,
-        /// Output directory for accuracy.csv.
+        /// Output directory for accuracy.csv and accuracy.png (replaced only if it is empty or a
+        /// previous accuracy directory).
         #[arg(long, default_value = "microsurf-accuracy")]
         out: PathBuf,
+        /// Replace a previous accuracy directory even when it holds files microsurf did not
+        /// write (they are deleted).
+        #[arg(long)]
+        force: bool,
         /// Also vary the point count (points/256 … points, at the scene's ray count).
         #[arg(long)]
         points: bool,
@@ -183,6 +197,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    clean_up_on_signals();
     match real_main() {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
@@ -195,6 +210,26 @@ fn main() -> ExitCode {
         }
     }
 }
+
+/// On SIGINT, SIGTERM or SIGHUP: remove the staging directories of outputs not yet installed,
+/// then end as the signal would have (so a shell sees the signal's exit status).
+#[cfg(unix)]
+fn clean_up_on_signals() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            microsurf::io::atomic::remove_all_staging();
+            let _ = signal_hook::low_level::emulate_default_handler(sig);
+            std::process::exit(128 + sig);
+        }
+    });
+}
+
+#[cfg(not(unix))]
+fn clean_up_on_signals() {}
 
 /// Ok(false): a check failed (exit 1).
 fn real_main() -> Result<bool> {
@@ -220,6 +255,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
                 &scene,
                 Path::new("microsurf-out"),
                 false,
+                false,
                 None,
                 Some(lights),
             )
@@ -227,6 +263,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
         Some(Command::Run {
             scene,
             out,
+            force,
             ply,
             threads,
             no_plots,
@@ -235,7 +272,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
             let lights = (!no_plots).then(|| spheres.lights());
-            run(&s, &out, ply, threads.map(usize::from), lights)
+            run(&s, &out, force, ply, threads.map(usize::from), lights)
         }
         Some(Command::Plot {
             run_dir,
@@ -263,6 +300,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
             scene,
             alphas,
             out,
+            force,
             rays,
             threads,
             no_plots,
@@ -270,54 +308,68 @@ fn real_main_run(cli: Cli) -> Result<()> {
             let alphas = compare::sweep::parse_alphas(&alphas)?;
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
-            sweep(&s, &out, alphas, rays, threads.map(usize::from), !no_plots)
+            let opts = compare::sweep::SweepOptions {
+                alphas,
+                rays,
+                threads: threads.map(usize::from),
+                compare: CompareOptions::default(),
+                plots: !no_plots,
+                force,
+            };
+            sweep(&s, &out, &opts)
         }
         Some(Command::Accuracy {
             scene,
             out,
+            force,
             points,
             threads,
         }) => {
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
-            accuracy(&s, &out, points, threads.map(usize::from))
+            accuracy(&s, &out, force, points, threads.map(usize::from))
         }
         Some(Command::Check { .. }) => unreachable!("handled in real_main"),
     }
 }
 
 /// Runs `scene` into `out`; with `lights`, also draws the pictures (spheres lit by `lights`).
+/// Every file, the comparison and the pictures included, is written into the staging directory,
+/// which is checked before the first ray and installed as a whole at the end.
 fn run(
     scene: &Scene,
     out: &Path,
+    force: bool,
     ply: bool,
     threads: Option<usize>,
     lights: Option<plot::spheres::SphereLights>,
 ) -> Result<()> {
+    let stage = Staging::create(out, DirKind::Run, force)?;
     let opts = RunOptions {
         threads,
         progress: std::io::stderr().is_terminal(),
     };
     let (report, mesh) = pipeline::run(scene, &opts)?;
-    microsurf::io::write_run_dir(&report, ply.then_some(&mesh), out)?;
-    print_summary(&report, out);
+    microsurf::io::write_run_files(&report, ply.then_some(&mesh), &stage, "")?;
     let table = RunTable::from_report(&report);
     let c = compare::compare_run(&table, Some(&mesh), &CompareOptions::default())
         .with_context(|| format!("comparing {} with the reference models", out.display()))?;
-    compare::print_comparison(&c);
-    for p in compare::write_comparison(&c, out)? {
-        println!("wrote {}", p.display());
-    }
+    let mut extra: Vec<&str> = vec!["compare.csv", "compare.json"];
+    compare::write_comparison(&c, stage.path())?;
     if let Some(lights) = lights {
         let opts = plot::PlotOptions {
             models: compare::sweep::overlays(&c, &table, 0),
             lights,
             ..Default::default()
         };
-        plot::plot_table(&table, out, &opts)
+        plot::plot_table(&table, stage.path(), &opts)
             .with_context(|| format!("drawing the pictures of {}", out.display()))?;
-        println!("wrote {}", plot::PICTURES.join(", "));
+        extra.extend(plot::PICTURES);
     }
+    stage.commit()?;
+    print_summary(&report, out);
+    compare::print_comparison(&c);
+    println!("wrote {}", extra.join(", "));
     Ok(())
 }
 
@@ -353,52 +405,49 @@ fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
     Ok(())
 }
 
-fn sweep(
-    scene: &Scene,
-    out: &Path,
-    alphas: Vec<f64>,
-    rays: Option<u64>,
-    threads: Option<usize>,
-    plots: bool,
-) -> Result<()> {
-    let opts = compare::sweep::SweepOptions {
-        alphas,
-        rays,
-        threads,
-        compare: CompareOptions::default(),
-        plots,
-    };
+fn sweep(scene: &Scene, out: &Path, opts: &compare::sweep::SweepOptions) -> Result<()> {
     let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
+    if let Some(n) = opts.threads {
         b = b.num_threads(n);
     }
     let rows = b
         .build()?
-        .install(|| compare::sweep::run_sweep(scene, out, &opts))?;
+        .install(|| compare::sweep::run_sweep(scene, out, opts))?;
     print!("{}", compare::sweep::sweep_csv_text(scene, &rows));
     println!(
-        "wrote {} run directories, {} and {}",
+        "wrote {} run directories, {}{}",
         rows.len(),
         out.join("sweep.csv").display(),
-        out.join("sweep.png").display()
+        if opts.plots { " and sweep.png" } else { "" }
     );
     Ok(())
 }
 
-fn accuracy(scene: &Scene, out: &Path, points: bool, threads: Option<usize>) -> Result<()> {
+fn accuracy(
+    scene: &Scene,
+    out: &Path,
+    force: bool,
+    points: bool,
+    threads: Option<usize>,
+) -> Result<()> {
     pipeline::check_memory(scene)?;
+    let stage = Staging::create(out, DirKind::Accuracy, force)?;
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         b = b.num_threads(n);
     }
     let pool = b.build()?;
     let rows = pool.install(|| microsurf::accuracy::study(scene, 7, if points { 5 } else { 0 }))?;
-    microsurf::accuracy::write_csv_file(&rows, out)?;
+    stage.write_file("accuracy.csv", |w| {
+        microsurf::accuracy::write_csv(&rows, w)
+            .map_err(|e| microsurf::Error::io("writing", "accuracy.csv", e))
+    })?;
     microsurf::plot::accuracy::render_accuracy(
         &format!("{} rays per direction", scene.beam.rays),
         &rows,
-        &out.join("accuracy.png"),
+        &stage.path().join("accuracy.png"),
     )?;
+    stage.commit()?;
     println!(
         "{:>7} {:>9} {:>11} {:>10} {:>12} {:>14} {:>12}",
         "study", "points", "rays", "trace s", "lobe error", "albedo stderr", "vs reference"

@@ -2,15 +2,19 @@
 //!
 //! `run_sweep` writes, under the output directory, one normal run directory per α
 //! (`alpha_<α>/`, with compare.csv and compare.json but no pictures), then `sweep.csv`
-//! ([`sweep_csv_text`]) and `sweep.png` ([`crate::plot::render_sweep`]).
+//! ([`sweep_csv_text`]) and `sweep.png` ([`crate::plot::render_sweep`]). The whole tree is
+//! staged and installed at once ([`crate::io::atomic`]), so an existing directory is checked
+//! before the first α runs and an interrupted sweep leaves nothing half-written.
 
 use super::{CompareOptions, Comparison, ModelKind, compare_run, write_comparison};
+use crate::io::atomic::{DirKind, Staging};
 use crate::pipeline::{self, RunOptions};
 use crate::plot::{self, LobeOptions, NamedBrdf, SweepData, SweepLobe};
 use crate::report::RunTable;
 use crate::scene::Scene;
 use crate::{Error, Result};
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 /// What a sweep runs.
@@ -25,6 +29,8 @@ pub struct SweepOptions {
     pub compare: CompareOptions,
     /// Draw sweep.png.
     pub plots: bool,
+    /// Replace a previous sweep directory even when it holds files microsurf did not write.
+    pub force: bool,
 }
 
 /// One α of a sweep.
@@ -86,7 +92,9 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
     if opts.alphas.is_empty() {
         return Err(Error::field("--alphas", "\"\"", "at least one α"));
     }
-    std::fs::create_dir_all(out).map_err(|e| Error::io("creating", out, e))?;
+    // The whole tree is staged and installed at the end: refused before the first ray, and
+    // never left half-written.
+    let stage = Staging::create(out, DirKind::Sweep, opts.force)?;
     let mut rows = Vec::new();
     let mut data = SweepData {
         error_label: "RMS relative error (Ω⊥-weighted)".into(),
@@ -110,7 +118,8 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
         if let Some(r) = opts.rays {
             s.beam.rays = r;
         }
-        let dir = out.join(format!("alpha_{a}"));
+        let sub = format!("alpha_{a}");
+        let dir = out.join(&sub);
         let (report, mesh) = pipeline::run(
             &s,
             &RunOptions {
@@ -118,10 +127,10 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
                 progress: false,
             },
         )?;
-        crate::io::write_run_dir(&report, None, &dir)?;
+        crate::io::write_run_files(&report, None, &stage, &sub)?;
         let table = RunTable::from_report(&report);
         let c = compare_run(&table, Some(&mesh), &opts.compare)?;
-        write_comparison(&c, &dir)?;
+        write_comparison(&c, &stage.path().join(&sub))?;
         // The lobe shown: the first oblique direction (or the first).
         let k = table
             .incidents
@@ -159,10 +168,10 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
             points,
         });
     }
-    crate::plot::write_atomic(
-        &out.join("sweep.csv"),
-        sweep_csv_text(scene, &rows).as_bytes(),
-    )?;
+    stage.write_file("sweep.csv", |w| {
+        w.write_all(sweep_csv_text(scene, &rows).as_bytes())
+            .map_err(|e| Error::io("writing", "sweep.csv", e))
+    })?;
     let title = format!(
         "{} rays per direction, {} points",
         opts.rays.unwrap_or(scene.beam.rays),
@@ -176,9 +185,10 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
                 log_scale: false,
                 decades: 4.0,
             },
-            &out.join("sweep.png"),
+            &stage.path().join("sweep.png"),
         )?;
     }
+    stage.commit()?;
     Ok(rows)
 }
 

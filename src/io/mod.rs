@@ -20,21 +20,45 @@ use std::path::Path;
 /// Writes the run directory `out` atomically: every file goes into a fresh temporary sibling
 /// directory, is synced, and the directory is renamed into place.
 ///
-/// An existing `out` is replaced only when it is an empty directory or a previous run directory
-/// (it holds `run.json`); anything else is an [`Error::OutputDir`] and is left untouched. The
-/// parent directory is created if needed. On any error the temporary directory is removed, so
-/// nothing half-written is left behind and a previous run stays as it was.
+/// An existing `out` is replaced only when it is empty or provably a previous run directory with
+/// nothing else inside ([`atomic::check_replaceable`]); anything else is an
+/// [`Error::OutputDir`] and is left untouched. The parent directory is created if needed. On any
+/// error the temporary directory is removed, so nothing half-written is left behind and a
+/// previous run stays as it was. To add more files (the comparison, the pictures) to the same
+/// directory before it is installed, use [`atomic::Staging`] and [`write_run_files`].
 ///
 /// Files: `run.json`, `table.csv`, `table.exr`, and `surface.ply` when `mesh` is given.
 pub fn write_run_dir(report: &RunReport, mesh: Option<&Mesh>, out: &Path) -> Result<()> {
-    let stage = atomic::Staging::create(out)?;
-    stage.write_file("run.json", |w| json::write_run_json(report, w))?;
-    stage.write_file("table.csv", |w| csv::write_table_csv(report, w))?;
-    stage.write_file("table.exr", |w| exr::write_table_exr(report, w))?;
-    if let Some(mesh) = mesh {
-        stage.write_file("surface.ply", |w| ply::write_surface_ply(mesh, w))?;
-    }
+    let stage = atomic::Staging::create(out, atomic::DirKind::Run, false)?;
+    write_run_files(report, mesh, &stage, "")?;
     stage.commit()
+}
+
+/// Writes the files of a run directory into `stage`, at its subdirectory `sub` ("" for the
+/// staged directory itself; a subdirectory also gets its run marker).
+pub fn write_run_files(
+    report: &RunReport,
+    mesh: Option<&Mesh>,
+    stage: &atomic::Staging,
+    sub: &str,
+) -> Result<()> {
+    let at = |f: &str| {
+        if sub.is_empty() {
+            f.to_string()
+        } else {
+            format!("{sub}/{f}")
+        }
+    };
+    stage.write_file(&at("run.json"), |w| json::write_run_json(report, w))?;
+    stage.write_file(&at("table.csv"), |w| csv::write_table_csv(report, w))?;
+    stage.write_file(&at("table.exr"), |w| exr::write_table_exr(report, w))?;
+    if let Some(mesh) = mesh {
+        stage.write_file(&at("surface.ply"), |w| ply::write_surface_ply(mesh, w))?;
+    }
+    if !sub.is_empty() {
+        stage.write_marker(sub, atomic::DirKind::Run)?;
+    }
+    Ok(())
 }
 
 /// `x` if it is finite, else an [`Error::Encode`] for output `what` naming the value.
@@ -206,10 +230,19 @@ mod tests {
         write_run_dir(&report, Some(&fixtures::one_vertex_torus()), &out).unwrap();
         assert_eq!(
             names(&out),
-            ["run.json", "surface.ply", "table.csv", "table.exr"]
+            [
+                atomic::MARKER,
+                "run.json",
+                "surface.ply",
+                "table.csv",
+                "table.exr"
+            ]
         );
         write_run_dir(&report, None, &out).unwrap();
-        assert_eq!(names(&out), ["run.json", "table.csv", "table.exr"]);
+        assert_eq!(
+            names(&out),
+            [atomic::MARKER, "run.json", "table.csv", "table.exr"]
+        );
         assert_eq!(names(tmp.path()), ["run"]);
     }
 
@@ -226,11 +259,15 @@ mod tests {
         let (tmp, out) = setup();
         fs::create_dir(&out).unwrap();
         write_run_dir(&fixtures::report(), None, &out).unwrap();
-        fs::write(out.join("stale.txt"), "from an older run").unwrap();
+        // A file the older run wrote and the new one does not is gone with it.
+        fs::write(out.join("lobes.png"), "from an older run").unwrap();
         let mut report = fixtures::report();
         report.scene.seed = 7;
         write_run_dir(&report, None, &out).unwrap();
-        assert_eq!(names(&out), ["run.json", "table.csv", "table.exr"]);
+        assert_eq!(
+            names(&out),
+            [atomic::MARKER, "run.json", "table.csv", "table.exr"]
+        );
         assert!(
             fs::read_to_string(out.join("run.json"))
                 .unwrap()
@@ -251,7 +288,7 @@ mod tests {
         );
         let msg = err.to_string();
         assert!(
-            msg.contains("not a microsurf run directory") && msg.contains("will not be replaced"),
+            msg.contains("not a directory microsurf wrote") && msg.contains("will not be replaced"),
             "{msg}"
         );
         assert_eq!(names(&out), ["thesis.tex"]);
