@@ -86,6 +86,15 @@ impl DirKind {
         }
     }
 
+    /// The kind in words, with its article.
+    fn label(self) -> &'static str {
+        match self {
+            DirKind::Run => "a run",
+            DirKind::Sweep => "a sweep",
+            DirKind::Accuracy => "an accuracy study",
+        }
+    }
+
     fn from_name(s: &str) -> Option<Self> {
         [DirKind::Run, DirKind::Sweep, DirKind::Accuracy]
             .into_iter()
@@ -462,7 +471,7 @@ fn inspect(dir: &Path, kind: DirKind) -> Result<Found> {
 /// (`false`). An error ([`Error::OutputDir`]) when it exists and is neither empty nor provably a
 /// microsurf directory of `kind`, or (unless `force`) holds files microsurf did not write.
 pub fn check_replaceable(out: &Path, kind: DirKind, force: bool) -> Result<bool> {
-    let what = kind.name();
+    let what = kind.label();
     let refuse = |message: String| Error::OutputDir {
         path: out.to_path_buf(),
         message,
@@ -474,12 +483,12 @@ pub fn check_replaceable(out: &Path, kind: DirKind, force: bool) -> Result<bool>
     };
     if meta.file_type().is_symlink() {
         return Err(refuse(format!(
-            "is a symbolic link, not a microsurf {what} directory; it will not be replaced"
+            "is a symbolic link, not {what} directory of microsurf; it will not be replaced"
         )));
     }
     if !meta.is_dir() {
         return Err(refuse(format!(
-            "is a file, not a microsurf {what} directory; it will not be replaced"
+            "is a file, not {what} directory of microsurf; it will not be replaced"
         )));
     }
     if fs::read_dir(out)
@@ -501,13 +510,13 @@ pub fn check_replaceable(out: &Path, kind: DirKind, force: bool) -> Result<bool>
                 named.push(format!("and {} more", extras.len() - NAMED_EXTRAS));
             }
             Err(refuse(format!(
-                "is a previous microsurf {what} directory, but it also holds files microsurf did not write: {}; move them elsewhere, or pass --force to replace the directory and delete them",
+                "is {what} directory of microsurf, but it also holds files microsurf did not write: {}; move them elsewhere, or pass --force to replace the directory and delete them",
                 named.join(", ")
             )))
         }
         Found::Other(k) => Err(refuse(format!(
-            "holds a microsurf {} output, not a {what} directory; it will not be replaced",
-            k.name()
+            "is {} directory of microsurf, not {what} directory; it will not be replaced",
+            k.label()
         ))),
         Found::Foreign(why) => Err(refuse(format!(
             "is a directory with other files and {why}, so it is not a directory microsurf wrote; it will not be replaced (choose another --out, or empty it yourself)"
@@ -656,7 +665,10 @@ mod tests {
         let msg = check_replaceable(&p, DirKind::Sweep, true)
             .unwrap_err()
             .to_string();
-        assert!(msg.contains("holds a microsurf run output"), "{msg}");
+        assert!(
+            msg.contains("is a run directory of microsurf, not a sweep"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -732,7 +744,11 @@ mod tests {
         let aside = tmp.path().join(format!(".run.old-{dead}-1"));
         fs::create_dir(&aside).unwrap();
         fs::write(aside.join("run.json"), "previous").unwrap();
-        fs::write(aside.join(MARKER), format!("{MAGIC}\nformat {FORMAT}\nkind run\n")).unwrap();
+        fs::write(
+            aside.join(MARKER),
+            format!("{MAGIC}\nformat {FORMAT}\nkind run\n"),
+        )
+        .unwrap();
         // Another live process's staging directory (ours, under another name) is kept.
         let other = tmp.path().join(".other.tmp-1-0");
         fs::create_dir(&other).unwrap();
