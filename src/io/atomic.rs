@@ -178,6 +178,9 @@ pub struct Staging {
     kind: DirKind,
     force: bool,
     committed: bool,
+    /// The parent directories this staging created, deepest first (removed again, when empty,
+    /// if the output is never installed).
+    created: Vec<PathBuf>,
 }
 
 impl Staging {
@@ -191,6 +194,11 @@ impl Staging {
             clean_stale(&parent, &name, out);
         }
         check_replaceable(out, kind, force)?;
+        let created: Vec<PathBuf> = parent
+            .ancestors()
+            .take_while(|p| !p.as_os_str().is_empty() && fs::symlink_metadata(p).is_err())
+            .map(Path::to_path_buf)
+            .collect();
         fs::create_dir_all(&parent).map_err(|e| Error::io("creating", &parent, e))?;
         for _ in 0..64 {
             let dir = sibling(&parent, &name, "tmp");
@@ -206,6 +214,7 @@ impl Staging {
                         kind,
                         force,
                         committed: false,
+                        created,
                     });
                 }
                 Err(e) if e.kind() == ErrorKind::AlreadyExists => continue,
@@ -323,6 +332,9 @@ impl Drop for Staging {
         if !self.committed {
             let _ = fs::remove_dir_all(&self.dir);
             live().retain(|d| d != &self.dir);
+            for p in &self.created {
+                let _ = fs::remove_dir(p);
+            }
         }
     }
 }
@@ -587,6 +599,10 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let s = Staging::create(&tmp.path().join("run"), DirKind::Run, false).unwrap();
         write(&s, "a/b.txt", b"x");
+        drop(s);
+        assert!(names(tmp.path()).is_empty());
+        // Nor the parents it had to create.
+        let s = Staging::create(&tmp.path().join("p/q/run"), DirKind::Run, false).unwrap();
         drop(s);
         assert!(names(tmp.path()).is_empty());
     }
