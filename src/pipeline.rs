@@ -30,7 +30,7 @@ pub struct Surface {
 /// Synthesises and triangulates the surface of `spec`.
 pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64)> {
     let t0 = Instant::now();
-    let field = Heightfield::gaussian(spec, seed);
+    let field = Heightfield::gaussian(spec, seed)?;
     let pts = points::generate(spec.pattern, spec.points, seed);
     let t1 = Instant::now();
     let (distinct, duplicates_merged) = crate::mesh::periodic::distinct_points(&pts)?;

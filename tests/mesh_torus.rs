@@ -119,7 +119,7 @@ fn facet_normals_point_up_on_a_rough_surface() {
         points: 2000,
         pattern: Pattern::Jittered,
     };
-    let hf = microsurf::surface::Heightfield::gaussian(&spec, 8);
+    let hf = microsurf::surface::Heightfield::gaussian(&spec, 8).unwrap();
     let t = triangulate(&generate(Pattern::Jittered, 2000, 8)).unwrap();
     let h = hf.heights(&t.points);
     let mesh = Mesh::from_triangulation(t, &h);

@@ -20,6 +20,7 @@ pub use presets::{CONDUCTOR_PRESETS, ConductorPreset, conductor_preset};
 pub use validate::{
     MAX_ALPHA, MAX_BOUNCES, MAX_CHANNELS, MAX_CORRELATION_LENGTH, MAX_INCIDENT, MAX_PHI_BINS,
     MAX_POINTS, MAX_RAYS, MAX_THETA_BINS, MAX_TOTAL_RAYS,
+    axis_correlation_lengths,
 };
 
 use crate::{Error, Result};
@@ -493,7 +494,7 @@ mod tests {
             [surface]
             alpha_x = 0.12345678901234567
             alpha_y = 2e-3
-            correlation_length = 0.1
+            correlation_length = 0.05
             points = 1000
             pattern = "uniform"
             [effects]

@@ -29,8 +29,54 @@ pub fn spectral_modes(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> f6
     std::f64::consts::FRAC_PI_2 * (r / lx).max(1.0) * (r / ly).max(1.0)
 }
 
-/// Largest accepted `surface.correlation_length`, in torus units.
+/// Largest accepted `surface.correlation_length`, in torus units; for an anisotropic surface,
+/// the largest accepted correlation length along either axis (see
+/// [`axis_correlation_lengths`]).
+///
+/// The tile is one unit wide, so its Fourier modes have integer wave numbers and the Gaussian
+/// spectrum exp(−π²ℓ²k²) along an axis of correlation length ℓ is sampled at k = 0, ±1, ±2, …
+/// up to the cut |k| ≤ √18/(πℓ) ≈ 1.35/ℓ. At ℓ = 0.5 that leaves |k| ≤ 2; beyond 0.675 only
+/// |k| = 1 carries the axis's slope, and beyond 1.35 nothing does (its α could not be made
+/// nonzero). How far the lattice sum of the slope variance, Σ k² e^{−π²ℓ²k²}, is from the
+/// continuous spectrum's integral is 2 e^{−1/ℓ²}(2/ℓ² − 1) by Poisson summation: 0.06 % at
+/// ℓ = 0.3, 4 % at 0.4, 26 % at 0.5, 57 % at 0.6. Up to 0.5 the realised spectrum is tilted to
+/// the requested αx/αy (see `surface`), so α is exact; 0.5 is the limit the isotropic surface
+/// always had, and it now holds for each axis.
 pub const MAX_CORRELATION_LENGTH: f64 = 0.5;
+
+/// Checks that the correlation lengths along x and y, ℓx = ℓ√(αy/αx) and ℓy = ℓ√(αx/αy)
+/// (`surface::axis_lengths`), are each at most [`MAX_CORRELATION_LENGTH`]: that is,
+/// ℓ ≤ 0.5·√(min(αx, αy)/max(αx, αy)). Rejections name `surface.correlation_length` with
+/// `surface.alpha_x` and `surface.alpha_y` and the largest accepted value of each.
+pub fn axis_correlation_lengths(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> Result<()> {
+    let (lx, ly) = crate::surface::axis_lengths(alpha_x, alpha_y, correlation_length);
+    let (long, axis) = if lx >= ly { (lx, "x") } else { (ly, "y") };
+    if long <= MAX_CORRELATION_LENGTH {
+        return Ok(());
+    }
+    let (lo, hi) = (alpha_x.min(alpha_y), alpha_x.max(alpha_y));
+    let l_max = MAX_CORRELATION_LENGTH * (lo / hi).sqrt();
+    // The ratio hi/lo at which this ℓ would be accepted.
+    let ratio_max = (MAX_CORRELATION_LENGTH / correlation_length).powi(2);
+    Err(Error::field(
+        "surface.correlation_length",
+        format!(
+            "{} with surface.alpha_x = {}, surface.alpha_y = {}",
+            fmt_num(correlation_length),
+            fmt_num(alpha_x),
+            fmt_num(alpha_y)
+        ),
+        format!(
+            "at most {l_max:.4} for this anisotropy: the correlation length along {axis}, \
+             correlation_length * sqrt({hi_name} / {lo_name}) = {long:.4}, must be at most \
+             {MAX_CORRELATION_LENGTH} (the tile holds too few Fourier modes along {axis} for a \
+             longer one); or an anisotropy max/min of surface.alpha_x, surface.alpha_y of at \
+             most {ratio_max:.4} for this correlation_length",
+            hi_name = if axis == "x" { "alpha_y" } else { "alpha_x" },
+            lo_name = if axis == "x" { "alpha_x" } else { "alpha_y" },
+        ),
+    ))
+}
 /// Largest accepted `surface.points`.
 pub const MAX_POINTS: u64 = 50_000_000;
 /// Largest accepted `effects.max_bounces`.
@@ -145,6 +191,7 @@ fn surface(raw: Option<RawSurface>) -> Result<SurfaceSpec> {
             format!("an anisotropy ratio between 1/{MAX_ANISOTROPY} and {MAX_ANISOTROPY}"),
         ));
     }
+    axis_correlation_lengths(alpha_x, alpha_y, correlation_length)?;
     let points = integer("surface.points", raw.points, 1 << 18, 1, MAX_POINTS)? as usize;
     let modes = spectral_modes(alpha_x, alpha_y, correlation_length);
     if modes > MAX_MODES || modes * points as f64 > MAX_SYNTHESIS {

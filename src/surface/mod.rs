@@ -10,21 +10,97 @@
 //! orthogonal on the torus, ⟨(∂h/∂x)²⟩ = Σ |C_k|² (2π kx)² / 2 exactly, and the coefficients are
 //! scaled so that √2·RMS(∂h/∂x) = αx and √2·RMS(∂h/∂y) = αy hold for the continuous field.
 //! (The ratio is matched by tilting the spectrum by exp(β(kx² − ky²)), with β found by bisection;
-//! β is a small correction of the sampling noise in the realised spectrum.)
+//! β corrects the sampling noise of the realised spectrum and, along an axis with only |k| ≤ 2
+//! within the cut, the difference between the lattice sum and the continuous spectrum.)
 //!
 //! For an anisotropic request the correlation lengths are ℓx = ℓ√(αy/αx), ℓy = ℓ√(αx/αy), so
-//! that √(ℓx ℓy) = ℓ and one height variance σ² gives both slopes (α = 2σ/ℓ per axis).
+//! that √(ℓx ℓy) = ℓ and one height variance σ² gives both slopes (α = 2σ/ℓ per axis). The tile
+//! is one unit wide, so an axis whose correlation length is long against it has few modes: scenes
+//! accept at most 0.5 along each axis ([`crate::scene::MAX_CORRELATION_LENGTH`] explains why),
+//! and an axis with no mode at all (ℓ > √18/π) is an error here, not a NaN.
 
 pub mod points;
 
 use crate::rng;
 use crate::scene::SurfaceSpec;
+use crate::{Error, Result};
 use rand::RngExt;
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// Spectral cut: modes with π²(ℓx²kx² + ℓy²ky²) above this are dropped.
 const SPECTRAL_CUT: f64 = 18.0;
+
+/// The correlation lengths along x and y of a request (αx, αy, ℓ): ℓx = ℓ√(αy/αx) and
+/// ℓy = ℓ√(αx/αy), so that √(ℓx ℓy) = ℓ and one height variance gives both slopes.
+pub fn axis_lengths(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> (f64, f64) {
+    (
+        correlation_length * (alpha_y / alpha_x).sqrt(),
+        correlation_length * (alpha_x / alpha_y).sqrt(),
+    )
+}
+
+/// The bracket of the tilt exponent β searched first (all accepted scenes of earlier versions
+/// were solved within it, and are solved the same way, bit for bit).
+const TILT_BRACKET: f64 = 20.0;
+
+/// The tilt β with Σ w kx² / Σ w ky² = `target` for the weights
+/// w = p·e^{2β(kx² − ky²)/`scale_k` − shift} of the modes `flat` = (kx², ky², p), and the common
+/// factor `shift` (0 within [`TILT_BRACKET`], where nothing can overflow; else the largest
+/// exponent). `None` when no tilt can reach the target: no mode with kx ≠ 0, or none with
+/// ky ≠ 0.
+///
+/// The ratio runs from 0 (β → −∞: the weight gathers on the modes of largest ky² − kx², which
+/// have kx = 0) to ∞ (β → +∞: largest kx² − ky², ky = 0), so a root exists whenever both axes
+/// have a mode. It is searched in [−20, 20] first; where the realised spectrum is that far off
+/// the ratio (an axis with only |k| ≤ 2 within the cut, whose lattice sum differs from the
+/// continuous spectrum's integral), the bracket is doubled until it holds the root.
+fn tilt(flat: &[(f64, f64, f64)], target: f64, scale_k: f64) -> Option<(f64, f64)> {
+    let has_x = flat.iter().any(|&(kx2, _, p)| kx2 > 0.0 && p > 0.0);
+    let has_y = flat.iter().any(|&(_, ky2, p)| ky2 > 0.0 && p > 0.0);
+    if !(has_x && has_y && target.is_finite() && target > 0.0) {
+        return None;
+    }
+    let shift_at = |beta: f64| {
+        if beta.abs() <= TILT_BRACKET {
+            0.0
+        } else {
+            flat.iter()
+                .filter(|&&(_, _, p)| p > 0.0)
+                .map(|&(kx2, ky2, _)| 2.0 * beta * (kx2 - ky2) / scale_k)
+                .fold(f64::NEG_INFINITY, f64::max)
+        }
+    };
+    let ratio = |beta: f64, shift: f64| {
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for &(kx2, ky2, p) in flat {
+            let w = p * (2.0 * beta * (kx2 - ky2) / scale_k - shift).exp();
+            sx += w * kx2;
+            sy += w * ky2;
+        }
+        sx / sy
+    };
+    // Ratio at the ends of the bracket; a ratio of 0/0 or ∞ still orders correctly against
+    // the target except NaN, which cannot arise with the shift (the top weight is 1).
+    let mut bound = TILT_BRACKET;
+    while !(ratio(-bound, shift_at(-bound)) < target && ratio(bound, shift_at(bound)) >= target) {
+        bound *= 2.0;
+        if bound > 1e12 {
+            return None;
+        }
+    }
+    let (mut lo, mut hi) = (-bound, bound);
+    for _ in 0..200 + 2 * (bound / TILT_BRACKET).log2() as usize {
+        let mid = 0.5 * (lo + hi);
+        if ratio(mid, shift_at(mid)) < target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let beta = 0.5 * (lo + hi);
+    Some((beta, shift_at(beta)))
+}
 
 /// A periodic Gaussian random heightfield.
 #[derive(Debug, Clone)]
@@ -49,11 +125,16 @@ fn normal(r: &mut impl rand::Rng) -> f64 {
 
 impl Heightfield {
     /// Synthesises the field of `spec` from `seed`.
-    pub fn gaussian(spec: &SurfaceSpec, seed: u64) -> Self {
+    ///
+    /// Fails with [`Error::InvalidField`] (naming `surface.correlation_length`) when one axis has
+    /// no Fourier mode within the spectral cut, so that its slope cannot be made nonzero: a
+    /// correlation length along an axis (see [`axis_lengths`]) of more than √18/π ≈ 1.35 tile
+    /// widths. Scene validation rejects far less than that (each axis at most
+    /// [`crate::scene::MAX_CORRELATION_LENGTH`]), so this only guards specs built in code.
+    pub fn gaussian(spec: &SurfaceSpec, seed: u64) -> Result<Self> {
         let (ax, ay) = (spec.alpha_x, spec.alpha_y);
         let l = spec.correlation_length;
-        let lx = l * (ay / ax).sqrt();
-        let ly = l * (ax / ay).sqrt();
+        let (lx, ly) = axis_lengths(ax, ay, l);
         let kx_max = ((SPECTRAL_CUT.sqrt() / (PI * lx)).floor() as i32).max(1);
         let ky_max = ((SPECTRAL_CUT.sqrt() / (PI * ly)).floor() as i32).max(1);
         let mut rows: Vec<Vec<(i32, f64, f64, f64)>> = vec![Vec::new(); ky_max as usize + 1];
@@ -84,28 +165,25 @@ impl Heightfield {
             })
             .collect();
         let scale_k = (kx_max.max(ky_max) as f64).powi(2);
-        let sums = |beta: f64| {
-            let (mut sx, mut sy) = (0.0, 0.0);
-            for &(kx2, ky2, p) in &flat {
-                let w = p * (2.0 * beta * (kx2 - ky2) / scale_k).exp();
-                sx += w * kx2;
-                sy += w * ky2;
-            }
-            (sx, sy)
-        };
-        let target = (ax / ay).powi(2);
-        let (mut lo, mut hi) = (-20.0f64, 20.0f64);
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            let (sx, sy) = sums(mid);
-            if sx / sy < target {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
+        let (beta, shift) = tilt(&flat, (ax / ay).powi(2), scale_k).ok_or_else(|| {
+            let (lmax, axis) = if lx >= ly { (lx, "x") } else { (ly, "y") };
+            Error::field(
+                "surface.correlation_length",
+                l,
+                format!(
+                    "a length that leaves Fourier modes along both axes: with alpha_x = {ax} and \
+                     alpha_y = {ay} the correlation length along {axis} is {lmax:.4} torus \
+                     units, longer than the tile can hold (scenes accept at most {} along \
+                     each axis)",
+                    crate::scene::MAX_CORRELATION_LENGTH
+                ),
+            )
+        })?;
+        // Σ w kx² with the tilt, relative to the common factor e^{shift}.
+        let mut sx = 0.0;
+        for &(kx2, ky2, p) in &flat {
+            sx += p * (2.0 * beta * (kx2 - ky2) / scale_k - shift).exp() * kx2;
         }
-        let beta = 0.5 * (lo + hi);
-        let (sx, _) = sums(beta);
         // α_x² = Σ |C|² 4π² kx²  ⇒  scale² = αx² / (4π² Σ w kx²).
         let scale = ax / (2.0 * PI * sx.sqrt());
         let mut row_start = Vec::with_capacity(rows.len() + 1);
@@ -114,8 +192,8 @@ impl Heightfield {
         for (ky, row) in rows.iter().enumerate() {
             row_start.push(kxs.len());
             for &(kx, re, im, _) in row {
-                let f =
-                    scale * (beta * ((kx as f64).powi(2) - (ky as f64).powi(2)) / scale_k).exp();
+                let e = beta * ((kx as f64).powi(2) - (ky as f64).powi(2)) / scale_k;
+                let f = scale * (e - shift / 2.0).exp();
                 kxs.push(kx);
                 c_re.push(re * f);
                 c_im.push(im * f);
@@ -136,7 +214,7 @@ impl Heightfield {
         let (fx, fy) = hf.field_alphas();
         hf.alpha_x = fx;
         hf.alpha_y = fy;
-        hf
+        Ok(hf)
     }
 
     /// Exact (αx, αy) of the continuous field from its coefficients.
@@ -303,7 +381,7 @@ mod tests {
 
     #[test]
     fn fast_height_matches_the_full_evaluation() {
-        let hf = Heightfield::gaussian(&spec(0.5, 0.2, 0.03), 4);
+        let hf = Heightfield::gaussian(&spec(0.5, 0.2, 0.03), 4).unwrap();
         for &(x, y) in &[(0.1, 0.2), (0.77, 0.013), (0.5, 0.999), (0.0, 0.0)] {
             let (a, _, _) = hf.eval(x, y);
             let b = hf.height(x, y);
@@ -313,7 +391,7 @@ mod tests {
 
     #[test]
     fn field_is_periodic() {
-        let hf = Heightfield::gaussian(&spec(0.3, 0.3, 0.1), 3);
+        let hf = Heightfield::gaussian(&spec(0.3, 0.3, 0.1), 3).unwrap();
         for &(x, y) in &[(0.1, 0.2), (0.77, 0.013), (0.5, 0.999)] {
             let a = hf.height(x, y);
             let b = hf.height(x + 1.0, y - 1.0);
@@ -324,7 +402,7 @@ mod tests {
     #[test]
     fn realised_alpha_is_exact_and_anisotropy_matches() {
         for &(ax, ay) in &[(0.3, 0.3), (0.1, 0.4), (1.0, 0.05)] {
-            let hf = Heightfield::gaussian(&spec(ax, ay, 0.08), 11);
+            let hf = Heightfield::gaussian(&spec(ax, ay, 0.08), 11).unwrap();
             assert!(
                 (hf.alpha_x() / ax - 1.0).abs() < 1e-9,
                 "{} vs {ax}",
@@ -340,7 +418,7 @@ mod tests {
 
     #[test]
     fn gradient_matches_finite_differences_and_spatial_slope_variance() {
-        let hf = Heightfield::gaussian(&spec(0.3, 0.2, 0.1), 5);
+        let hf = Heightfield::gaussian(&spec(0.3, 0.2, 0.1), 5).unwrap();
         let (_, gx, gy) = hf.eval(0.31, 0.62);
         let e = 1e-6;
         let fx = (hf.height(0.31 + e, 0.62) - hf.height(0.31 - e, 0.62)) / (2.0 * e);
@@ -369,7 +447,7 @@ mod tests {
     #[test]
     fn heights_are_gaussian_with_the_stated_sigma() {
         // σ = α ℓ / 2 in expectation; the realisation is within a few percent for ~1000 modes.
-        let hf = Heightfield::gaussian(&spec(0.3, 0.3, 0.05), 2);
+        let hf = Heightfield::gaussian(&spec(0.3, 0.3, 0.05), 2).unwrap();
         assert!(
             (hf.sigma() / (0.3 * 0.05 / 2.0) - 1.0).abs() < 0.1,
             "{}",

@@ -18,7 +18,7 @@ pub fn spec(alpha: f64, points: usize) -> SurfaceSpec {
 
 /// The mesh of `spec` under `seed`.
 pub fn mesh(spec: &SurfaceSpec, seed: u64) -> Mesh {
-    let hf = Heightfield::gaussian(spec, seed);
+    let hf = Heightfield::gaussian(spec, seed).unwrap();
     let t = triangulate(&points::generate(spec.pattern, spec.points, seed)).unwrap();
     let h = hf.heights(&t.points);
     Mesh::from_triangulation(t, &h)
