@@ -85,12 +85,12 @@ fn bad_scenes_name_the_field_and_what_is_accepted() {
         (
             "theta_i_deg = 90",
             edit("theta_i_deg = [0, 30]", "theta_i_deg = 90"),
-            &["beam.theta_i_deg = 90", "[0, 90) degrees"],
+            &["beam.theta_i_deg = 90", "[0, 89.99] degrees"],
         ),
         (
             "negative theta",
             edit("theta_i_deg = [0, 30]", "theta_i_deg = [0, -10]"),
-            &["beam.theta_i_deg[1] = -10", "[0, 90) degrees"],
+            &["beam.theta_i_deg[1] = -10", "[0, 89.99] degrees"],
         ),
         (
             "duplicate incident direction",

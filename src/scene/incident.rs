@@ -1,7 +1,9 @@
 //! Incident directions: the product `theta_i_deg` × `phi_i_deg` (θ-major) or an explicit
 //! `incident` list; every angle in range, no direction repeated, and the total ray count bounded.
 
-use super::field::{MAX_INCIDENT, MAX_RAYS, MAX_TOTAL_RAYS, fmt_num, integer, number};
+use super::field::{
+    MAX_INCIDENT, MAX_RAYS, MAX_THETA_I_DEG, MAX_TOTAL_RAYS, fmt_num, integer, number,
+};
 use super::raw::{NumOrList, RawBeam, RawIncident};
 use super::{Beam, Incident};
 use crate::{Error, Result};
@@ -21,11 +23,11 @@ pub(super) fn beam(raw: RawBeam) -> Result<Beam> {
         (None, theta, phi) => {
             let theta = match theta {
                 None => vec![0.0, 30.0, 60.0],
-                Some(v) => angles("beam.theta_i_deg", v, 90.0)?,
+                Some(v) => angles("beam.theta_i_deg", v, Range::Theta)?,
             };
             let phi = match phi {
                 None => vec![0.0],
-                Some(v) => angles("beam.phi_i_deg", v, 360.0)?,
+                Some(v) => angles("beam.phi_i_deg", v, Range::Phi)?,
             };
             if theta
                 .len()
@@ -68,10 +70,37 @@ pub(super) fn beam(raw: RawBeam) -> Result<Beam> {
     Ok(Beam { rays, incident })
 }
 
-/// A non-empty list of distinct finite angles in [0, `end`) degrees.
-fn angles(field: &str, value: &NumOrList, end: f64) -> Result<Vec<f64>> {
-    let expected =
-        format!("a number or a non-empty list, each a finite angle in [0, {end}) degrees");
+/// The accepted range of an incident angle.
+#[derive(Clone, Copy)]
+enum Range {
+    /// θi in [0, [`MAX_THETA_I_DEG`]].
+    Theta,
+    /// φi in [0, 360).
+    Phi,
+}
+
+impl Range {
+    fn contains(self, v: f64) -> bool {
+        match self {
+            Range::Theta => (0.0..=MAX_THETA_I_DEG).contains(&v),
+            Range::Phi => (0.0..360.0).contains(&v),
+        }
+    }
+
+    fn text(self) -> String {
+        match self {
+            Range::Theta => format!(
+                "a finite angle in [0, {MAX_THETA_I_DEG}] degrees (closer to grazing, a beam \
+                 along a lattice axis travels too many tiles before its first hit)"
+            ),
+            Range::Phi => "a finite angle in [0, 360) degrees".to_owned(),
+        }
+    }
+}
+
+/// A non-empty list of distinct finite angles in `range`.
+fn angles(field: &str, value: &NumOrList, range: Range) -> Result<Vec<f64>> {
+    let expected = format!("a number or a non-empty list, each {}", range.text());
     let values = match value {
         NumOrList::One(v) => vec![*v],
         NumOrList::Many(v) if v.is_empty() => return Err(Error::field(field, "[]", expected)),
@@ -95,7 +124,7 @@ fn angles(field: &str, value: &NumOrList, end: f64) -> Result<Vec<f64>> {
     let out = values
         .into_iter()
         .enumerate()
-        .map(|(i, v)| number(&name(i), v, (0.0..end).contains(&v), &expected))
+        .map(|(i, v)| number(&name(i), v, range.contains(v), &expected))
         .collect::<Result<Vec<f64>>>()?;
     if let Some((_, later)) = first_repeat(out.len(), |i| (out[i], 0.0)) {
         return Err(Error::field(
@@ -135,14 +164,14 @@ fn explicit_incident(list: &[RawIncident]) -> Result<Vec<Incident>> {
         let theta_i_deg = number(
             &format!("beam.incident[{i}].theta_i_deg"),
             d.theta_i_deg,
-            (0.0..90.0).contains(&d.theta_i_deg),
-            "a finite angle in [0, 90) degrees",
+            Range::Theta.contains(d.theta_i_deg),
+            &Range::Theta.text(),
         )?;
         let phi_i_deg = number(
             &format!("beam.incident[{i}].phi_i_deg"),
             d.phi_i_deg,
-            (0.0..360.0).contains(&d.phi_i_deg),
-            "a finite angle in [0, 360) degrees",
+            Range::Phi.contains(d.phi_i_deg),
+            &Range::Phi.text(),
         )?;
         out.push(Incident {
             theta_i_deg,

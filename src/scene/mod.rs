@@ -19,7 +19,7 @@ mod validate;
 pub use presets::{CONDUCTOR_PRESETS, ConductorPreset, conductor_preset};
 pub use validate::{
     MAX_ALPHA, MAX_BOUNCES, MAX_CHANNELS, MAX_CORRELATION_LENGTH, MAX_INCIDENT, MAX_PHI_BINS,
-    MAX_POINTS, MAX_RAYS, MAX_THETA_BINS, MAX_TOTAL_RAYS,
+    MAX_POINTS, MAX_RAYS, MAX_THETA_BINS, MAX_THETA_I_DEG, MAX_TOTAL_RAYS,
     axis_correlation_lengths,
 };
 
@@ -106,7 +106,7 @@ pub struct Material {
 /// One incident direction, in degrees.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Incident {
-    /// Polar angle from +z toward the light, in [0, 90).
+    /// Polar angle from +z toward the light, in [0, [`MAX_THETA_I_DEG`]] degrees.
     pub theta_i_deg: f64,
     /// Azimuth from +x, counter-clockwise, in [0, 360).
     pub phi_i_deg: f64,

@@ -4,7 +4,7 @@
 //! and what is accepted. Numbers must be finite (TOML allows `nan` and `inf` literals).
 //! `[beam]` is checked in `incident.rs`.
 
-pub use super::field::{MAX_INCIDENT, MAX_RAYS, MAX_TOTAL_RAYS};
+pub use super::field::{MAX_INCIDENT, MAX_RAYS, MAX_THETA_I_DEG, MAX_TOTAL_RAYS};
 use super::field::{fmt_num, integer, number};
 use super::presets::{PRESET_NAMES, conductor_preset};
 use super::raw::{NumOrList, RawEffects, RawMaterial, RawScene, RawSeed, RawSurface, RawTable};

@@ -22,8 +22,14 @@ use glam::DVec3;
 /// Padding of triangles when they are binned into cells, in torus units: covers rounding in
 /// the walk's cell boundaries (accumulated DDA steps and block jumps).
 const PAD: f64 = 1e-9;
-/// A walk crosses at most this many tiles (see [`Grid::closest`]).
+/// A walk crosses at most this many tiles (see [`Grid::closest`]), unless it descends at
+/// least as steeply as [`UNCAPPED_DESCENT`].
 const MAX_TILES: f64 = 100_000.0;
+/// A ray descending with −d.z ≥ this × |d| is walked to its hit however far that is: it must
+/// meet the surface before it falls below the lowest vertex, within R/(this) of travel for a
+/// height range R, so the walk is bounded without a cap. Just under cos 89.99° = 1.745e-4, so
+/// that it holds every beam ray of an accepted scene (`scene::MAX_THETA_I_DEG`).
+pub const UNCAPPED_DESCENT: f64 = 1.745e-4;
 /// Cells per block side.
 const B: i64 = 8;
 /// Blocks on each side of a block whose highest point bounds a rising ray's early stop (see the
@@ -334,8 +340,9 @@ impl Grid {
     /// The walk goes on until the ray is above the highest vertex (rising) or below the lowest
     /// (falling), however far that is: a beam at θi = 89.9° along a lattice axis of a rough
     /// surface can travel a hundred tiles before it meets a peak tall enough. Only a ray so close
-    /// to level that this takes more than 100 000 tiles is cut short: escaped when rising or
-    /// level, leaked when falling.
+    /// to level that this takes more than 100 000 tiles, and that does not descend at least as
+    /// steeply as [`UNCAPPED_DESCENT`] (which every beam ray of an accepted scene does), is cut
+    /// short: escaped when rising or level, leaked when falling.
     pub fn closest(&self, o: DVec3, d: DVec3, exclude: Option<FacetRef>) -> (Outcome, bool) {
         // One walk per permutation of the axes (see `WoopRay::intersect_axes`).
         macro_rules! walk {
@@ -407,7 +414,12 @@ impl Grid {
             f64::INFINITY
         };
         let dxy = (d.x * d.x + d.y * d.y).sqrt();
-        let tiles = (t_slab.max(0.0) * dxy).min(MAX_TILES);
+        let tiles = t_slab.max(0.0) * dxy;
+        let tiles = if -d.z >= UNCAPPED_DESCENT * d.length() {
+            tiles
+        } else {
+            tiles.min(MAX_TILES)
+        };
         let max_steps = ((tiles + 2.0) * 2.0 * gf) as u64 + 16;
         let z_range = |t0: f64, t1: f64| {
             let (za, zb) = (o.z + d.z * t0, o.z + d.z * t1.min(1e300));
