@@ -53,19 +53,34 @@ pub(super) fn beam(raw: RawBeam) -> Result<Beam> {
                 .collect()
         }
     };
-    let total = u128::from(rays) * incident.len() as u128;
+    let rays = check_rays("beam.rays", rays, incident.len())?;
+    Ok(Beam { rays, incident })
+}
+
+/// `rays` per incident direction for `directions` directions, within the beam's limits: 1 to
+/// [`MAX_RAYS`] per direction and at most [`MAX_TOTAL_RAYS`] in all. `field` names the value in
+/// the error (`beam.rays`, or a flag such as `--rays` that overrides it), so every ray count a
+/// command accepts obeys the scene's rule.
+pub fn check_rays(field: &str, rays: u64, directions: usize) -> Result<u64> {
+    if !(1..=MAX_RAYS).contains(&rays) {
+        return Err(Error::field(
+            field,
+            rays,
+            format!("an integer from 1 to {MAX_RAYS}"),
+        ));
+    }
+    let total = u128::from(rays) * directions as u128;
     if total > u128::from(MAX_TOTAL_RAYS) {
         return Err(Error::field(
-            "beam.rays",
+            field,
             rays,
             format!(
-                "beam.rays × incident directions at most 10^12 (here {} directions, {total} rays \
-                 in all)",
-                incident.len()
+                "{field} × incident directions at most 10^12 (here {directions} directions, \
+                 {total} rays in all)"
             ),
         ));
     }
-    Ok(Beam { rays, incident })
+    Ok(rays)
 }
 
 /// A non-empty list of distinct finite angles in [0, `end`) degrees.

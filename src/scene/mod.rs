@@ -16,10 +16,11 @@ mod presets;
 mod raw;
 mod validate;
 
+pub use incident::check_rays;
 pub use presets::{CONDUCTOR_PRESETS, ConductorPreset, conductor_preset};
 pub use validate::{
-    MAX_ALPHA, MAX_BOUNCES, MAX_CHANNELS, MAX_CORRELATION_LENGTH, MAX_INCIDENT, MAX_PHI_BINS,
-    MAX_POINTS, MAX_RAYS, MAX_THETA_BINS, MAX_TOTAL_RAYS,
+    MAX_ALPHA, MAX_BOUNCES, MAX_CHANNEL_NAME_BYTES, MAX_CHANNELS, MAX_CORRELATION_LENGTH,
+    MAX_INCIDENT, MAX_PHI_BINS, MAX_POINTS, MAX_RAYS, MAX_THETA_BINS, MAX_TOTAL_RAYS,
 };
 
 use crate::{Error, Result};

@@ -37,6 +37,10 @@ pub const MAX_POINTS: u64 = 50_000_000;
 pub const MAX_BOUNCES: u64 = 1024;
 /// Most channels in `material.channels`.
 pub const MAX_CHANNELS: usize = 32;
+/// Longest channel name, in bytes. Each channel `c` becomes the EXR channels `c.brdf` and
+/// `c.stderr`; table.exr is written without OpenEXR's long-names flag, whose channel names hold
+/// at most 31 bytes, so a name may have 31 − `".stderr".len()` = 24 bytes.
+pub const MAX_CHANNEL_NAME_BYTES: usize = 31 - ".stderr".len();
 /// Largest accepted `table.theta_bins`.
 pub const MAX_THETA_BINS: u64 = 1800;
 /// Largest accepted `table.phi_bins`.
@@ -365,12 +369,21 @@ fn channels(raw: Option<Vec<String>>) -> Result<Vec<String>> {
     }
     for (i, name) in channels.iter().enumerate() {
         let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
-        if name.is_empty() || !name.chars().all(valid) {
+        if name.is_empty() || name.len() > MAX_CHANNEL_NAME_BYTES || !name.chars().all(valid) {
+            let shown: String = name.chars().take(40).collect();
+            let cut = if shown.len() < name.len() {
+                format!("… ({} bytes)", name.len())
+            } else {
+                String::new()
+            };
             return Err(Error::field(
                 format!("material.channels[{i}]"),
-                format!("{name:?}"),
-                "a non-empty name of letters A-Z a-z, digits 0-9, '_' or '-' (channel names \
-                 become EXR channel names and CSV values)",
+                format!("{shown:?}{cut}"),
+                format!(
+                    "a non-empty name of at most {MAX_CHANNEL_NAME_BYTES} letters A-Z a-z, \
+                     digits 0-9, '_' or '-' (channel names become EXR channel names, which hold \
+                     at most 31 bytes with the \".stderr\" suffix, and CSV values)"
+                ),
             ));
         }
         if channels[..i].contains(name) {
