@@ -27,6 +27,14 @@ use crate::{Error, Result};
 use serde::Serialize;
 use std::path::Path;
 
+/// Largest scene file [`Scene::load`] reads, in bytes (32 MiB).
+///
+/// The largest valid scene lists [`MAX_INCIDENT`] directions explicitly; written as run.json's
+/// scene comes back (`[[beam.incident]]` tables of two shortest round-trip numbers, about 85
+/// bytes each) that is about 8.5 MB, and every other section together is a few kilobytes. 32
+/// MiB leaves room for hand formatting and comments nearly four times over.
+pub const MAX_SCENE_BYTES: u64 = 32 << 20;
+
 /// The default scene's TOML text (examples/scenes/default.toml), embedded in the library.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../../examples/scenes/default.toml");
 
@@ -162,10 +170,42 @@ impl Scene {
         validate::resolve(raw)
     }
 
-    /// Reads and validates a scene file.
+    /// Reads and validates a scene file of at most [`MAX_SCENE_BYTES`] bytes.
+    ///
+    /// The file is read through a limit, so an endless or huge source (`/dev/zero`, a pipe
+    /// that never ends) is an [`Error::SceneSyntax`] after [`MAX_SCENE_BYTES`] + 1 bytes, not a
+    /// process that grows until the kernel kills it. Pipes and process substitution
+    /// (`<(…)`) are still read.
     pub fn load(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io("reading", path, e))?;
-        Scene::from_toml_str(&text, &path.display().to_string())
+        use std::io::Read;
+        let origin = path.display().to_string();
+        let file = std::fs::File::open(path).map_err(|e| Error::io("reading", path, e))?;
+        let mut bytes = Vec::new();
+        file.take(MAX_SCENE_BYTES + 1)
+            .read_to_end(&mut bytes)
+            .map_err(|e| Error::io("reading", path, e))?;
+        if bytes.len() as u64 > MAX_SCENE_BYTES {
+            return Err(Error::SceneSyntax {
+                origin,
+                message: format!(
+                    "the file is larger than {} MiB ({MAX_SCENE_BYTES} bytes), the most a scene \
+                     file may hold (the largest valid scene, {MAX_INCIDENT} explicit incident \
+                     directions, takes about 9 MB)",
+                    MAX_SCENE_BYTES >> 20
+                ),
+            });
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            Error::io(
+                "reading",
+                path,
+                std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!("not UTF-8 text: {e}"),
+                ),
+            )
+        })?;
+        Scene::from_toml_str(&text, &origin)
     }
 
     /// The built-in default scene ([`DEFAULT_SCENE_TOML`]).
