@@ -4,6 +4,18 @@
 //! and `theta_bins` high (row = θo bin, column = φo bin, so pixel index = bin index), and holds
 //! f32 channels `<channel>.brdf` and `<channel>.stderr` (1/sr) and a u32 channel `rays`.
 //! Compression is ZIP (lossless).
+//!
+//! Names: the file is written without OpenEXR's long-names flag (the exr crate never sets it
+//! for channel names), so every channel name must be at most [`MAX_NAME_BYTES`] = 31 bytes;
+//! the scene limits channel names to `31 − ".stderr".len()` = 24 bytes
+//! ([`crate::scene::MAX_CHANNEL_NAME_BYTES`]), and this writer checks again.
+//!
+//! Cost: the exr crate's parallel compressor clones the whole header list (one header per
+//! layer) for every block it compresses, so parallel writing costs O(blocks × layers): with one
+//! block per layer that is quadratic in the number of incident directions (measured: 5 000
+//! directions of a 2 × 4 table took 18.5 s, 10 000 about 115 s). Above
+//! [`PARALLEL_MAX_LAYERS`] layers the blocks are compressed on this thread instead, which is
+//! linear (5 000 directions: 0.06 s).
 
 use super::{check_channels, finite};
 use crate::report::{IncidentResult, RunReport};
@@ -12,6 +24,14 @@ use ::exr::prelude::*;
 use std::io::{Seek, Write};
 
 const WHAT: &str = "table.exr";
+
+/// Longest channel name an EXR file without the long-names flag may hold, in bytes.
+pub const MAX_NAME_BYTES: usize = 31;
+
+/// Most layers written with the exr crate's parallel block compressor (see the module doc):
+/// at 16 layers its per-block header clones cost at most 16 header copies per block, while a
+/// few large layers (a fine table, few directions) still compress on every core.
+pub const PARALLEL_MAX_LAYERS: usize = 16;
 
 /// The layer name of an incident direction.
 pub fn layer_name(theta_i_deg: f64, phi_i_deg: f64) -> String {
@@ -34,8 +54,15 @@ pub fn write_table_exr<W: Write + Seek>(report: &RunReport, w: &mut W) -> Result
     let b = first.tally.binning;
     let attributes =
         ImageAttributes::new(IntegerBounds::from_dimensions((b.phi_bins, b.theta_bins)));
+    let parallel = layers.len() <= PARALLEL_MAX_LAYERS;
     let image = Image::from_layers(attributes, layers);
-    image.write().to_buffered(&mut *w).map_err(|e| match e {
+    let writer = image.write();
+    let writer = if parallel {
+        writer
+    } else {
+        writer.non_parallel()
+    };
+    writer.to_buffered(&mut *w).map_err(|e| match e {
         ::exr::error::Error::Io(e) => Error::io("writing", WHAT, e),
         other => encode(other.to_string()),
     })
@@ -63,11 +90,11 @@ fn layer(report: &RunReport, r: &IncidentResult) -> Result<Layer<AnyChannels<Fla
             })
             .collect::<Result<Vec<f32>>>()?;
         channels.push(AnyChannel::new(
-            text(&format!("{name}.brdf"))?,
+            channel_name(&format!("{name}.brdf"))?,
             FlatSamples::F32(brdf),
         ));
         channels.push(AnyChannel::new(
-            text(&format!("{name}.stderr"))?,
+            channel_name(&format!("{name}.stderr"))?,
             FlatSamples::F32(stderr),
         ));
     }
@@ -79,7 +106,10 @@ fn layer(report: &RunReport, r: &IncidentResult) -> Result<Layer<AnyChannels<Fla
                 .map_err(|_| encode(format!("{n} rays in one bin do not fit a u32 channel")))
         })
         .collect::<Result<Vec<u32>>>()?;
-    channels.push(AnyChannel::new(text("rays")?, FlatSamples::U32(rays)));
+    channels.push(AnyChannel::new(
+        channel_name("rays")?,
+        FlatSamples::U32(rays),
+    ));
 
     let mut attributes = LayerAttributes::named(text(&layer_name(theta_i, phi_i))?);
     attributes.software_name = Text::new_or_none(format!("microsurf {}", report.version));
@@ -103,6 +133,20 @@ fn single(x: f64, name: impl Fn() -> String) -> Result<f32> {
             name()
         )))
     }
+}
+
+/// An EXR channel name: at most [`MAX_NAME_BYTES`] bytes (the file has no long-names flag).
+fn channel_name(s: &str) -> Result<Text> {
+    if s.len() > MAX_NAME_BYTES {
+        let shown: String = s.chars().take(40).collect();
+        return Err(encode(format!(
+            "the channel name {shown:?}{} is {} bytes; EXR channel names hold at most \
+             {MAX_NAME_BYTES} bytes",
+            if shown.len() < s.len() { "…" } else { "" },
+            s.len()
+        )));
+    }
+    text(s)
 }
 
 /// An EXR text attribute (Latin-1 only).
