@@ -27,8 +27,11 @@ pub struct Surface {
     pub report: SurfaceReport,
 }
 
-/// Synthesises and triangulates the surface of `spec`.
+/// Synthesises and triangulates the surface of `spec`, after checking that it fits in memory
+/// ([`check_surface_memory`]): every command that builds a surface (run, compare's measured-NDF
+/// mesh, sweep, accuracy, check) goes through here.
 pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64)> {
+    check_surface_memory(spec)?;
     let t0 = Instant::now();
     let field = Heightfield::gaussian(spec, seed);
     let pts = points::generate(spec.pattern, spec.points, seed);
@@ -81,6 +84,15 @@ pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64
     ))
 }
 
+/// Bytes per sample point while a surface is built and traced: spade's DCEL with its ghost
+/// copies, the mesh, and the grid.
+const BYTES_PER_POINT: u64 = 600;
+
+/// Rough peak memory of building the surface of `spec` (triangulation, mesh and grid), bytes.
+pub fn estimate_surface_memory(spec: &SurfaceSpec) -> u64 {
+    spec.points as u64 * BYTES_PER_POINT
+}
+
 /// Rough peak memory of a run, bytes: triangulation (spade's DCEL and ghosts), mesh, grid, and
 /// the tallies.
 pub fn estimate_memory(scene: &Scene) -> u64 {
@@ -89,26 +101,62 @@ pub fn estimate_memory(scene: &Scene) -> u64 {
     let ch = scene.material.channels.len() as u64;
     let tally = bins * (ch * 16 + 8);
     let chunk_batch = 64 * crate::gonio::CHUNK * (8 + 8 * ch) * 2;
-    p * 600 + tally * (scene.beam.incident.len() as u64 + 1) + chunk_batch
+    p * BYTES_PER_POINT + tally * (scene.beam.incident.len() as u64 + 1) + chunk_batch
 }
 
-/// Available memory in bytes (Linux MemAvailable; 8 GiB where that cannot be read).
-fn available_memory() -> u64 {
-    std::fs::read_to_string("/proc/meminfo")
+/// The environment variable that lowers the memory a command may plan for, in MiB.
+pub const MEMORY_LIMIT_VAR: &str = "MICROSURF_MEMORY_LIMIT_MIB";
+
+/// Memory a command may use, bytes: Linux MemAvailable (8 GiB where that cannot be read),
+/// lowered to [`MEMORY_LIMIT_VAR`] MiB when that is set (a positive integer; anything else is an
+/// [`Error::InvalidField`] naming the variable).
+pub fn available_memory() -> Result<u64> {
+    let avail = std::fs::read_to_string("/proc/meminfo")
         .ok()
         .and_then(|s| {
             s.lines()
                 .find(|l| l.starts_with("MemAvailable:"))
                 .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
         })
-        .map(|kib| kib * 1024)
-        .unwrap_or(8 << 30)
+        .map(|kib| kib.saturating_mul(1024))
+        .unwrap_or(8 << 30);
+    match std::env::var(MEMORY_LIMIT_VAR) {
+        Err(std::env::VarError::NotPresent) => Ok(avail),
+        Ok(v) => match v.trim().parse::<u64>() {
+            Ok(mib) if mib > 0 => Ok(avail.min(mib.saturating_mul(1 << 20))),
+            _ => Err(Error::field(
+                MEMORY_LIMIT_VAR,
+                format!("{v:?}"),
+                "a positive whole number of MiB, or unset",
+            )),
+        },
+        Err(std::env::VarError::NotUnicode(v)) => Err(Error::field(
+            MEMORY_LIMIT_VAR,
+            format!("{v:?}"),
+            "a positive whole number of MiB, or unset",
+        )),
+    }
+}
+
+/// Fails with [`Error::TooLarge`] when building the surface of `spec` would not fit in memory.
+pub fn check_surface_memory(spec: &SurfaceSpec) -> Result<()> {
+    let need = estimate_surface_memory(spec);
+    let avail = available_memory()?;
+    if need > avail {
+        return Err(Error::TooLarge {
+            needed_mib: need >> 20,
+            available_mib: avail >> 20,
+            what: format!("a surface of {} points", spec.points),
+            hint: "surface.points".into(),
+        });
+    }
+    Ok(())
 }
 
 /// Fails with [`Error::TooLarge`] when the run would not fit in memory.
 pub fn check_memory(scene: &Scene) -> Result<()> {
     let need = estimate_memory(scene);
-    let avail = available_memory();
+    let avail = available_memory()?;
     if need > avail {
         return Err(Error::TooLarge {
             needed_mib: need >> 20,

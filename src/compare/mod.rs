@@ -232,7 +232,10 @@ impl Comparison {
     }
 }
 
-/// Re-synthesises a run's mesh from its scene (deterministic in the seed).
+/// Re-synthesises a run's mesh from its scene (deterministic in the seed), after the memory
+/// check every surface build makes ([`crate::pipeline::check_surface_memory`]): a run.json
+/// whose `scene.surface.points` cannot be built here is an [`Error::TooLarge`], not an
+/// allocation failure.
 pub fn rebuild_mesh(table: &RunTable) -> Result<Mesh> {
     Ok(
         crate::pipeline::build_surface(&table.scene.surface, table.scene.seed)?
