@@ -36,10 +36,65 @@ pub struct SweepRow {
     pub comparison: Comparison,
 }
 
+/// The run directory name of α inside a sweep's output: `alpha_<α>`, α as its shortest
+/// round-trip decimal, in exponent notation below 1e-5 (`alpha_0.3`, `alpha_1e-300`). Any α the
+/// sweep accepts gives at most `"alpha_".len()` + 24 = 30 bytes (the longest shortest
+/// round-trip f64 is 24 characters, `-1.2345678901234567e-308`), far below the 255-byte name
+/// limit of common file systems, and distinct α give distinct names.
+pub fn alpha_dir_name(alpha: f64) -> String {
+    format!("alpha_{}", crate::io::csv::number(alpha))
+}
+
+/// The scene a sweep runs at `alpha`: `scene` made isotropic at `alpha`, with `rays` rays per
+/// incident direction when given.
+pub fn alpha_scene(scene: &Scene, alpha: f64, rays: Option<u64>) -> Scene {
+    let mut s = scene.clone();
+    s.surface.alpha_x = alpha;
+    s.surface.alpha_y = alpha;
+    if let Some(r) = rays {
+        s.beam.rays = r;
+    }
+    s
+}
+
+/// Checks everything a sweep will run before anything is simulated or written: at least one
+/// α, each in the range [`parse_alphas`] accepts, `--rays` within the scene's beam limits
+/// ([`crate::scene::check_rays`], the rule `beam.rays` obeys), every α's scene through the
+/// scene validation itself (its TOML read back), and each run's memory
+/// ([`pipeline::check_memory`]).
+pub fn validate_sweep(scene: &Scene, opts: &SweepOptions) -> Result<()> {
+    if opts.alphas.is_empty() {
+        return Err(Error::field("--alphas", "\"\"", "at least one α"));
+    }
+    if let Some(r) = opts.rays {
+        crate::scene::check_rays("--rays", r, scene.beam.incident.len())?;
+    }
+    for &a in &opts.alphas {
+        if !alpha_ok(a) {
+            return Err(Error::field("--alphas", a, ALPHAS_ACCEPTED));
+        }
+        let s = alpha_scene(scene, a, opts.rays);
+        Scene::from_toml_str(
+            &s.to_toml_string(),
+            &format!("the sweep's scene at α = {a}"),
+        )?;
+        pipeline::check_memory(&s)?;
+    }
+    Ok(())
+}
+
+const ALPHAS_ACCEPTED: &str =
+    "a comma-separated list of distinct numbers in (0, 5], e.g. 0.1,0.3,1.0";
+
+/// The α range of a sweep: the scene's `surface.alpha` range.
+fn alpha_ok(a: f64) -> bool {
+    a.is_finite() && a > 0.0 && a <= crate::scene::MAX_ALPHA
+}
+
 /// Parses `--alphas`: a comma-separated list of distinct numbers in (0, 5].
 pub fn parse_alphas(text: &str) -> Result<Vec<f64>> {
     let bad = |v: &str, why: &str| Error::field("--alphas", format!("{v:?}"), why.to_string());
-    let accepted = "a comma-separated list of distinct numbers in (0, 5], e.g. 0.1,0.3,1.0";
+    let accepted = ALPHAS_ACCEPTED;
     let mut out: Vec<f64> = Vec::new();
     for part in text.split(',') {
         let p = part.trim();
@@ -49,7 +104,7 @@ pub fn parse_alphas(text: &str) -> Result<Vec<f64>> {
         let a: f64 = p
             .parse()
             .map_err(|_| bad(p, &format!("not a number; expected {accepted}")))?;
-        if !(a.is_finite() && a > 0.0 && a <= 5.0) {
+        if !alpha_ok(a) {
             return Err(bad(p, &format!("out of range; expected {accepted}")));
         }
         if out.contains(&a) {
@@ -83,9 +138,7 @@ pub fn overlays(c: &Comparison, table: &RunTable, channel: usize) -> Vec<NamedBr
 
 /// Runs the sweep into `out`. Returns one row per α.
 pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<SweepRow>> {
-    if opts.alphas.is_empty() {
-        return Err(Error::field("--alphas", "\"\"", "at least one α"));
-    }
+    validate_sweep(scene, opts)?;
     std::fs::create_dir_all(out).map_err(|e| Error::io("creating", out, e))?;
     let mut rows = Vec::new();
     let mut data = SweepData {
@@ -104,13 +157,8 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
         ),
     ];
     for &a in &opts.alphas {
-        let mut s = scene.clone();
-        s.surface.alpha_x = a;
-        s.surface.alpha_y = a;
-        if let Some(r) = opts.rays {
-            s.beam.rays = r;
-        }
-        let dir = out.join(format!("alpha_{a}"));
+        let s = alpha_scene(scene, a, opts.rays);
+        let dir = out.join(alpha_dir_name(a));
         let (report, mesh) = pipeline::run(
             &s,
             &RunOptions {
