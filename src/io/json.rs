@@ -1,9 +1,14 @@
 //! run.json: the run's identity, resolved scene, surface statistics, timing and per-direction
 //! counters and albedos.
 //!
-//! Keys: `version`, `seed`, `scene`, `surface`, `timing`, and `incident` (one object per incident
-//! direction with `theta_i_deg`, `phi_i_deg`, `launched`, `escaped`, `terminated`, `leaked`,
-//! `invalid`, `albedo`, `albedo_stderr`, `albedo_by_bounce`, `segments`, `edge_skips`).
+//! Keys: `version`, `seed`, `table_csv_sha256` (when written with a run directory), `scene`,
+//! `surface`, `timing`, and `incident` (one object per incident direction with `theta_i_deg`,
+//! `phi_i_deg`, `launched`, `escaped`, `terminated`, `leaked`, `invalid`, `albedo`,
+//! `albedo_stderr`, `albedo_by_bounce`, `segments`, `edge_skips`).
+//!
+//! `version` is the version of the microsurf that wrote the file (the crate version);
+//! `table_csv_sha256` is the SHA-256 of table.csv's bytes as written beside it, in lower-case
+//! hexadecimal. Both are checked when the run directory is read back (`io::read`).
 
 use crate::report::{IncidentResult, RunReport, SurfaceReport, Timing};
 use crate::scene::Scene;
@@ -18,6 +23,8 @@ const WHAT: &str = "run.json";
 struct RunJson<'a> {
     version: &'a str,
     seed: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    table_csv_sha256: Option<&'a str>,
     scene: &'a Scene,
     surface: &'a SurfaceReport,
     timing: &'a Timing,
@@ -69,12 +76,17 @@ impl IncidentJson {
 /// The run.json document of `report`. An [`Error::Encode`] naming the key when any number in it
 /// is not finite (serde_json would silently write `null`).
 pub fn run_json_value(report: &RunReport) -> Result<Value> {
-    to_checked_value(&document(report))
+    to_checked_value(&document(report, None))
 }
 
-/// Writes run.json (pretty-printed, keys in schema order, with a final newline) to `w`.
-pub fn write_run_json<W: Write>(report: &RunReport, w: &mut W) -> Result<()> {
-    let doc = document(report);
+/// Writes run.json (pretty-printed, keys in schema order, with a final newline) to `w`;
+/// `table_csv_sha256` is the digest of the table.csv written beside it (omitted when `None`).
+pub fn write_run_json<W: Write>(
+    report: &RunReport,
+    table_csv_sha256: Option<&str>,
+    w: &mut W,
+) -> Result<()> {
+    let doc = document(report, table_csv_sha256);
     to_checked_value(&doc)?;
     serde_json::to_writer_pretty(&mut *w, &doc).map_err(|e| {
         if e.is_io() {
@@ -89,10 +101,11 @@ pub fn write_run_json<W: Write>(report: &RunReport, w: &mut W) -> Result<()> {
     writeln!(w).map_err(|e| Error::io("writing", WHAT, e))
 }
 
-fn document(report: &RunReport) -> RunJson<'_> {
+fn document<'a>(report: &'a RunReport, table_csv_sha256: Option<&'a str>) -> RunJson<'a> {
     RunJson {
         version: &report.version,
         seed: report.scene.seed,
+        table_csv_sha256,
         scene: &report.scene,
         surface: &report.surface,
         timing: &report.timing,
@@ -159,7 +172,7 @@ mod tests {
 
     fn written(report: &RunReport) -> Value {
         let mut buf = Vec::new();
-        write_run_json(report, &mut buf).unwrap();
+        write_run_json(report, None, &mut buf).unwrap();
         assert!(buf.ends_with(b"}\n"));
         let text = std::str::from_utf8(&buf).unwrap();
         assert!(
@@ -257,7 +270,7 @@ mod tests {
     fn non_finite_numbers_are_refused_by_name() {
         let mut report = fixtures::report();
         report.surface.alpha_measured = f64::INFINITY;
-        let err = write_run_json(&report, &mut Vec::new())
+        let err = write_run_json(&report, None, &mut Vec::new())
             .unwrap_err()
             .to_string();
         assert!(err.contains("surface.alpha_measured"), "{err}");

@@ -7,6 +7,7 @@
 
 pub mod atomic;
 pub mod csv;
+mod digest;
 pub mod exr;
 pub mod json;
 pub mod ply;
@@ -26,10 +27,20 @@ use std::path::Path;
 /// nothing half-written is left behind and a previous run stays as it was.
 ///
 /// Files: `run.json`, `table.csv`, `table.exr`, and `surface.ply` when `mesh` is given.
+/// run.json records table.csv's SHA-256 as `table_csv_sha256`.
 pub fn write_run_dir(report: &RunReport, mesh: Option<&Mesh>, out: &Path) -> Result<()> {
     let stage = atomic::Staging::create(out)?;
-    stage.write_file("run.json", |w| json::write_run_json(report, w))?;
-    stage.write_file("table.csv", |w| csv::write_table_csv(report, w))?;
+    // table.csv first: run.json records its digest.
+    let mut table_csv_sha256 = String::new();
+    stage.write_file("table.csv", |w| {
+        let mut h = digest::HashingWriter::new(w);
+        csv::write_table_csv(report, &mut h)?;
+        table_csv_sha256 = h.finish();
+        Ok(())
+    })?;
+    stage.write_file("run.json", |w| {
+        json::write_run_json(report, Some(&table_csv_sha256), w)
+    })?;
     stage.write_file("table.exr", |w| exr::write_table_exr(report, w))?;
     if let Some(mesh) = mesh {
         stage.write_file("surface.ply", |w| ply::write_surface_ply(mesh, w))?;
@@ -125,9 +136,7 @@ pub(crate) mod fixtures {
                     let bin = (k as usize * 3 + i) % 8;
                     tally.add_escaped(bin, 1 + k % 3, &[0.9 - 0.001 * k as f64, 0.5]);
                 }
-                tally.counters.terminated = 38;
-                tally.counters.leaked = 1;
-                tally.counters.invalid = 1;
+                tally.counters.terminated = 40;
                 tally.edge_skips = 3;
                 IncidentResult {
                     incident: inc,
