@@ -10,24 +10,82 @@
 //! does not validate, a wrong CSV header, a row with the wrong number of fields, a field that is
 //! not a number, a row in the wrong place (its incident direction, bin edges or channel differ
 //! from what run.json's scene implies), or too few or too many rows.
+//!
+//! # Bounded reading
+//!
+//! Only regular files are read (a FIFO named run.json would block forever, a device never
+//! end), each within a size derived from the format's limits: run.json at most
+//! [`MAX_RUN_JSON_BYTES`], table.csv at most one [`MAX_CSV_LINE_BYTES`] line per row the scene
+//! needs (plus the header), every CSV line at most [`MAX_CSV_LINE_BYTES`]. Values quoted in
+//! messages are cut to [`SHOWN_CHARS`] characters.
+//!
+//! # What is checked, so that a damaged run is not taken for a good one
+//!
+//! - `version` (the microsurf version that wrote the run) is `MAJOR.MINOR.PATCH` (an optional
+//!   `-pre-release` suffix is ignored) and not newer than this build's own version: a build reads
+//!   the run directories of its own and every earlier version, never a later one, whose format it
+//!   cannot know.
+//! - `table_csv_sha256`, when present, is table.csv's SHA-256: a table copied from another run
+//!   of the same shape, or edited, is refused. Runs written before the field existed read
+//!   without this check (`compare` and `plot` add files to a run directory but never change
+//!   table.csv, so the digest stays valid).
+//! - Counters: `escaped + terminated + leaked + invalid = launched = scene.beam.rays`, and
+//!   `leaked = invalid = 0` (a ray that leaked through the surface or went non-finite means the
+//!   trace went wrong, so the table is not trusted). The `rays` of an incident direction's bins
+//!   add up to its `escaped`.
+//! - Every value is finite and ≥ 0 (`brdf`, `stderr`, `albedo`, `albedo_stderr`,
+//!   `albedo_by_bounce`).
+//! - Energy bounds. Each path carries a weight w ≤ w_max: with shadowing traced, the product of
+//!   its Fresnel factors, each ≤ 1, so w_max = 1; without shadowing the start weight is
+//!   Σ A·max(0, wi·n) / cos θi ≤ (Σ A) / cos θi, and the facet area of the unit tile is
+//!   Σ A_⊥ √(1 + |∇h|²) ≤ √(1 + α²) by Jensen's inequality, where α² is the projected-area mean of
+//!   |∇h|² (`surface.alpha_measured`), so w_max = √(1 + α_measured²) / cos θi. Then a bin
+//!   through which `rays` of the `launched` paths left holds the flux fraction
+//!   P = brdf · Ω⊥ ≤ w_max · rays / launched, its standard error
+//!   stderr · Ω⊥ ≤ √(w_max · P / (launched − 1)) (the sample variance of values in [0, w_max]
+//!   with mean P is at most w_max · P), and the albedo ≤ w_max. The bins' P of a channel add up
+//!   to its albedo. Each comparison allows the rounding of sums of `launched` terms,
+//!   (4 · launched + 64) · ε relative (ε = 2⁻⁵²), so a good table always passes, while a value
+//!   like 1e308 (or one whose square overflows) is refused with its line and field.
 
-use super::csv::HEADER;
+use super::csv::{HEADER, number};
+use super::digest::{HashingReader, is_sha256_hex};
 use super::json::IncidentJson;
 use crate::report::SurfaceReport;
 use crate::report::{IncidentTable, RunTable};
-use crate::scene::Scene;
+use crate::scene::{MAX_BOUNCES, MAX_CHANNELS, MAX_INCIDENT, MAX_SCENE_BYTES, Scene};
 use crate::table::{Binning, Counters};
 use crate::{Error, Result};
 use serde::Deserialize;
 use serde_json::Value;
 use std::fs::File;
-use std::io::{BufRead, BufReader, ErrorKind};
+use std::io::{BufRead, BufReader, ErrorKind, Read};
 use std::path::Path;
+
+/// Longest table.csv line read, in bytes. The longest valid row is about 250 bytes: six angle
+/// fields, `brdf` and `stderr` of at most 24 characters each (the longest shortest round-trip
+/// f64, `-1.2345678901234567e-308`), a channel name of at most 24 bytes, `rays` of at most 20
+/// digits, 9 commas and a CR LF. 1 KiB leaves room to spare.
+pub const MAX_CSV_LINE_BYTES: usize = 1024;
+
+/// Largest run.json read, in bytes (about 4.5 GB): the largest valid run.json, pretty-printed.
+/// Each of at most [`MAX_INCIDENT`] incident objects holds at most 2 × [`MAX_CHANNELS`] albedo
+/// values and [`MAX_BOUNCES`] `albedo_by_bounce` values, each on its own line of at most 40
+/// bytes, and 1 KiB of keys and counters; the scene object and the rest take at most twice
+/// [`MAX_SCENE_BYTES`].
+pub const MAX_RUN_JSON_BYTES: u64 = MAX_INCIDENT as u64
+    * (1024 + (2 * MAX_CHANNELS as u64 + MAX_BOUNCES) * 40)
+    + 2 * MAX_SCENE_BYTES;
+
+/// Characters of a value quoted in an error message; longer values are cut and marked `…`.
+pub const SHOWN_CHARS: usize = 60;
 
 #[derive(Deserialize)]
 struct RunJsonIn {
     version: String,
     seed: u64,
+    #[serde(default)]
+    table_csv_sha256: Option<String>,
     scene: Value,
     surface: SurfaceReport,
     incident: Vec<IncidentJson>,
@@ -40,7 +98,19 @@ fn bad(path: &Path, message: impl Into<String>) -> Error {
     }
 }
 
-/// Reads the run directory `dir` (run.json and table.csv).
+/// `s` quoted for a message, cut to [`SHOWN_CHARS`] characters.
+fn shown(s: &str) -> String {
+    let mut chars = s.chars();
+    let head: String = chars.by_ref().take(SHOWN_CHARS).collect();
+    if chars.next().is_some() {
+        format!("{head:?}… ({} bytes)", s.len())
+    } else {
+        format!("{head:?}")
+    }
+}
+
+/// Reads the run directory `dir` (run.json and table.csv); see the module doc for what is
+/// checked.
 pub fn read_run_dir(dir: &Path) -> Result<RunTable> {
     match std::fs::metadata(dir) {
         Ok(m) if m.is_dir() => {}
@@ -58,8 +128,20 @@ pub fn read_run_dir(dir: &Path) -> Result<RunTable> {
     let json_path = dir.join("run.json");
     let json = read_run_json(&json_path)?;
     let csv_path = dir.join("table.csv");
-    let file = open(&csv_path)?;
-    let tables = read_table_csv(BufReader::new(file), &csv_path, &json)?;
+    let expected = json.expected_rows();
+    let max_bytes = (expected as u64 + 1).saturating_mul(MAX_CSV_LINE_BYTES as u64);
+    let (file, len) = open_regular(&csv_path, "missing: the run directory has no such file")?;
+    if len > max_bytes {
+        return Err(bad(
+            &csv_path,
+            format!(
+                "is {len} bytes, more than the {expected} rows run.json's scene needs can hold \
+                 (at most {max_bytes} bytes: {MAX_CSV_LINE_BYTES} per line)"
+            ),
+        ));
+    }
+    let mut reader = BufReader::new(HashingReader::new(file.take(max_bytes)));
+    let tables = read_table_csv(&mut reader, &csv_path, &json)?;
     let binning = Binning::new(json.scene.table.theta_bins, json.scene.table.phi_bins);
     Ok(RunTable {
         version: json.version,
@@ -70,14 +152,36 @@ pub fn read_run_dir(dir: &Path) -> Result<RunTable> {
     })
 }
 
-fn open(path: &Path) -> Result<File> {
-    File::open(path).map_err(|e| {
+/// Opens `path` for reading if it is a regular file (following symbolic links); returns the
+/// file and its length. `missing` is the message when it does not exist.
+///
+/// The type is checked before the file is opened: opening a FIFO blocks until a writer comes.
+fn open_regular(path: &Path, missing: &str) -> Result<(File, u64)> {
+    let not_found = |e: std::io::Error| {
         if e.kind() == ErrorKind::NotFound {
-            bad(path, "missing: the run directory has no such file")
+            bad(path, missing)
         } else {
             Error::io("opening", path, e)
         }
-    })
+    };
+    let meta = std::fs::metadata(path).map_err(not_found)?;
+    if !meta.is_file() {
+        let kind = if meta.is_dir() {
+            "a directory"
+        } else {
+            "not a regular file (a FIFO, socket or device)"
+        };
+        return Err(bad(
+            path,
+            format!("is {kind}; a run directory's files are read only from regular files"),
+        ));
+    }
+    let file = File::open(path).map_err(not_found)?;
+    let len = file
+        .metadata()
+        .map_err(|e| Error::io("inspecting", path, e))?
+        .len();
+    Ok((file, len))
 }
 
 /// What run.json gives: everything but the bins.
@@ -86,22 +190,100 @@ struct JsonPart {
     scene: Scene,
     surface: SurfaceReport,
     incidents: Vec<IncidentTable>,
+    /// Largest path weight per incident direction (module doc, "Energy bounds").
+    w_max: Vec<f64>,
+    table_csv_sha256: Option<String>,
+    /// run.json's path, for messages that compare table.csv with it.
+    path: std::path::PathBuf,
+}
+
+impl JsonPart {
+    fn expected_rows(&self) -> usize {
+        let t = &self.scene.table;
+        t.theta_bins * t.phi_bins * self.scene.material.channels.len() * self.incidents.len()
+    }
 }
 
 fn read_run_json(path: &Path) -> Result<JsonPart> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        if e.kind() == ErrorKind::NotFound {
-            bad(path, "missing: not a microsurf run directory (no run.json)")
+    let (file, len) = open_regular(path, "missing: not a microsurf run directory (no run.json)")?;
+    if len > MAX_RUN_JSON_BYTES {
+        return Err(bad(
+            path,
+            format!(
+                "is {len} bytes, more than the largest valid run.json ({MAX_RUN_JSON_BYTES} bytes)"
+            ),
+        ));
+    }
+    let reader = BufReader::new(file.take(MAX_RUN_JSON_BYTES));
+    let raw: RunJsonIn = serde_json::from_reader(reader).map_err(|e| {
+        if e.is_io() {
+            Error::io("reading", path, e.into())
         } else {
-            Error::io("reading", path, e)
+            bad(path, format!("malformed run.json: {e}"))
         }
     })?;
-    parse_run_json(&text, path)
+    check_raw(raw, path)
 }
 
-fn parse_run_json(text: &str, path: &Path) -> Result<JsonPart> {
-    let raw: RunJsonIn =
-        serde_json::from_str(text).map_err(|e| bad(path, format!("malformed run.json: {e}")))?;
+/// `MAJOR.MINOR.PATCH` of a version string, an optional `-pre-release` suffix ignored.
+fn version_triple(v: &str) -> Option<(u64, u64, u64)> {
+    let core = v.split_once('-').map_or(v, |(c, _)| c);
+    let mut parts = core.split('.');
+    let mut next = || {
+        let p = parts.next()?;
+        if p.is_empty() || !p.bytes().all(|b| b.is_ascii_digit()) {
+            return None;
+        }
+        p.parse::<u64>().ok()
+    };
+    let t = (next()?, next()?, next()?);
+    parts.next().is_none().then_some(t)
+}
+
+/// Checks run.json's `version` against this build's (module doc).
+fn check_version(version: &str, path: &Path) -> Result<()> {
+    let build = env!("CARGO_PKG_VERSION");
+    let ours = version_triple(build).unwrap_or((u64::MAX, u64::MAX, u64::MAX));
+    match version_triple(version) {
+        None => Err(bad(
+            path,
+            format!(
+                "version = {} is not a microsurf version (MAJOR.MINOR.PATCH, such as {build})",
+                shown(version)
+            ),
+        )),
+        Some(v) if v > ours => Err(bad(
+            path,
+            format!(
+                "version = {} is newer than this microsurf ({build}), which reads run \
+                 directories written by version {build} and earlier; use a microsurf of version \
+                 {} or later",
+                shown(version),
+                shown(version)
+            ),
+        )),
+        Some(_) => Ok(()),
+    }
+}
+
+/// Rounding allowance of a sum of `n` terms (module doc).
+fn tolerance(n: u64) -> f64 {
+    (4.0 * n as f64 + 64.0) * f64::EPSILON
+}
+
+fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
+    check_version(&raw.version, path)?;
+    if let Some(d) = &raw.table_csv_sha256
+        && !is_sha256_hex(d)
+    {
+        return Err(bad(
+            path,
+            format!(
+                "table_csv_sha256 = {} is not a SHA-256 digest (64 lower-case hexadecimal digits)",
+                shown(d)
+            ),
+        ));
+    }
     let scene = scene_from_json(raw.scene, path)?;
     if scene.seed != raw.seed {
         return Err(bad(
@@ -120,8 +302,19 @@ fn parse_run_json(text: &str, path: &Path) -> Result<JsonPart> {
             ),
         ));
     }
+    let alpha = raw.surface.alpha_measured;
+    if !(alpha.is_finite() && alpha >= 0.0) {
+        return Err(bad(
+            path,
+            format!(
+                "surface.alpha_measured = {}: a finite number >= 0",
+                number(alpha)
+            ),
+        ));
+    }
     let channels = scene.material.channels.len();
     let mut incidents = Vec::with_capacity(want.len());
+    let mut w_max = Vec::with_capacity(want.len());
     for (k, (r, w)) in raw.incident.into_iter().zip(want).enumerate() {
         if r.theta_i_deg != w.theta_i_deg || r.phi_i_deg != w.phi_i_deg {
             return Err(bad(
@@ -150,16 +343,82 @@ fn parse_run_json(text: &str, path: &Path) -> Result<JsonPart> {
             leaked: r.leaked,
             invalid: r.invalid,
         };
-        if !counters.balanced() {
+        let sum = [
+            counters.escaped,
+            counters.terminated,
+            counters.leaked,
+            counters.invalid,
+        ]
+        .iter()
+        .try_fold(0u64, |a, &b| a.checked_add(b));
+        if sum != Some(counters.launched) {
             return Err(bad(
                 path,
                 format!(
                     "incident[{k}]: escaped + terminated + leaked + invalid = {} but launched = {}",
-                    counters.escaped + counters.terminated + counters.leaked + counters.invalid,
+                    sum.map_or("more than 2^64".to_string(), |s| s.to_string()),
                     counters.launched
                 ),
             ));
         }
+        if counters.launched != scene.beam.rays {
+            return Err(bad(
+                path,
+                format!(
+                    "incident[{k}].launched = {} but scene.beam.rays = {}: every incident \
+                     direction launches beam.rays rays",
+                    counters.launched, scene.beam.rays
+                ),
+            ));
+        }
+        for (name, n) in [("leaked", counters.leaked), ("invalid", counters.invalid)] {
+            if n > 0 {
+                return Err(bad(
+                    path,
+                    format!(
+                        "incident[{k}].{name} = {n}: 0 (rays that {} mean the trace went wrong, \
+                         so this table is not trusted)",
+                        if name == "leaked" {
+                            "leak through the surface"
+                        } else {
+                            "become non-finite"
+                        }
+                    ),
+                ));
+            }
+        }
+        let wm = if scene.effects.shadowing {
+            1.0
+        } else {
+            (1.0 + alpha * alpha).sqrt() / w.theta_i_deg.to_radians().cos()
+        };
+        let limit = wm * (1.0 + tolerance(counters.launched));
+        for (name, values) in [
+            ("albedo", &r.albedo),
+            ("albedo_stderr", &r.albedo_stderr),
+            ("albedo_by_bounce", &r.albedo_by_bounce),
+        ] {
+            for (c, &v) in values.iter().enumerate() {
+                if !(v.is_finite() && (0.0..=limit).contains(&v)) {
+                    return Err(bad(
+                        path,
+                        format!(
+                            "incident[{k}].{name}[{c}] = {}: a fraction of the launched energy, \
+                             from 0 to {} (the largest weight a path of this scene can carry)",
+                            number(v),
+                            number(wm)
+                        ),
+                    ));
+                }
+            }
+        }
+        if counters.escaped == 0 && r.albedo.iter().any(|&a| a != 0.0) {
+            return Err(bad(
+                path,
+                format!("incident[{k}].albedo is not 0 but no ray escaped (escaped = 0)"),
+            ));
+        }
+        w_max.push(wm);
         incidents.push(IncidentTable {
             incident: *w,
             counters,
@@ -176,6 +435,9 @@ fn parse_run_json(text: &str, path: &Path) -> Result<JsonPart> {
         scene,
         surface: raw.surface,
         incidents,
+        w_max,
+        table_csv_sha256: raw.table_csv_sha256,
+        path: path.to_path_buf(),
     })
 }
 
@@ -197,14 +459,46 @@ fn scene_from_json(mut v: Value, path: &Path) -> Result<Scene> {
         .map_err(|e| bad(path, format!("scene is not a valid scene: {e}")))
 }
 
+/// Reads one line of at most [`MAX_CSV_LINE_BYTES`] bytes (without its line break) into `buf`;
+/// `Ok(false)` at the end of the file.
+fn read_line<R: BufRead>(r: &mut R, buf: &mut Vec<u8>, path: &Path, lineno: usize) -> Result<bool> {
+    buf.clear();
+    let n = r
+        .by_ref()
+        .take(MAX_CSV_LINE_BYTES as u64 + 1)
+        .read_until(b'\n', buf)
+        .map_err(|e| Error::io("reading", path, e))?;
+    if n == 0 {
+        return Ok(false);
+    }
+    if buf.last() == Some(&b'\n') {
+        buf.pop();
+    } else if buf.len() > MAX_CSV_LINE_BYTES {
+        return Err(bad(
+            path,
+            format!(
+                "line {lineno} is longer than {MAX_CSV_LINE_BYTES} bytes (no valid table.csv line is)"
+            ),
+        ));
+    }
+    if buf.last() == Some(&b'\r') {
+        buf.pop();
+    }
+    Ok(true)
+}
+
 /// Reads table.csv rows into the incident tables of `json`.
-fn read_table_csv<R: BufRead>(r: R, path: &Path, json: &JsonPart) -> Result<Vec<IncidentTable>> {
+fn read_table_csv<R: Read>(
+    r: &mut BufReader<HashingReader<R>>,
+    path: &Path,
+    json: &JsonPart,
+) -> Result<Vec<IncidentTable>> {
     let scene = &json.scene;
     let b = Binning::new(scene.table.theta_bins, scene.table.phi_bins);
     let names = &scene.material.channels;
     let nc = names.len();
     let per_incident = b.len() * nc;
-    let expected = per_incident * json.incidents.len();
+    let expected = json.expected_rows();
     let need = || {
         format!(
             "run.json's scene needs {expected} data rows ({} incident directions × {} × {} bins × {nc} channels)",
@@ -219,29 +513,32 @@ fn read_table_csv<R: BufRead>(r: R, path: &Path, json: &JsonPart) -> Result<Vec<
         t.stderr.reserve(per_incident);
         t.rays.reserve(b.len());
     }
-    let mut lines = r.lines();
-    let io = |e| Error::io("reading", path, e);
-    match lines.next() {
-        None => return Err(bad(path, "is empty (expected the header line)")),
-        Some(h) => {
-            let h = h.map_err(io)?;
-            let h = h.strip_suffix('\r').unwrap_or(&h);
-            if h != HEADER {
-                return Err(bad(
-                    path,
-                    format!("line 1: wrong header {h:?}; expected {HEADER:?}"),
-                ));
-            }
-        }
+    let mut buf = Vec::new();
+    let text = |buf: &[u8], lineno: usize| -> Result<String> {
+        String::from_utf8(buf.to_vec())
+            .map_err(|_| bad(path, format!("line {lineno} is not UTF-8 text")))
+    };
+    if !read_line(r, &mut buf, path, 1)? {
+        return Err(bad(path, "is empty (expected the header line)"));
+    }
+    let h = text(&buf, 1)?;
+    if h != HEADER {
+        return Err(bad(
+            path,
+            format!("line 1: wrong header {}; expected {HEADER:?}", shown(&h)),
+        ));
     }
     let mut row = 0usize;
-    for (i, line) in lines.enumerate() {
-        let lineno = i + 2;
-        let line = line.map_err(io)?;
-        let line = line.strip_suffix('\r').unwrap_or(&line);
-        if line.is_empty() {
+    let mut lineno = 1;
+    loop {
+        lineno += 1;
+        if !read_line(r, &mut buf, path, lineno)? {
+            break;
+        }
+        if buf.is_empty() {
             continue;
         }
+        let line = text(&buf, lineno)?;
         if row >= expected {
             return Err(bad(
                 path,
@@ -249,7 +546,7 @@ fn read_table_csv<R: BufRead>(r: R, path: &Path, json: &JsonPart) -> Result<Vec<
             ));
         }
         let at = |msg: String| bad(path, format!("line {lineno}: {msg}"));
-        let fields = split_csv(line).map_err(|m| at(m.into()))?;
+        let fields = split_csv(&line).map_err(|m| at(m.into()))?;
         if fields.len() != 10 {
             return Err(at(format!(
                 "{} fields, expected 10 ({HEADER})",
@@ -260,11 +557,14 @@ fn read_table_csv<R: BufRead>(r: R, path: &Path, json: &JsonPart) -> Result<Vec<
             let name = HEADER.split(',').nth(k).unwrap_or("?");
             let v: f64 = fields[k]
                 .parse()
-                .map_err(|_| at(format!("{name} = {:?} is not a number", fields[k])))?;
+                .map_err(|_| at(format!("{name} = {} is not a number", shown(&fields[k]))))?;
             if v.is_finite() {
                 Ok(v)
             } else {
-                Err(at(format!("{name} = {} is not a finite number", fields[k])))
+                Err(at(format!(
+                    "{name} = {} is not a finite number",
+                    shown(&fields[k])
+                )))
             }
         };
         let (k, rest) = (row / per_incident, row % per_incident);
@@ -296,8 +596,8 @@ fn read_table_csv<R: BufRead>(r: R, path: &Path, json: &JsonPart) -> Result<Vec<
         }
         if fields[6] != names[c] {
             return Err(at(format!(
-                "channel = {:?} but expected {:?} (channels {} in order)",
-                fields[6],
+                "channel = {} but expected {:?} (channels {} in order)",
+                shown(&fields[6]),
                 names[c],
                 names.join(", ")
             )));
@@ -306,11 +606,50 @@ fn read_table_csv<R: BufRead>(r: R, path: &Path, json: &JsonPart) -> Result<Vec<
         let stderr = num(8)?;
         let rays: u64 = fields[9].parse().map_err(|_| {
             at(format!(
-                "rays = {:?} is not a non-negative integer",
-                fields[9]
+                "rays = {} is not a non-negative integer",
+                shown(&fields[9])
             ))
         })?;
         let t = &mut tables[k];
+        let launched = t.counters.launched;
+        if rays > t.counters.escaped {
+            return Err(at(format!(
+                "rays = {rays}: at most the {} paths that escaped (run.json's incident[{k}].escaped)",
+                t.counters.escaped
+            )));
+        }
+        // Energy bounds (module doc).
+        let omega = b.projected_solid_angle(ti);
+        let wm = json.w_max[k];
+        let slack = 1.0 + tolerance(launched);
+        let p = brdf * omega;
+        let p_max = wm * rays as f64 / launched as f64;
+        if !(brdf >= 0.0 && p <= p_max * slack) {
+            return Err(at(format!(
+                "brdf = {}: from 0 to {} 1/sr; this bin's {rays} of {launched} paths can carry \
+                 at most a flux fraction of {} through a projected solid angle of {} sr",
+                number(brdf),
+                number(p_max * slack / omega),
+                number(p_max),
+                number(omega)
+            )));
+        }
+        let se_max = if launched >= 2 {
+            (wm * p.max(0.0) / (launched - 1) as f64).sqrt()
+        } else {
+            0.0
+        };
+        if !(stderr >= 0.0 && stderr * omega <= se_max * slack) {
+            return Err(at(format!(
+                "stderr = {}: from 0 to {} 1/sr (the largest standard error of a mean of \
+                 {launched} path values between 0 and {} whose mean is the bin's flux fraction \
+                 {})",
+                number(stderr),
+                number(se_max * slack / omega),
+                number(wm),
+                number(p)
+            )));
+        }
         t.brdf.push(brdf);
         t.stderr.push(stderr);
         if c == 0 {
@@ -329,7 +668,61 @@ fn read_table_csv<R: BufRead>(r: R, path: &Path, json: &JsonPart) -> Result<Vec<
             format!("ends after {row} data rows (truncated?); {}", need()),
         ));
     }
+    if let Some(recorded) = &json.table_csv_sha256 {
+        let actual = r.get_ref().digest();
+        if &actual != recorded {
+            return Err(bad(
+                path,
+                format!(
+                    "its SHA-256 is {actual} but {} records table_csv_sha256 = {recorded}: this is \
+                     not the table that run wrote (copied from another run, or edited)",
+                    json.path.display()
+                ),
+            ));
+        }
+    }
+    check_sums(&tables, &b, path)?;
     Ok(tables)
+}
+
+/// Each incident direction's bins add up to its counters and albedos (module doc).
+fn check_sums(tables: &[IncidentTable], b: &Binning, path: &Path) -> Result<()> {
+    for (k, t) in tables.iter().enumerate() {
+        let rays: u64 = t.rays.iter().sum();
+        if rays != t.counters.escaped {
+            return Err(bad(
+                path,
+                format!(
+                    "the rays of incident direction {k} (theta_i = {}°, phi_i = {}°) add up to \
+                     {rays} but run.json's incident[{k}].escaped = {}",
+                    t.incident.theta_i_deg, t.incident.phi_i_deg, t.counters.escaped
+                ),
+            ));
+        }
+        let nc = t.channels();
+        for c in 0..nc {
+            let flux: f64 = (0..b.len())
+                .map(|bin| t.brdf(bin, c) * b.projected_solid_angle(bin / b.phi_bins))
+                .sum();
+            let albedo = t.albedo[c];
+            let tol = tolerance(t.counters.launched + b.len() as u64) * flux.max(albedo);
+            if (flux - albedo).abs() > tol {
+                return Err(bad(
+                    path,
+                    format!(
+                        "the brdf × projected solid angle of incident direction {k} (theta_i = \
+                         {}°, phi_i = {}°), channel {c}, adds up to {} but run.json's \
+                         incident[{k}].albedo[{c}] = {}",
+                        t.incident.theta_i_deg,
+                        t.incident.phi_i_deg,
+                        number(flux),
+                        number(albedo)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The fields of one CSV line (RFC 4180 quoting).
