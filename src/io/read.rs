@@ -893,6 +893,28 @@ mod tests {
     }
 
     #[test]
+    fn versions_are_compared_as_numbers() {
+        assert_eq!(version_triple("0.1.0"), Some((0, 1, 0)));
+        assert_eq!(version_triple("1.10.2-rc.1"), Some((1, 10, 2)));
+        for bad in ["", "1", "1.2", "1.2.3.4", "1.x.3", "v1.2.3", "1..3", "+1.2.3"] {
+            assert_eq!(version_triple(bad), None, "{bad:?}");
+        }
+        assert!(version_triple("0.10.0") > version_triple("0.9.9"));
+        let p = Path::new("run.json");
+        check_version(env!("CARGO_PKG_VERSION"), p).unwrap();
+        check_version("0.0.1", p).unwrap();
+        let e = check_version("0.1000.0", p).unwrap_err().to_string();
+        assert!(e.contains("newer than this microsurf"), "{e}");
+    }
+
+    #[test]
+    fn long_values_are_cut_in_messages() {
+        assert_eq!(shown("abc"), "\"abc\"");
+        let s = shown(&"x".repeat(10_000));
+        assert!(s.len() < 100 && s.ends_with("… (10000 bytes)"), "{s}");
+    }
+
+    #[test]
     fn quoted_fields_split() {
         assert_eq!(
             split_csv("a,\"b,c\",\"d\"\"e\"").unwrap(),
