@@ -34,7 +34,8 @@
 //!   trace went wrong, so the table is not trusted). The `rays` of an incident direction's bins
 //!   add up to its `escaped`.
 //! - Every value is finite and ≥ 0 (`brdf`, `stderr`, `albedo`, `albedo_stderr`,
-//!   `albedo_by_bounce`).
+//!   `albedo_by_bounce`, the `surface` α's and RMS height; the height range finite), and
+//!   `albedo_by_bounce` has one value per bounce count (`scene.effects.max_bounces`).
 //! - Energy bounds. Each path carries a weight w ≤ w_max: with shadowing traced, the product of
 //!   its Fresnel factors, each ≤ 1, so w_max = 1; without shadowing the start weight is
 //!   Σ A·max(0, wi·n) / cos θi ≤ (Σ A) / cos θi, and the facet area of the unit tile is
@@ -302,16 +303,37 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
             ),
         ));
     }
-    let alpha = raw.surface.alpha_measured;
-    if !(alpha.is_finite() && alpha >= 0.0) {
-        return Err(bad(
-            path,
-            format!(
-                "surface.alpha_measured = {}: a finite number >= 0",
-                number(alpha)
-            ),
-        ));
+    let sf = &raw.surface;
+    for (name, v) in [
+        ("alpha_requested", sf.alpha_requested),
+        ("alpha_measured", sf.alpha_measured),
+        ("alpha_x_requested", sf.alpha_x_requested),
+        ("alpha_y_requested", sf.alpha_y_requested),
+        ("alpha_x_measured", sf.alpha_x_measured),
+        ("alpha_y_measured", sf.alpha_y_measured),
+        ("alpha_field", sf.alpha_field),
+        (
+            "points_per_correlation_length",
+            sf.points_per_correlation_length,
+        ),
+        ("height_rms", sf.height_rms),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(bad(
+                path,
+                format!("surface.{name} = {}: a finite number >= 0", number(v)),
+            ));
+        }
     }
+    for (name, v) in [("height_min", sf.height_min), ("height_max", sf.height_max)] {
+        if !v.is_finite() {
+            return Err(bad(
+                path,
+                format!("surface.{name} = {}: a finite number", number(v)),
+            ));
+        }
+    }
+    let alpha = sf.alpha_measured;
     let channels = scene.material.channels.len();
     let mut incidents = Vec::with_capacity(want.len());
     let mut w_max = Vec::with_capacity(want.len());
@@ -335,6 +357,17 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
                     ),
                 ));
             }
+        }
+        let bounces = scene.effects.max_bounces.max(1) as usize;
+        if r.albedo_by_bounce.len() != bounces {
+            return Err(bad(
+                path,
+                format!(
+                    "incident[{k}].albedo_by_bounce has {} values but scene.effects.max_bounces \
+                     = {bounces} (one per bounce count)",
+                    r.albedo_by_bounce.len()
+                ),
+            ));
         }
         let counters = Counters {
             launched: r.launched,
@@ -896,7 +929,9 @@ mod tests {
     fn versions_are_compared_as_numbers() {
         assert_eq!(version_triple("0.1.0"), Some((0, 1, 0)));
         assert_eq!(version_triple("1.10.2-rc.1"), Some((1, 10, 2)));
-        for bad in ["", "1", "1.2", "1.2.3.4", "1.x.3", "v1.2.3", "1..3", "+1.2.3"] {
+        for bad in [
+            "", "1", "1.2", "1.2.3.4", "1.x.3", "v1.2.3", "1..3", "+1.2.3",
+        ] {
             assert_eq!(version_triple(bad), None, "{bad:?}");
         }
         assert!(version_triple("0.10.0") > version_triple("0.9.9"));

@@ -190,7 +190,7 @@ impl Scene {
                 message: format!(
                     "the file is larger than {} MiB ({MAX_SCENE_BYTES} bytes), the most a scene \
                      file may hold (the largest valid scene, {MAX_INCIDENT} explicit incident \
-                     directions, takes about 9 MB)",
+                     directions, takes about 8.5 MB)",
                     MAX_SCENE_BYTES >> 20
                 ),
             });
