@@ -407,7 +407,8 @@ fn negative_or_absurd_bin_values_are_refused_naming_line_and_field() {
 fn damaged_counters_albedos_and_versions_are_refused_naming_the_field() {
     let (_tmp, out) = tiny_run(5);
     let good = std::fs::read(out.join("run.json")).unwrap();
-    let cases: [(&str, fn(&mut Value)); 5] = [
+    type Damage = fn(&mut Value);
+    let cases: [(&str, Damage); 5] = [
         ("incident[1].leaked = 1", |v| {
             let t = v["incident"][1]["escaped"].as_u64().unwrap();
             v["incident"][1]["escaped"] = (t - 1).into();
