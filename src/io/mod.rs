@@ -7,6 +7,7 @@
 
 pub mod atomic;
 pub mod csv;
+mod digest;
 pub mod exr;
 pub mod json;
 pub mod ply;
@@ -35,7 +36,8 @@ pub fn write_run_dir(report: &RunReport, mesh: Option<&Mesh>, out: &Path) -> Res
 }
 
 /// Writes the files of a run directory into `stage`, at its subdirectory `sub` ("" for the
-/// staged directory itself; a subdirectory also gets its run marker).
+/// staged directory itself; a subdirectory also gets its run marker). run.json records
+/// table.csv's SHA-256 as `table_csv_sha256`.
 pub fn write_run_files(
     report: &RunReport,
     mesh: Option<&Mesh>,
@@ -49,8 +51,17 @@ pub fn write_run_files(
             format!("{sub}/{f}")
         }
     };
-    stage.write_file(&at("run.json"), |w| json::write_run_json(report, w))?;
-    stage.write_file(&at("table.csv"), |w| csv::write_table_csv(report, w))?;
+    // table.csv first: run.json records its digest.
+    let mut table_csv_sha256 = String::new();
+    stage.write_file(&at("table.csv"), |w| {
+        let mut h = digest::HashingWriter::new(w);
+        csv::write_table_csv(report, &mut h)?;
+        table_csv_sha256 = h.finish();
+        Ok(())
+    })?;
+    stage.write_file(&at("run.json"), |w| {
+        json::write_run_json(report, Some(&table_csv_sha256), w)
+    })?;
     stage.write_file(&at("table.exr"), |w| exr::write_table_exr(report, w))?;
     if let Some(mesh) = mesh {
         stage.write_file(&at("surface.ply"), |w| ply::write_surface_ply(mesh, w))?;
@@ -149,9 +160,7 @@ pub(crate) mod fixtures {
                     let bin = (k as usize * 3 + i) % 8;
                     tally.add_escaped(bin, 1 + k % 3, &[0.9 - 0.001 * k as f64, 0.5]);
                 }
-                tally.counters.terminated = 38;
-                tally.counters.leaked = 1;
-                tally.counters.invalid = 1;
+                tally.counters.terminated = 40;
                 tally.edge_skips = 3;
                 IncidentResult {
                     incident: inc,
