@@ -71,6 +71,7 @@ fn pictures_have_their_layout_sizes_and_read_back_identically() {
     assert_eq!(
         files,
         [
+            ".microsurf",
             "hemisphere.png",
             "lobes.png",
             "run.json",
