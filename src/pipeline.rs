@@ -27,6 +27,16 @@ pub struct Surface {
     pub report: SurfaceReport,
 }
 
+/// √((αx² + αy²)/2) without underflow or overflow: the squares of α = 1e-300 underflow to 0
+/// and of α = 1e300 overflow, so it is computed as hypot(αx, αy)/√2 (hypot scales internally),
+/// and is exactly α when αx = αy = α.
+pub fn rms_alpha(alpha_x: f64, alpha_y: f64) -> f64 {
+    if alpha_x == alpha_y {
+        return alpha_x;
+    }
+    alpha_x.hypot(alpha_y) * std::f64::consts::FRAC_1_SQRT_2
+}
+
 /// Synthesises and triangulates the surface of `spec`.
 pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64)> {
     let t0 = Instant::now();
@@ -49,13 +59,13 @@ pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64
     let mean = heights.iter().sum::<f64>() / n;
     let rms = (heights.iter().map(|h| (h - mean).powi(2)).sum::<f64>() / n).sqrt();
     let report = SurfaceReport {
-        alpha_requested: ((spec.alpha_x.powi(2) + spec.alpha_y.powi(2)) / 2.0).sqrt(),
+        alpha_requested: rms_alpha(spec.alpha_x, spec.alpha_y),
         alpha_measured: s.alpha,
         alpha_x_requested: spec.alpha_x,
         alpha_y_requested: spec.alpha_y,
         alpha_x_measured: s.alpha_x,
         alpha_y_measured: s.alpha_y,
-        alpha_field: ((field.alpha_x().powi(2) + field.alpha_y().powi(2)) / 2.0).sqrt(),
+        alpha_field: rms_alpha(field.alpha_x(), field.alpha_y()),
         points: mesh.vertices.len(),
         points_requested: spec.points,
         duplicates_merged,
@@ -219,4 +229,21 @@ pub fn trace(
         b.finish_and_clear();
     }
     (incidents, t_trace.elapsed().as_secs_f64())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rms_alpha;
+
+    #[test]
+    fn rms_alpha_neither_underflows_nor_overflows() {
+        // The squares of 1e-300 underflow to 0 (the old formula recorded alpha_requested 0).
+        assert_eq!(rms_alpha(1e-300, 1e-300), 1e-300);
+        let want = 5f64.sqrt() * 1e-300;
+        assert!((rms_alpha(1e-300, 3e-300) - want).abs() <= 4.0 * f64::EPSILON * want);
+        assert_eq!(rms_alpha(1e300, 1e300), 1e300);
+        let (ax, ay) = (0.1f64, 0.4f64);
+        let plain = ((ax * ax + ay * ay) / 2.0).sqrt();
+        assert!((rms_alpha(ax, ay) - plain).abs() <= 2.0 * f64::EPSILON * plain);
+    }
 }
