@@ -304,6 +304,7 @@ fn run(
     let table = RunTable::from_report(&report);
     let c = compare::compare_run(&table, Some(&mesh), &CompareOptions::default())
         .with_context(|| format!("comparing {} with the reference models", out.display()))?;
+    warn_cannot_compare(&c, out);
     compare::print_comparison(&c);
     for p in compare::write_comparison(&c, out)? {
         println!("wrote {}", p.display());
@@ -321,6 +322,17 @@ fn run(
     Ok(())
 }
 
+/// A comparison that cannot be made is not an error: a warning on stderr (the reason is also in
+/// compare.json), and the command still exits 0.
+fn warn_cannot_compare(c: &compare::Comparison, dir: &Path) {
+    if let Some(why) = &c.cannot_compare {
+        eprintln!(
+            "warning: {} was not compared with the reference models: {why}",
+            dir.display()
+        );
+    }
+}
+
 fn in_pool(threads: Option<u16>, f: impl FnOnce() -> Result<()> + Send) -> Result<()> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
@@ -332,6 +344,7 @@ fn in_pool(threads: Option<u16>, f: impl FnOnce() -> Result<()> + Send) -> Resul
 fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
     let t0 = std::time::Instant::now();
     let table = microsurf::io::read::read_run_dir(run_dir)?;
+    compare::validate_run_file(&table, &run_dir.join("run.json"))?;
     let mesh = if no_mesh {
         None
     } else {
@@ -345,6 +358,7 @@ fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
         ..Default::default()
     };
     let c = compare::compare_run(&table, mesh.as_ref(), &opts)?;
+    warn_cannot_compare(&c, run_dir);
     compare::print_comparison(&c);
     for p in compare::write_comparison(&c, run_dir)? {
         println!("wrote {}", p.display());
@@ -375,6 +389,9 @@ fn sweep(
     let rows = b
         .build()?
         .install(|| compare::sweep::run_sweep(scene, out, &opts))?;
+    for r in &rows {
+        warn_cannot_compare(&r.comparison, &r.dir);
+    }
     print!("{}", compare::sweep::sweep_csv_text(scene, &rows));
     println!(
         "wrote {} run directories, {} and {}",
@@ -403,18 +420,25 @@ fn accuracy(scene: &Scene, out: &Path, points: bool, threads: Option<usize>) -> 
         "{:>7} {:>9} {:>11} {:>10} {:>12} {:>14} {:>12}",
         "study", "points", "rays", "trace s", "lobe error", "albedo stderr", "vs reference"
     );
+    let pct = |v: f64| {
+        if v.is_finite() {
+            format!("{:.3} %", 100.0 * v)
+        } else {
+            "-".into()
+        }
+    };
     for r in &rows {
         let e = r
             .ref_error
-            .map(|e| format!("{:.3} % ({})", 100.0 * e, r.reference))
+            .map(|e| format!("{} ({})", pct(e), r.reference))
             .unwrap_or_else(|| "reference".into());
         println!(
-            "{:>7} {:>9} {:>11} {:>10.3} {:>11.3} % {:>14.2e} {:>12}",
+            "{:>7} {:>9} {:>11} {:>10.3} {:>13} {:>14.2e} {:>12}",
             r.study,
             r.points,
             r.rays,
             r.trace_s,
-            100.0 * r.rel_stderr,
+            pct(r.rel_stderr),
             r.albedo_stderr,
             e
         );
@@ -474,11 +498,15 @@ fn print_summary(r: &RunReport, out: &Path) {
     );
     let err = microsurf::accuracy::lobe_rel_stderr(&r.incidents);
     let t = |target: f64| microsurf::accuracy::time_for_error(err, tm.trace_s, target);
-    println!(
-        "accuracy: lobe standard error {:.3} % (energy-weighted); 1 % would take {:.1} s and 0.1 % {:.0} s of tracing",
-        100.0 * err,
-        t(0.01),
-        t(0.001)
-    );
+    if err.is_finite() {
+        println!(
+            "accuracy: lobe standard error {:.3} % (energy-weighted); 1 % would take {:.1} s and 0.1 % {:.0} s of tracing",
+            100.0 * err,
+            t(0.01),
+            t(0.001)
+        );
+    } else {
+        println!("accuracy: no lobe standard error (no bin holds 2 or more paths)");
+    }
     println!("wrote {}", out.display());
 }

@@ -36,17 +36,54 @@ pub struct Ndf {
 }
 
 impl Ndf {
-    /// A distribution with αx, αy > 0 (finite).
+    /// A distribution with αx, αy accepted by [`Ndf::alphas_usable`].
+    ///
+    /// # Panics
+    /// When they are not: for α computed from data (a mesh, a run.json) use [`Ndf::try_new`].
     pub fn new(kind: NdfKind, alpha_x: f64, alpha_y: f64) -> Self {
-        assert!(
-            alpha_x > 0.0 && alpha_y > 0.0 && alpha_x.is_finite() && alpha_y.is_finite(),
-            "alpha must be finite and > 0, got ({alpha_x}, {alpha_y})"
-        );
-        Self {
+        match Self::try_new(kind, alpha_x, alpha_y) {
+            Ok(d) => d,
+            Err(why) => panic!("{why}"),
+        }
+    }
+
+    /// A distribution with αx, αy, or why there is none (see [`Ndf::alphas_usable`]).
+    pub fn try_new(kind: NdfKind, alpha_x: f64, alpha_y: f64) -> Result<Self, String> {
+        Self::alphas_usable(alpha_x, alpha_y)?;
+        Ok(Self {
             kind,
             alpha_x,
             alpha_y,
+        })
+    }
+
+    /// Whether αx, αy make a distribution that can be evaluated: both finite and > 0, with
+    /// αx·αy a normal f64 (≥ 2.2e-308). D carries 1/(π αx αy): with αx·αy = 0 (an axis of a
+    /// flat or one-dimensional surface, where D is a delta function in that slope) or
+    /// subnormal (α below about 1.5e-154 on both axes) the normalisation is 1/0 or loses its
+    /// precision, and a delta has no value to evaluate at a point. `Err` says which bound
+    /// failed, in words.
+    pub fn alphas_usable(alpha_x: f64, alpha_y: f64) -> Result<(), String> {
+        for (name, a) in [("alpha_x", alpha_x), ("alpha_y", alpha_y)] {
+            if !a.is_finite() {
+                return Err(format!("{name} = {a} is not finite"));
+            }
+            if a <= 0.0 {
+                return Err(format!(
+                    "{name} = {a}: a microfacet distribution needs alpha > 0 (alpha 0 is a flat \
+                     surface along that axis, whose distribution of normals is a delta function)"
+                ));
+            }
         }
+        if alpha_x * alpha_y < f64::MIN_POSITIVE {
+            return Err(format!(
+                "alpha_x * alpha_y = {alpha_x:e} * {alpha_y:e} is below the smallest normal f64 \
+                 ({:e}): the normalisation 1/(pi alpha_x alpha_y) would lose its precision or \
+                 divide by 0",
+                f64::MIN_POSITIVE
+            ));
+        }
+        Ok(())
     }
 
     /// Isotropic Beckmann with α.
@@ -135,6 +172,35 @@ mod tests {
             0.0,
             1e-11,
         )
+    }
+
+    #[test]
+    fn alphas_that_make_no_distribution_are_refused_with_a_reason() {
+        // A flat axis (α = 0, measured on a 1- or 2-point mesh), damaged input (negative, NaN,
+        // ∞) and a product below the normal range (α ≈ 1e-162 on both axes) have no
+        // distribution; each reason names the offending α.
+        for (ax, ay, names) in [
+            (0.0, 0.3, "alpha_x"),
+            (0.021, 0.0, "alpha_y"),
+            (-0.1, 0.3, "alpha_x"),
+            (0.3, f64::NAN, "alpha_y"),
+            (f64::INFINITY, 0.3, "alpha_x"),
+            (1e-162, 1e-162, "alpha_x * alpha_y"),
+        ] {
+            let why = Ndf::try_new(NdfKind::Beckmann, ax, ay).unwrap_err();
+            assert!(why.contains(names), "({ax}, {ay}): {why}");
+            assert!(Ndf::try_new(NdfKind::Ggx, ax, ay).is_err());
+        }
+        // Small but normal products still evaluate to finite values.
+        let d = Ndf::try_new(NdfKind::Beckmann, 1e-150, 1e-150).unwrap();
+        assert!(d.d(direction(0.3, 0.0)).is_finite());
+        assert_eq!(Ndf::try_new(NdfKind::Ggx, 0.3, 0.3), Ok(Ndf::ggx(0.3)));
+    }
+
+    #[test]
+    #[should_panic(expected = "alpha_y = 0")]
+    fn new_panics_naming_the_axis_for_a_flat_axis() {
+        let _ = Ndf::beckmann_aniso(0.3, 0.0);
     }
 
     #[test]

@@ -21,7 +21,17 @@
 //! [`rebuild_mesh`] re-synthesises it from the scene (deterministic in the seed).
 //!
 //! Bins: those with at least `min_rays` paths (default 100), a positive value and a positive
-//! standard error ([`bins`]). Model values are bin averages ∫_bin f cos θo dωo / Ω⊥, never
+//! standard error ([`bins`]). When no bin of any direction qualifies (too few rays for the
+//! bins, reflectance 0, a flat mirror whose one bin has standard error 0, a single bin), the
+//! comparison *cannot be made*: that is not an error, [`compare_run`] returns a [`Comparison`]
+//! with no fits and the reason in [`Comparison::cannot_compare`] (written to compare.json; the
+//! command line warns on stderr and exits 0).
+//!
+//! Models that need α > 0 (every microfacet model through [`Ndf`]) are skipped, with the
+//! reason in [`ScopeComparison::skipped`], when the α they would use is not usable
+//! ([`Ndf::alphas_usable`]): `beckmann-measured` on a mesh whose measured α is 0 on an axis (a
+//! flat mesh, or one of 1 or 2 points that varies along one axis only). A measured α that is
+//! negative or not finite cannot come from a mesh: it is damaged input, an error. Model values are bin averages ∫_bin f cos θo dωo / Ω⊥, never
 //! centre values: 3 × 3 midpoint nodes per bin while fitting, then 8 × 8 for the reported
 //! errors (fine enough for the piecewise-constant measured-NDF model).
 //!
@@ -45,7 +55,7 @@ pub use write::{print_comparison, write_comparison};
 
 use crate::analytic::{
     BinRule, BlinnPhong, Brdf, G2Form, HistogramSpec, LambdaTableSpec, Lambert, MeasuredNdf,
-    MicrofacetBrdf, Ndf, Phong,
+    MicrofacetBrdf, Ndf, NdfKind, Phong,
 };
 use crate::mesh::Mesh;
 use crate::report::RunTable;
@@ -151,12 +161,17 @@ pub struct ModelFit {
 
 impl ModelFit {
     /// The fitted model as a BRDF (the material's first-channel reflectance for microfacet
-    /// models). `None` for the measured-NDF model, which needs its mesh.
+    /// models). `None` for the measured-NDF model, which needs its mesh, and for a microfacet
+    /// model whose α is missing or not usable ([`Ndf::alphas_usable`]).
     pub fn brdf(&self, fresnel: &Fresnel, channel: usize) -> Option<Model> {
         let p = |v: Option<f64>| v.unwrap_or(0.0);
-        let mf = |ndf: Ndf, g2| {
-            Model::Microfacet(MicrofacetBrdf::new(ndf, g2).with_fresnel(fresnel, channel))
+        let mf = |ndf: Result<Ndf, String>, g2| {
+            let ndf = ndf.ok()?;
+            Some(Model::Microfacet(
+                MicrofacetBrdf::new(ndf, g2).with_fresnel(fresnel, channel),
+            ))
         };
+        let iso = |kind| Ndf::try_new(kind, p(self.alpha_x), p(self.alpha_x));
         Some(match self.model {
             ModelKind::Lambert => Model::Lambert(Lambert::new(p(self.kd))),
             ModelKind::Phong => {
@@ -165,16 +180,14 @@ impl ModelFit {
             ModelKind::BlinnPhong => {
                 Model::Blinn(BlinnPhong::exact(p(self.kd), p(self.ks), p(self.exponent)))
             }
-            ModelKind::BeckmannSeparable => mf(Ndf::beckmann(p(self.alpha_x)), G2Form::Separable),
-            ModelKind::BeckmannCorrelated => {
-                mf(Ndf::beckmann(p(self.alpha_x)), G2Form::HeightCorrelated)
-            }
-            ModelKind::GgxSeparable => mf(Ndf::ggx(p(self.alpha_x)), G2Form::Separable),
-            ModelKind::GgxCorrelated => mf(Ndf::ggx(p(self.alpha_x)), G2Form::HeightCorrelated),
+            ModelKind::BeckmannSeparable => mf(iso(NdfKind::Beckmann), G2Form::Separable)?,
+            ModelKind::BeckmannCorrelated => mf(iso(NdfKind::Beckmann), G2Form::HeightCorrelated)?,
+            ModelKind::GgxSeparable => mf(iso(NdfKind::Ggx), G2Form::Separable)?,
+            ModelKind::GgxCorrelated => mf(iso(NdfKind::Ggx), G2Form::HeightCorrelated)?,
             ModelKind::BeckmannMeasured => mf(
-                Ndf::beckmann_aniso(p(self.alpha_x), p(self.alpha_y)),
+                Ndf::try_new(NdfKind::Beckmann, p(self.alpha_x), p(self.alpha_y)),
                 G2Form::HeightCorrelated,
-            ),
+            )?,
             ModelKind::MeasuredNdf => return None,
         })
     }
@@ -200,6 +213,13 @@ impl Brdf for Model {
     }
 }
 
+/// A model that was not fitted or judged, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Skipped {
+    pub model: ModelKind,
+    pub reason: String,
+}
+
 /// One scope's results: an incident direction, or the whole table.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ScopeComparison {
@@ -208,6 +228,8 @@ pub struct ScopeComparison {
     /// Judged bins.
     pub bins: usize,
     pub fits: Vec<ModelFit>,
+    /// Models left out of this scope, with the reason (e.g. α measured 0 on an axis).
+    pub skipped: Vec<Skipped>,
 }
 
 /// Everything [`compare_run`] found.
@@ -223,6 +245,9 @@ pub struct Comparison {
     pub albedo: Vec<f64>,
     pub directions: Vec<ScopeComparison>,
     pub overall: ScopeComparison,
+    /// Why no model could be judged (no bin qualifies; see the module notes), or `None` when
+    /// the comparison was made. When set, every scope has 0 bins and no fits.
+    pub cannot_compare: Option<String>,
 }
 
 impl Comparison {
@@ -278,6 +303,14 @@ pub fn compare_run(
             format!("a channel index below {}", channels.len()),
         ));
     }
+    let s = &table.surface;
+    validate_surface(s).map_err(|(field, value)| {
+        Error::field(
+            format!("surface.{field}"),
+            value,
+            MEASURED_ALPHA_ACCEPTED.to_string(),
+        )
+    })?;
     let fresnel = &table.scene.material.fresnel;
     let sets: Vec<BinSet> = table
         .incidents
@@ -292,21 +325,14 @@ pub fn compare_run(
             )
         })
         .collect();
-    if sets.iter().all(|s| s.is_empty()) {
-        return Err(Error::field(
-            "compare",
-            format!("{} incident directions", sets.len()),
-            format!(
-                "at least one bin with {} or more rays; run more rays or use coarser bins",
-                opts.min_rays
-            ),
-        ));
-    }
-    let measured = match mesh {
-        Some(m) => Some(measured_model(m, fresnel, opts.channel)?),
-        None => None,
+    let cannot_compare = sets
+        .iter()
+        .all(|s| s.is_empty())
+        .then(|| no_bin_reason(table, opts));
+    let measured = match (mesh, &cannot_compare) {
+        (Some(m), None) => Some(measured_model(m, fresnel, opts.channel)?),
+        _ => None,
     };
-    let s = &table.surface;
     let ctx = Ctx {
         table,
         fresnel,
@@ -335,7 +361,79 @@ pub fn compare_run(
             .collect(),
         directions,
         overall,
+        cannot_compare,
     })
+}
+
+/// What a measured α in run.json must be.
+pub const MEASURED_ALPHA_ACCEPTED: &str =
+    "a finite number >= 0 (alpha measured on a mesh; 0 is a flat surface)";
+
+/// The measured α of a run's surface report must be finite and ≥ 0 (a mesh cannot measure
+/// anything else; 0 is a flat surface). `Err((field, value))` names the first that is not.
+pub fn validate_surface(
+    s: &crate::report::SurfaceReport,
+) -> std::result::Result<(), (&'static str, f64)> {
+    for (field, v) in [
+        ("alpha_measured", s.alpha_measured),
+        ("alpha_x_measured", s.alpha_x_measured),
+        ("alpha_y_measured", s.alpha_y_measured),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err((field, v));
+        }
+    }
+    Ok(())
+}
+
+/// [`validate_surface`] for a run read from disk: the error names `run_json` and the field.
+pub fn validate_run_file(table: &RunTable, run_json: &std::path::Path) -> Result<()> {
+    validate_surface(&table.surface).map_err(|(field, v)| Error::RunFile {
+        path: run_json.to_path_buf(),
+        message: format!("surface.{field} = {v}: expected {MEASURED_ALPHA_ACCEPTED}"),
+    })
+}
+
+/// Why no bin of `table` can be judged, with the counts that show it.
+fn no_bin_reason(table: &RunTable, opts: &CompareOptions) -> String {
+    let (mut total, mut enough, mut zero_value, mut zero_err) = (0usize, 0usize, 0usize, 0usize);
+    for inc in &table.incidents {
+        for bin in 0..table.binning.len() {
+            total += 1;
+            if inc.rays[bin] < opts.min_rays {
+                continue;
+            }
+            enough += 1;
+            let (v, e) = (inc.brdf(bin, opts.channel), inc.stderr(bin, opts.channel));
+            if !(v > 0.0 && v.is_finite()) {
+                zero_value += 1;
+            } else if !(e > 0.0 && e.is_finite()) {
+                zero_err += 1;
+            }
+        }
+    }
+    let mut why = format!(
+        "no bin can be judged: a model is judged on bins with at least {} rays, a positive value \
+         and a positive standard error, and of the {total} bins ({} incident directions x {} \
+         bins) {enough} have {} or more rays",
+        opts.min_rays,
+        table.incidents.len(),
+        table.binning.len(),
+        opts.min_rays
+    );
+    if zero_value > 0 {
+        why += &format!(
+            ", {zero_value} of them with value 0 (nothing reflected in the compared channel)"
+        );
+    }
+    if zero_err > 0 {
+        why += &format!(
+            ", {zero_err} of them with standard error 0 (every launched path leaves through \
+             the bin with the same weight, as off a flat mirror or into a table of one bin)"
+        );
+    }
+    why += "; more rays, coarser bins or a lower --min-rays would give bins to judge";
+    why
 }
 
 struct Ctx<'a> {
@@ -350,11 +448,13 @@ impl Ctx<'_> {
     fn scope(&self, sets: &[&BinSet], incident: Option<Incident>) -> Result<ScopeComparison> {
         let bins: usize = sets.iter().map(|s| s.len()).sum();
         let mut fits = Vec::new();
+        let mut skipped = Vec::new();
         if bins == 0 {
             return Ok(ScopeComparison {
                 incident,
                 bins,
                 fits,
+                skipped,
             });
         }
         let ch = self.opts.channel;
@@ -411,11 +511,17 @@ impl Ctx<'_> {
                 ..blank(kind)
             });
         }
-        fits.push(ModelFit {
-            alpha_x: Some(self.alpha.0),
-            alpha_y: Some(self.alpha.1),
-            ..blank(ModelKind::BeckmannMeasured)
-        });
+        match Ndf::alphas_usable(self.alpha.0, self.alpha.1) {
+            Ok(()) => fits.push(ModelFit {
+                alpha_x: Some(self.alpha.0),
+                alpha_y: Some(self.alpha.1),
+                ..blank(ModelKind::BeckmannMeasured)
+            }),
+            Err(why) => skipped.push(Skipped {
+                model: ModelKind::BeckmannMeasured,
+                reason: format!("the alpha measured on the mesh is not usable: {why}"),
+            }),
+        }
         for f in &mut fits {
             if let Some(m) = f.brdf(self.fresnel, ch) {
                 self.judge(f, sets, &m)?;
@@ -430,6 +536,7 @@ impl Ctx<'_> {
             incident,
             bins,
             fits,
+            skipped,
         })
     }
 

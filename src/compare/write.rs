@@ -6,6 +6,10 @@
 //! Parameters a model does not have are empty; `alpha_x`, `alpha_y` are the microfacet α (equal
 //! for the isotropic fits). `fitted_params` is 0 for the predictions (`beckmann-measured`,
 //! `measured-ndf`). `rel_rms` and `chi2_per_dof` are defined in [`super`].
+//!
+//! compare.json holds the whole [`Comparison`]: besides the fits, `cannot_compare` (null, or
+//! why no model could be judged: then compare.csv has its header only) and, per scope,
+//! `skipped` (models left out, each with its `reason`).
 
 use super::{Comparison, ModelFit, ScopeComparison};
 use crate::{Error, Result};
@@ -118,6 +122,10 @@ pub fn format_comparison(c: &Comparison) -> String {
         c.alpha_x_measured,
         c.alpha_y_measured
     );
+    if let Some(why) = &c.cannot_compare {
+        let _ = writeln!(out, "cannot compare: {why}");
+        return out;
+    }
     let _ = writeln!(
         out,
         "rel RMS = sqrt(sum Ω⊥ ((model - sim)/sim)² / sum Ω⊥); chi2/dof against the standard errors; * = prediction, nothing fitted"
@@ -143,6 +151,9 @@ pub fn format_comparison(c: &Comparison) -> String {
                 100.0 * f.rel_rms,
                 f.chi2_per_dof
             );
+        }
+        for k in &s.skipped {
+            let _ = writeln!(out, "  {:<21} skipped: {}", k.model.name(), k.reason);
         }
     }
     out
