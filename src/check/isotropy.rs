@@ -24,7 +24,7 @@ use crate::mesh::Mesh;
 use crate::report::IncidentResult;
 use crate::scene::Effects;
 use crate::stats::{
-    Chi2Test, Estimates, SIGNIFICANCE, WeightedOptions, chi2_difference, sidak_level,
+    Chi2Test, Estimates, SIGNIFICANCE, StatsError, WeightedOptions, chi2_difference, sidak_level,
 };
 use crate::trace::Grid;
 
@@ -62,7 +62,11 @@ pub fn rotate_quarter(mesh: &Mesh) -> Mesh {
 }
 
 /// χ² of `a`'s table against `b`'s rotated by 90° (b's column c + 9 against a's column c).
-pub fn rotated_difference(a: &IncidentResult, b: &IncidentResult) -> Result<Chi2Test> {
+/// `Err` when it cannot be made (no bin pair rests on enough paths, e.g. on a flat mesh).
+pub fn rotated_difference(
+    a: &IncidentResult,
+    b: &IncidentResult,
+) -> std::result::Result<Chi2Test, StatsError> {
     let (nt, np) = BINS;
     let shift = np / 4;
     let idx_a: Vec<usize> = (0..nt * np).collect();
@@ -92,7 +96,6 @@ pub fn rotated_difference(a: &IncidentResult, b: &IncidentResult) -> Result<Chi2
         },
         &WeightedOptions::default(),
     )
-    .map_err(|e| stats_err("check.isotropy", e))
 }
 
 fn effects(ctx: &Context) -> Effects {
@@ -103,8 +106,11 @@ fn effects(ctx: &Context) -> Effects {
     }
 }
 
+/// A test of [`tests`], or why it cannot be made.
+pub type Outcome = std::result::Result<Chi2Test, StatsError>;
+
 /// Per θi: (θi, simulator test on the rotated surface, surface test φi 0 vs 90).
-pub fn tests(ctx: &Context) -> Result<Vec<(f64, Chi2Test, Chi2Test)>> {
+pub fn tests(ctx: &Context) -> Vec<(f64, Outcome, Outcome)> {
     let inc: Vec<(f64, f64)> = THETA_I
         .iter()
         .flat_map(|&t| [(t, 0.0), (t, 90.0)])
@@ -126,9 +132,9 @@ pub fn tests(ctx: &Context) -> Result<Vec<(f64, Chi2Test, Chi2Test)>> {
     );
     (0..THETA_I.len())
         .map(|k| {
-            let sim = rotated_difference(&runs[2 * k], &rot[k])?;
-            let surf = rotated_difference(&runs[2 * k], &runs[2 * k + 1])?;
-            Ok((THETA_I[k], sim, surf))
+            let sim = rotated_difference(&runs[2 * k], &rot[k]);
+            let surf = rotated_difference(&runs[2 * k], &runs[2 * k + 1]);
+            (THETA_I[k], sim, surf)
         })
         .collect()
 }
@@ -140,10 +146,18 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     let level =
         sidak_level(SIGNIFICANCE, THETA_I.len()).map_err(|e| stats_err("check.isotropy", e))?;
     let mut lines = Vec::new();
-    let rows = tests(ctx)?;
+    let rows = tests(ctx);
     for (theta, sim, _) in &rows {
+        let name = format!("isotropy rotated surface theta_i={theta}");
+        let sim = match sim {
+            Ok(t) => t,
+            Err(e) => {
+                lines.push(Line::skip(name, e));
+                continue;
+            }
+        };
         lines.push(Line::assert(
-            format!("isotropy rotated surface theta_i={theta}"),
+            name,
             format!(
                 "chi2 = {:.1} on {} dof, p = {}",
                 sim.statistic,
@@ -156,6 +170,13 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     }
     for (theta, _, t) in &rows {
         let name = format!("isotropy phi_i 0 vs 90 theta_i={theta}");
+        let t = match t {
+            Ok(t) => t,
+            Err(e) => {
+                lines.push(Line::skip(name, e));
+                continue;
+            }
+        };
         let stat = format!(
             "chi2 = {:.1} on {} dof, p = {}",
             t.statistic,

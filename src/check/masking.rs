@@ -28,7 +28,7 @@
 //! samples (≤ 0.4 % relative at 85°) is inside these bounds.
 
 use super::{Context, Line, fmt_p, stats_err};
-use crate::analytic::Ndf;
+use crate::analytic::{Ndf, NdfKind};
 use crate::error::Result;
 use crate::gonio::{alias::Alias, direction};
 use crate::mesh::Mesh;
@@ -120,7 +120,9 @@ pub fn visibility(
 
 pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     let (ax, ay) = ctx.alpha_measured();
-    let ndf = Ndf::beckmann_aniso(ax, ay);
+    // Measured α 0 on an axis: the exact visible-fraction test still runs, the comparison with
+    // Smith–Beckmann cannot be made.
+    let ndf = Ndf::try_new(NdfKind::Beckmann, ax, ay);
     let level =
         sidak_level(SIGNIFICANCE, THETA.len()).map_err(|e| stats_err("check.masking", e))?;
     let mut lines = Vec::new();
@@ -157,11 +159,22 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
             format!("p >= {} (Sidak 0.01 over {})", fmt_p(level), THETA.len()),
             p >= level && v.leaked == 0,
         ));
+        let name = format!("masking vs Smith-Beckmann G1 theta={theta}");
+        let ndf = match &ndf {
+            Ok(ndf) => ndf,
+            Err(why) => {
+                bounded.push(Line::skip(
+                    name,
+                    format!("no Beckmann distribution at the measured alpha ({why})"),
+                ));
+                continue;
+            }
+        };
         let g1 = 1.0 / (1.0 + ndf.lambda(w));
         let gap = (frac - g1) / g1;
         let tol = tolerance(theta);
         bounded.push(Line::assert(
-            format!("masking vs Smith-Beckmann G1 theta={theta}"),
+            name,
             format!(
                 "traced {frac:.5} vs G1 {g1:.5}: rel gap {:+.3} %",
                 100.0 * gap

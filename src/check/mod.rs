@@ -6,7 +6,11 @@
 //! correction over the asserted tests of that check), and [`Status::Info`] where theory only
 //! approximates the simulated surface (the statistic is reported, nothing is asserted). The
 //! bounded checks ([`Status::Pass`]/[`Status::Fail`] against a stated tolerance rather than a
-//! p-value) say so in their threshold column.
+//! p-value) say so in their threshold column. A check that *cannot be made* on this surface is
+//! [`Status::Skip`] with the reason in its statistic column (e.g. a flat mesh, whose every ray
+//! leaves through one bin, leaves a χ² test no degrees of freedom; a mesh with measured α = 0
+//! on an axis has no Beckmann distribution to compare with): it is neither a failure nor bad
+//! input, so the command still exits 0 when nothing failed.
 //!
 //! - `ndf.rs`: facet-normal histogram against Beckmann (INFO) and α against point density.
 //! - `oracle.rs`: shadowing and masking off, one bounce, against the exact NDF-only table.
@@ -45,6 +49,8 @@ pub enum Status {
     Fail,
     /// Reported, not asserted.
     Info,
+    /// The check cannot be made on this surface (the reason is in the statistic column).
+    Skip,
 }
 
 impl fmt::Display for Status {
@@ -53,6 +59,7 @@ impl fmt::Display for Status {
             Status::Pass => "PASS",
             Status::Fail => "FAIL",
             Status::Info => "INFO",
+            Status::Skip => "SKIP",
         })
     }
 }
@@ -102,9 +109,14 @@ impl Line {
     pub fn info(name: impl Into<String>, statistic: impl Into<String>) -> Self {
         Self::new(name, statistic, "-", Status::Info)
     }
+
+    /// A check that cannot be made, and why.
+    pub fn skip(name: impl Into<String>, reason: impl std::fmt::Display) -> Self {
+        Self::new(name, format!("cannot be made: {reason}"), "-", Status::Skip)
+    }
 }
 
-/// True when no line failed.
+/// True when no line failed (skipped and INFO lines do not fail).
 pub fn all_pass(lines: &[Line]) -> bool {
     lines.iter().all(|l| l.status != Status::Fail)
 }
@@ -290,9 +302,19 @@ pub fn run_battery(scene: &Scene, sizes: Sizes) -> Result<Vec<Line>> {
     Ok(lines)
 }
 
-/// A statistics error as a crate error (a check that cannot be computed is bad input).
+/// A statistics error as a crate error, for the tests whose inputs are the check's own
+/// constants (a Šidák level over a fixed number of tests); a test that cannot be made on the
+/// surface's data is a [`Line::skip`] instead.
 pub(crate) fn stats_err(what: &str, e: crate::stats::StatsError) -> crate::Error {
     crate::Error::field(what, "check", e.to_string())
+}
+
+/// Why Beckmann at the mesh's measured (αx, αy) cannot be compared with, if it cannot.
+pub(crate) fn beckmann_unusable(ctx: &Context) -> Option<String> {
+    let (ax, ay) = ctx.alpha_measured();
+    crate::analytic::Ndf::alphas_usable(ax, ay)
+        .err()
+        .map(|why| format!("no Beckmann distribution at the measured alpha ({why})"))
 }
 
 /// `p` formatted for a line.

@@ -21,7 +21,7 @@
 //! relative gap (α_measured − α_field)/α_field reported against √points·ℓ with
 //! gap·(√points·ℓ)², which is roughly constant when the interpolation error dominates.
 
-use super::{Context, Line, fmt_p, stats_err};
+use super::{Context, Line, fmt_p};
 use crate::error::Result;
 use crate::mesh::Mesh;
 use crate::pipeline::build_surface;
@@ -108,8 +108,19 @@ fn gap_of(r: &crate::report::SurfaceReport) -> AlphaGap {
     }
 }
 
-/// The NDF lines (all INFO).
+/// The NDF lines (all INFO; the histogram line SKIP when the measured α has no Beckmann
+/// distribution or the histogram leaves χ² no degrees of freedom, e.g. on a flat mesh).
 pub fn check(ctx: &Context) -> Result<Vec<Line>> {
+    const NAME: &str = "ndf histogram vs Beckmann(measured alpha)";
+    let mut lines = vec![match super::beckmann_unusable(ctx) {
+        Some(why) => Line::skip(NAME, why),
+        None => histogram_line(ctx, NAME),
+    }];
+    density_lines(ctx, &mut lines)?;
+    Ok(lines)
+}
+
+fn histogram_line(ctx: &Context, name: &str) -> Line {
     let (ax, ay) = ctx.alpha_measured();
     let (h, n_eff) = histogram(&ctx.surface.mesh, THETA_BINS);
     let w = FRAC_PI_2 / THETA_BINS as f64;
@@ -126,22 +137,24 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     } else {
         2
     };
-    let t = pearson_with(
+    let t = match pearson_with(
         &observed,
         &expected,
         &PearsonOptions {
             fitted_params: fitted,
             ..PearsonOptions::default()
         },
-    )
-    .map_err(|e| stats_err("check.ndf", e))?;
+    ) {
+        Ok(t) => t,
+        Err(e) => return Line::skip(name, e),
+    };
     let max_dev = h
         .iter()
         .zip(&expected)
         .map(|(o, e)| (o - e / n_eff).abs())
         .fold(0.0, f64::max);
-    let mut lines = vec![Line::info(
-        "ndf histogram vs Beckmann(measured alpha)",
+    Line::info(
+        name,
         format!(
             "chi2/dof = {:.2} on {} dof, p = {} (n_eff = {:.0}; not independent samples), max |dW| = {:.2e}",
             t.statistic / t.dof as f64,
@@ -150,37 +163,60 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
             n_eff,
             max_dev
         ),
-    )];
+    )
+}
+
+/// α with 5 decimals, or in scientific notation when that would show 0.00000.
+fn fmt_alpha(a: f64) -> String {
+    if a == 0.0 || a.abs() >= 1e-4 {
+        format!("{a:.5}")
+    } else {
+        format!("{a:.4e}")
+    }
+}
+
+/// α measured against requested, and the density study.
+fn density_lines(ctx: &Context, lines: &mut Vec<Line>) -> Result<()> {
     let r = &ctx.surface.report;
     lines.push(Line::info(
         "ndf alpha measured vs requested",
         format!(
-            "alpha {:.5} vs {:.5}: gap {:+.3} % (field {:.5})",
-            r.alpha_measured,
-            r.alpha_requested,
+            "alpha {} vs {}: gap {:+.3} % (field {})",
+            fmt_alpha(r.alpha_measured),
+            fmt_alpha(r.alpha_requested),
             100.0 * (r.alpha_measured - r.alpha_requested) / r.alpha_requested,
-            r.alpha_field
+            fmt_alpha(r.alpha_field)
         ),
     ));
     if ctx.sizes.alpha_study {
         let n = ctx.scene.surface.points;
-        let mut rows = alpha_study(
-            &ctx.scene.surface,
-            ctx.scene.seed,
-            &[(n / 16).max(16), (n / 4).max(16)],
-        )?;
+        // points/16 and points/4, at least 16 points, each distinct and below the scene's.
+        let mut counts: Vec<usize> = [(n / 16).max(16), (n / 4).max(16)]
+            .into_iter()
+            .filter(|&c| c < n)
+            .collect();
+        counts.dedup();
+        let mut rows = alpha_study(&ctx.scene.surface, ctx.scene.seed, &counts)?;
         rows.push(gap_of(r));
         for g in rows {
-            lines.push(Line::info(
-                format!("ndf alpha gap at {} points", g.points),
+            let stat = if g.rel_gap.is_finite() {
                 format!(
                     "sqrt(points)*l = {:.1}: gap {:+.4} %, gap*(sqrt(points)*l)^2 = {:+.3}",
                     g.points_per_correlation_length,
                     100.0 * g.rel_gap,
                     g.rel_gap * g.points_per_correlation_length.powi(2)
-                ),
+                )
+            } else {
+                format!(
+                    "sqrt(points)*l = {:.1}: no relative gap (field alpha {:e}, measured {:e})",
+                    g.points_per_correlation_length, g.alpha_field, g.alpha_measured
+                )
+            };
+            lines.push(Line::info(
+                format!("ndf alpha gap at {} points", g.points),
+                stat,
             ));
         }
     }
-    Ok(lines)
+    Ok(())
 }

@@ -47,10 +47,30 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
         let expected: Vec<f64> = p.iter().map(|v| n * v / total).collect();
         let mut observed: Vec<f64> = t.rays.iter().map(|&c| c as f64).collect();
         observed.push(t.counters.terminated as f64);
-        let c = pearson(&observed, &expected, 0).map_err(|e| stats_err("check.oracle", e))?;
+        let name = format!("oracle ndf-only theta_i={}", r.incident.theta_i_deg);
         let clean = t.counters.leaked + t.counters.invalid == 0;
+        let c = match pearson(&observed, &expected, 0) {
+            Ok(c) => c,
+            // No χ² (e.g. a flat mesh sends every ray into one bin), but leaks still fail.
+            Err(e) if clean => {
+                lines.push(Line::skip(name, e));
+                continue;
+            }
+            Err(e) => {
+                lines.push(Line::assert(
+                    name,
+                    format!(
+                        "no chi2 ({e}), leaked+invalid = {}",
+                        t.counters.leaked + t.counters.invalid
+                    ),
+                    "0 leaked/invalid",
+                    false,
+                ));
+                continue;
+            }
+        };
         lines.push(Line::assert(
-            format!("oracle ndf-only theta_i={}", r.incident.theta_i_deg),
+            name,
             format!(
                 "chi2 = {:.1} on {} dof, p = {}, leaked+invalid = {}",
                 c.statistic,

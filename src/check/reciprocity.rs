@@ -21,7 +21,7 @@
 //! and any number of bounces.
 
 use super::extended::{self, BinCounts};
-use super::{Context, Line, fmt_p, stats_err};
+use super::{Context, Line, fmt_p};
 use crate::error::Result;
 use crate::stats::{Estimates, SIGNIFICANCE, WeightedOptions, chi2_difference, difference_z};
 use crate::table::Binning;
@@ -79,7 +79,9 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
             }
         }
     }
-    let t = chi2_difference(
+    let leaks: u64 = runs.iter().map(|t| t.leaked + t.invalid).sum();
+    let name = format!("reciprocity {} light bins, {} pairs", dirs.len(), va.len());
+    let t = match chi2_difference(
         Estimates {
             values: &va,
             stderrs: &sa,
@@ -91,11 +93,22 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
             rays: &rb,
         },
         &WeightedOptions::default(),
-    )
-    .map_err(|e| stats_err("check.reciprocity", e))?;
-    let leaks: u64 = runs.iter().map(|t| t.leaked + t.invalid).sum();
+    ) {
+        Ok(t) => t,
+        // No pair rests on enough paths (e.g. a flat mesh reflects each light bin into one
+        // bin); leaks still fail.
+        Err(e) if leaks == 0 => return Ok(vec![Line::skip(name, e)]),
+        Err(e) => {
+            return Ok(vec![Line::assert(
+                name,
+                format!("no chi2 ({e}), leaked+invalid = {leaks}"),
+                "0 leaked/invalid",
+                false,
+            )]);
+        }
+    };
     Ok(vec![Line::assert(
-        format!("reciprocity {} light bins, {} pairs", dirs.len(), va.len()),
+        name,
         format!(
             "chi2 = {:.1} on {} pairs with >= 100 rays, p = {}, max |z| = {max_z:.2}, leaked+invalid = {leaks}",
             t.statistic,

@@ -56,6 +56,10 @@ pub struct SingleResult {
 }
 
 /// Simulates and compares at each of `theta_i` (degrees).
+///
+/// # Panics
+/// When the measured α has no Beckmann distribution ([`Ndf::alphas_usable`]); [`check`] skips
+/// the comparison then.
 pub fn compare(ctx: &Context, theta_i: &[f64]) -> Vec<SingleResult> {
     let (ax, ay) = ctx.alpha_measured();
     let model = MicrofacetBrdf::new(Ndf::beckmann_aniso(ax, ay), G2Form::HeightCorrelated);
@@ -94,6 +98,13 @@ pub fn compare(ctx: &Context, theta_i: &[f64]) -> Vec<SingleResult> {
 pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     let alpha = ctx.surface.report.alpha_measured;
     let mut lines = Vec::new();
+    if let Some(why) = super::beckmann_unusable(ctx) {
+        for t in THETA_I {
+            lines.push(Line::skip(format!("single albedo theta_i={t}"), &why));
+            lines.push(Line::skip(format!("single lobe theta_i={t}"), &why));
+        }
+        return Ok(lines);
+    }
     for s in compare(ctx, &THETA_I) {
         let gap = s.albedo_sim - s.albedo_model;
         let ta = albedo_tolerance(s.theta_i_deg, alpha);
