@@ -5,6 +5,11 @@
 //! e_rel = √(Σ P_b (σ_b/f_b)² / Σ P_b) over bins with at least two paths (first channel, all
 //! incident directions). It falls as 1/√N with the ray count N, so a target error e* takes about
 //! t (e_rel/e*)² of tracing.
+//!
+//! The study needs at least [`MIN_RAYS`] rays per direction (fewer is rejected, naming
+//! `beam.rays`), runs each distinct ray count once (rays/64, …, rays rounded down to at least 1
+//! ray can repeat below 64 rays), and writes an error it cannot define (no bin holds two paths,
+//! or the reference reflects nothing) as an empty field, never `inf` or `NaN`.
 
 use crate::error::Result;
 use crate::gonio::{direction, exact};
@@ -64,6 +69,11 @@ pub fn time_for_error(rel_stderr: f64, trace_s: f64, target: f64) -> f64 {
     trace_s * (rel_stderr / target).powi(2)
 }
 
+/// Fewest rays per direction an accuracy study accepts: it compares ray counts rays/2^k
+/// (rounded down, at least 1), and those include two distinct counts exactly when rays ≥ 2;
+/// with one ray every level is the same single-ray run and there is nothing to compare.
+pub const MIN_RAYS: u64 = 2;
+
 /// One line of accuracy.csv.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AccuracyRow {
@@ -73,11 +83,13 @@ pub struct AccuracyRow {
     pub rays: u64,
     pub trace_s: f64,
     pub wall_s: f64,
+    /// [`lobe_rel_stderr`]: infinite when no bin holds two paths (an empty field in the file).
     pub rel_stderr: f64,
     /// Albedo and its standard error, first channel, first incident direction.
     pub albedo: f64,
     pub albedo_stderr: f64,
-    /// Error against the reference; None for the run that is the reference.
+    /// Error against the reference; None for the run that is the reference. Infinite when the
+    /// reference reflects nothing into any bin (an empty field in the file).
     pub ref_error: Option<f64>,
     pub alpha_measured: f64,
     /// What the reference is: "exact" (the mesh's NDF-only prediction) or "largest".
@@ -86,9 +98,22 @@ pub struct AccuracyRow {
 
 /// Runs `scene` at `levels` ray counts rays/2^(levels−1), …, rays/2, rays on one surface, and
 /// with `points_levels > 0` also at point counts points/4^(k) for k = points_levels−1 … 0 at
-/// the scene's ray count. The reference is the exact NDF-only prediction when shadowing and
+/// the scene's ray count (each count rounded down to at least 1 ray or 3 points, and each
+/// distinct count run once). The reference is the exact NDF-only prediction when shadowing and
 /// masking are off and max_bounces = 1 (ray study only), and otherwise the largest run.
+/// `beam.rays` below [`MIN_RAYS`] is an error.
 pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<AccuracyRow>> {
+    if scene.beam.rays < MIN_RAYS {
+        return Err(crate::Error::field(
+            "beam.rays",
+            scene.beam.rays,
+            format!(
+                "at least {MIN_RAYS} for an accuracy study, which compares the run at \
+                 rays/64, ..., rays/2, rays (at least 1 ray each): with fewer there is one \
+                 ray count and nothing to compare"
+            ),
+        ));
+    }
     let mut rows = Vec::new();
     let (surface, _, _) = build_surface(&scene.surface, scene.seed)?;
     let grid = Grid::build(&surface.mesh);
@@ -106,9 +131,13 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
             })
             .collect()
     });
+    let mut counts: Vec<u64> = (0..levels)
+        .rev()
+        .map(|k| scene.beam.rays.checked_shr(k).unwrap_or(0).max(1))
+        .collect();
+    counts.dedup();
     let mut runs = Vec::new();
-    for k in (0..levels).rev() {
-        let rays = (scene.beam.rays >> k).max(1);
+    for rays in counts {
         let t = Instant::now();
         let (res, trace_s) = trace(scene, &surface.mesh, &grid, rays, false);
         runs.push((rays, res, trace_s, t.elapsed().as_secs_f64()));
@@ -138,10 +167,15 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
         });
     }
     if points_levels > 0 {
+        let mut counts: Vec<usize> = (0..points_levels)
+            .rev()
+            .map(|k| scene.surface.points.checked_shr(2 * k).unwrap_or(0).max(3))
+            .collect();
+        counts.dedup();
         let mut runs = Vec::new();
-        for k in (0..points_levels).rev() {
+        for points in counts {
             let mut s = scene.clone();
-            s.surface.points = (scene.surface.points >> (2 * k)).max(3);
+            s.surface.points = points;
             let t = Instant::now();
             let (surf, _, _) = build_surface(&s.surface, s.seed)?;
             let g = Grid::build(&surf.mesh);
@@ -184,11 +218,21 @@ fn brdf_table(results: &[IncidentResult]) -> Vec<Vec<f64>> {
 /// Header of accuracy.csv.
 pub const CSV_HEADER: &str = "study,points,rays,trace_s,wall_s,rel_stderr,albedo,albedo_stderr,ref_error,reference,alpha_measured";
 
-/// Writes accuracy.csv rows (ref_error empty for the reference run itself).
+/// A number for accuracy.csv: empty when not finite.
+fn field(v: f64) -> String {
+    if v.is_finite() {
+        v.to_string()
+    } else {
+        String::new()
+    }
+}
+
+/// Writes accuracy.csv rows (ref_error empty for the reference run itself; any error that is
+/// not defined, e.g. rel_stderr when no bin holds two paths, empty too).
 pub fn write_csv<W: Write>(rows: &[AccuracyRow], w: &mut W) -> std::io::Result<()> {
     writeln!(w, "{CSV_HEADER}")?;
     for r in rows {
-        let e = r.ref_error.map(|e| e.to_string()).unwrap_or_default();
+        let e = r.ref_error.map(field).unwrap_or_default();
         writeln!(
             w,
             "{},{},{},{},{},{},{},{},{},{},{}",
@@ -197,9 +241,9 @@ pub fn write_csv<W: Write>(rows: &[AccuracyRow], w: &mut W) -> std::io::Result<(
             r.rays,
             r.trace_s,
             r.wall_s,
-            r.rel_stderr,
-            r.albedo,
-            r.albedo_stderr,
+            field(r.rel_stderr),
+            field(r.albedo),
+            field(r.albedo_stderr),
             e,
             r.reference,
             r.alpha_measured

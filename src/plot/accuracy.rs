@@ -54,10 +54,19 @@ pub fn render_accuracy(title: &str, rows: &[AccuracyRow], path: &Path) -> Result
                 ylabel: "relative lobe error (log scale)",
             },
         )?;
-        let se: Vec<(f64, f64)> = rays.iter().map(|r| (lx(r), ly(r.rel_stderr))).collect();
+        // Errors that are not defined (infinite: no bin with two paths) are not drawn.
+        let se: Vec<(f64, f64)> = rays
+            .iter()
+            .filter(|r| r.rel_stderr.is_finite())
+            .map(|r| (lx(r), ly(r.rel_stderr)))
+            .collect();
         let re: Vec<(f64, f64)> = rays
             .iter()
-            .filter_map(|r| r.ref_error.map(|e| (lx(r), ly(e))))
+            .filter_map(|r| {
+                r.ref_error
+                    .filter(|e| e.is_finite())
+                    .map(|e| (lx(r), ly(e)))
+            })
             .collect();
         let (c0, c1, grey) = (palette(0), palette(1), RGBColor(150, 150, 150));
         if let Some(&(x, y)) = se.first() {
@@ -85,7 +94,7 @@ pub fn render_accuracy(title: &str, rows: &[AccuracyRow], path: &Path) -> Result
         ax.legend(root, &legend, true)?;
         // Tracing time of each point, under the markers.
         let small = canvas::font(10.0);
-        for r in &rays {
+        for r in rays.iter().filter(|r| r.rel_stderr.is_finite()) {
             let (px, py) = ax.map((lx(r), ly(r.rel_stderr)));
             canvas::text(
                 root,
