@@ -33,7 +33,8 @@ fn scene(alpha_x: f64, alpha_y: f64) -> Scene {
 fn assert_all_pass(lines: &[Line]) {
     print!("{}", check::format_lines(lines));
     for l in lines {
-        assert_ne!(l.status, Status::Fail, "{l:?}");
+        // A check that cannot be made (SKIP) used to be an error here: it must not pass.
+        assert!(matches!(l.status, Status::Pass | Status::Info), "{l:?}");
     }
 }
 

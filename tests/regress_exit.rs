@@ -243,3 +243,28 @@ fn accuracy_rejects_one_ray_and_writes_distinct_finite_rows() {
     // At 10 rays over 4050 bins no bin holds two paths: the lobe error is undefined, empty.
     assert!(rows.iter().any(|r| r[5].is_empty()), "{csv}");
 }
+
+#[test]
+fn sweep_of_a_tiny_alpha_names_its_run_directory_in_scientific_notation() {
+    // Found while fixing item 7: --alphas accepts (0, 5], but alpha 1e-300 was written as a
+    // 300-digit directory name ("File name too long", exit 2).
+    let d = tempfile::tempdir().unwrap();
+    let s = write(d.path(), "sw.toml", &scene(0.3, 64, 2000, (9, 18), 1.0));
+    let (code, _, err) = microsurf(
+        &[
+            "sweep",
+            &s,
+            "--alphas",
+            "1e-300",
+            "--out",
+            "sw",
+            "--no-plots",
+        ],
+        d.path(),
+    );
+    assert_eq!(code, 0, "{err}");
+    let r = json(&d.path().join("sw/alpha_1e-300/run.json"));
+    assert_eq!(r["surface"]["alpha_requested"].as_f64(), Some(1e-300));
+    let csv = std::fs::read_to_string(d.path().join("sw/sweep.csv")).unwrap();
+    assert!(csv.lines().nth(1).unwrap().starts_with("1e-300,"), "{csv}");
+}

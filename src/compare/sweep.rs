@@ -1,7 +1,7 @@
 //! A roughness sweep: one scene run at several isotropic α, each run compared with the models.
 //!
 //! `run_sweep` writes, under the output directory, one normal run directory per α
-//! (`alpha_<α>/`, with compare.csv and compare.json but no pictures), then `sweep.csv`
+//! (`alpha_<α>/`, see [`dir_name`], with compare.csv and compare.json but no pictures), then `sweep.csv`
 //! ([`sweep_csv_text`]) and `sweep.png` ([`crate::plot::render_sweep`]).
 
 use super::{CompareOptions, Comparison, ModelKind, compare_run, write_comparison};
@@ -81,6 +81,24 @@ pub fn overlays(c: &Comparison, table: &RunTable, channel: usize) -> Vec<NamedBr
     v
 }
 
+/// The run directory of α under the sweep's output: `alpha_<α>` with α in plain notation
+/// (`alpha_0.3`, `alpha_1`), or in scientific notation when plain would be longer than 20
+/// characters (`alpha_1e-300`: plain, a 300-digit name that no file system accepts). Both are
+/// Rust's shortest round-trip forms, so distinct α get distinct directories.
+pub fn dir_name(alpha: f64) -> String {
+    format!("alpha_{}", short(alpha))
+}
+
+/// `v` in plain notation, or scientific when plain is longer than 20 characters (both exact).
+fn short(v: f64) -> String {
+    let plain = format!("{v}");
+    if plain.len() <= 20 {
+        plain
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// Runs the sweep into `out`. Returns one row per α.
 pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<SweepRow>> {
     if opts.alphas.is_empty() {
@@ -110,7 +128,7 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
         if let Some(r) = opts.rays {
             s.beam.rays = r;
         }
-        let dir = out.join(format!("alpha_{a}"));
+        let dir = out.join(dir_name(a));
         let (report, mesh) = pipeline::run(
             &s,
             &RunOptions {
@@ -182,7 +200,8 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
     Ok(rows)
 }
 
-/// sweep.csv: one row per α. Columns: `alpha_requested`, `alpha_measured`, `albedo_<θi>`
+/// sweep.csv: one row per α. Columns: `alpha_requested` (exact, scientific notation for tiny
+/// values), `alpha_measured`, `albedo_<θi>`
 /// (compared channel, per incident direction, `_phi<φ>` added when φi ≠ 0), `phong_n` and
 /// `blinn_phong_n` (whole-table fitted exponents), `walter_n` = 2/α² − 2 at the measured α
 /// (Walter's Blinn-Phong-equivalent exponent of a Beckmann surface), then the whole-table
@@ -204,7 +223,7 @@ pub fn sweep_csv_text(scene: &Scene, rows: &[SweepRow]) -> String {
     };
     for r in rows {
         let c = &r.comparison;
-        let _ = write!(out, "{},{:.6}", r.alpha_requested, r.alpha_measured);
+        let _ = write!(out, "{},{:.6}", short(r.alpha_requested), r.alpha_measured);
         for a in &c.albedo {
             let _ = write!(out, ",{a:.6}");
         }
@@ -224,4 +243,22 @@ pub fn sweep_csv_text(scene: &Scene, rows: &[SweepRow]) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::dir_name;
+
+    #[test]
+    fn run_directories_have_short_exact_names() {
+        assert_eq!(dir_name(0.3), "alpha_0.3");
+        assert_eq!(dir_name(1.0), "alpha_1");
+        assert_eq!(dir_name(0.05), "alpha_0.05");
+        // Plain notation would be 300 digits long (a name too long for any file system).
+        assert_eq!(dir_name(1e-300), "alpha_1e-300");
+        for a in [1e-300, 3.7e-9, 0.123456789, 5.0] {
+            let back: f64 = dir_name(a)["alpha_".len()..].parse().unwrap();
+            assert_eq!(back, a);
+        }
+    }
 }
