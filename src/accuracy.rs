@@ -98,8 +98,8 @@ pub struct AccuracyRow {
 
 /// Runs `scene` at `levels` ray counts rays/2^(levels−1), …, rays/2, rays on one surface, and
 /// with `points_levels > 0` also at point counts points/4^(k) for k = points_levels−1 … 0 at
-/// the scene's ray count (each count rounded down to at least 1 ray or 3 points, and each
-/// distinct count run once). The reference is the exact NDF-only prediction when shadowing and
+/// the scene's ray count (each count rounded down to at least 1 ray, and to at least 3 points
+/// but never more than the scene's, and each distinct count run once). The reference is the exact NDF-only prediction when shadowing and
 /// masking are off and max_bounces = 1 (ray study only), and otherwise the largest run.
 /// `beam.rays` below [`MIN_RAYS`] is an error.
 pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<AccuracyRow>> {
@@ -169,7 +169,10 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
     if points_levels > 0 {
         let mut counts: Vec<usize> = (0..points_levels)
             .rev()
-            .map(|k| scene.surface.points.checked_shr(2 * k).unwrap_or(0).max(3))
+            .map(|k| {
+                let p = scene.surface.points;
+                p.checked_shr(2 * k).unwrap_or(0).max(3).min(p)
+            })
             .collect();
         counts.dedup();
         let mut runs = Vec::new();

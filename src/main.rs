@@ -172,7 +172,8 @@ enum Command {
     },
     /// Check the scene's surface against theory: NDF, NDF-only oracle, masking, single
     /// scattering, furnace, reciprocity, isotropy. Prints one line per check (name, statistic,
-    /// threshold, PASS/FAIL/INFO); exits 0 if every asserted check passes, 1 if one fails.
+    /// threshold, PASS/FAIL/INFO/SKIP, SKIP naming why a check cannot be made on this surface);
+    /// exits 0 if no asserted check fails, 1 if one fails.
     /// Only the scene's seed and surface are used: the checks use their own effects, tables
     /// and fixed ray counts (100 000 to 300 000 rays per direction, independent of beam.rays),
     /// so the default scene checks in well under a minute on 2 cores.
