@@ -324,46 +324,40 @@ fn clamp(text: &str) -> String {
     lines.join("\n")
 }
 
-/// Keys of the scene schema and the junk keys: an exit-2 message names one of these.
-const FIELDS: [&str; 31] = [
-    "seed",
-    "surface",
-    "alpha",
-    "correlation_length",
-    "points",
-    "pattern",
-    "effects",
-    "shadowing",
-    "masking",
-    "max_bounces",
-    "material",
-    "channels",
-    "fresnel",
-    "reflectance",
-    "preset",
-    "eta",
+/// The scene's fields as dotted TOML paths: an exit-2 message that does not point at a line
+/// names one of these (or the `seed`).
+const FIELDS: [&str; 21] = [
+    "surface.alpha",
+    "surface.correlation_length",
+    "surface.points",
+    "surface.pattern",
+    "effects.shadowing",
+    "effects.masking",
+    "effects.max_bounces",
+    "material.channels",
+    "material.fresnel",
+    "material.reflectance",
+    "material.preset",
+    "material.eta",
     "material.k",
-    "beam",
-    "rays",
-    "theta_i_deg",
-    "phi_i_deg",
-    "incident",
-    "table",
-    "theta_bins",
-    "phi_bins",
-    "junk_key",
-    "junk_flag",
-    "junk_section",
-    "junk_dotted",
-    "TOML",
-    "toml",
+    "beam.rays",
+    "beam.theta_i_deg",
+    "beam.phi_i_deg",
+    "beam.incident",
+    "table.theta_bins",
+    "table.phi_bins",
+    "seed =",
+    "`seed`",
 ];
 
+/// Whether `stderr` points at a line (`line N`) or names a field (the scene file's own name,
+/// which every message carries, does not count).
 fn names_field_or_line(stderr: &str) -> bool {
-    let line_no = stderr
+    let s = stderr.replace("scene.toml", "");
+    let line_no = s
         .match_indices("line ")
-        .any(|(i, m)| stderr[i + m.len()..].starts_with(|c: char| c.is_ascii_digit()));
-    line_no || FIELDS.iter().any(|f| stderr.contains(f))
+        .any(|(i, m)| s[i + m.len()..].starts_with(|c: char| c.is_ascii_digit()));
+    line_no || FIELDS.iter().any(|f| s.contains(f))
 }
 
 /// Runs the binary with a time limit: (exit code, or None after TIMEOUT; stderr).
@@ -515,7 +509,7 @@ fn mutated_example_scenes_exit_0_or_2_with_sound_output_b() {
 }
 
 #[test]
-fn the_clamp_bounds_sizes_and_leaves_invalid_values_alone() {
+fn the_generator_helpers_clamp_sizes_mutate_and_judge_messages() {
     let s = "seed = 1\n[surface]\nalpha = 0.3\npoints = 262144 # x\ncorrelation_length = 1e-5\n\
              [beam]\nrays = -4\ntheta_i_deg = [0, 30, 60, 75]\n";
     let c = clamp(s);
@@ -532,4 +526,10 @@ fn the_clamp_bounds_sizes_and_leaves_invalid_values_alone() {
     apply(&mut lines, &Mutation::Number(0, NumberChange::Negate));
     apply(&mut lines, &Mutation::Type(1));
     assert_eq!(lines, ["a = -1.5", "b = 1 "]);
+    // The file's own name is not a field.
+    assert!(!names_field_or_line(
+        "error: loading scene scene.toml\n  caused by: something went wrong"
+    ));
+    assert!(names_field_or_line("surface.points = 0: at least 1"));
+    assert!(names_field_or_line("TOML parse error at line 3, column 1"));
 }
