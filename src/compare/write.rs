@@ -109,18 +109,27 @@ fn params(f: &ModelFit) -> String {
     s.join(" ")
 }
 
+/// α with 4 decimals, or in scientific notation where that would read 0.0000 (α = 1e-300).
+fn alpha(a: f64) -> String {
+    if a == 0.0 || a.abs() >= 1e-4 {
+        format!("{a:.4}")
+    } else {
+        format!("{a:.3e}")
+    }
+}
+
 /// The comparison as a readable table.
 pub fn format_comparison(c: &Comparison) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "compare: channel {}, bins with >= {} rays; alpha requested {:.4}, measured {:.4} (x {:.4}, y {:.4})",
+        "compare: channel {}, bins with >= {} rays; alpha requested {}, measured {} (x {}, y {})",
         c.channel,
         c.min_rays,
-        c.alpha_requested,
-        c.alpha_measured,
-        c.alpha_x_measured,
-        c.alpha_y_measured
+        alpha(c.alpha_requested),
+        alpha(c.alpha_measured),
+        alpha(c.alpha_x_measured),
+        alpha(c.alpha_y_measured)
     );
     if let Some(why) = &c.cannot_compare {
         let _ = writeln!(out, "cannot compare: {why}");
