@@ -240,7 +240,8 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
     Ok(rows)
 }
 
-/// sweep.csv: one row per α. Columns: `alpha_requested`, `alpha_measured`, `albedo_<θi>`
+/// sweep.csv: one row per α. Columns: `alpha_requested` (exact, scientific notation for tiny
+/// values), `alpha_measured`, `albedo_<θi>`
 /// (compared channel, per incident direction, `_phi<φ>` added when φi ≠ 0), `phong_n` and
 /// `blinn_phong_n` (whole-table fitted exponents), `walter_n` = 2/α² − 2 at the measured α
 /// (Walter's Blinn-Phong-equivalent exponent of a Beckmann surface), then the whole-table
@@ -262,7 +263,7 @@ pub fn sweep_csv_text(scene: &Scene, rows: &[SweepRow]) -> String {
     };
     for r in rows {
         let c = &r.comparison;
-        let _ = write!(out, "{},{:.6}", r.alpha_requested, r.alpha_measured);
+        let _ = write!(out, "{},{:.6}", crate::io::csv::number(r.alpha_requested), r.alpha_measured);
         for a in &c.albedo {
             let _ = write!(out, ",{a:.6}");
         }
@@ -282,4 +283,22 @@ pub fn sweep_csv_text(scene: &Scene, rows: &[SweepRow]) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::dir_name;
+
+    #[test]
+    fn run_directories_have_short_exact_names() {
+        assert_eq!(alpha_dir_name(0.3), "alpha_0.3");
+        assert_eq!(alpha_dir_name(1.0), "alpha_1");
+        assert_eq!(alpha_dir_name(0.05), "alpha_0.05");
+        // Plain notation would be 300 digits long (a name too long for any file system).
+        assert_eq!(alpha_dir_name(1e-300), "alpha_1e-300");
+        for a in [1e-300, 3.7e-9, 0.123456789, 5.0] {
+            let back: f64 = alpha_dir_name(a)["alpha_".len()..].parse().unwrap();
+            assert_eq!(back, a);
+        }
+    }
 }

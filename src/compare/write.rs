@@ -6,6 +6,10 @@
 //! Parameters a model does not have are empty; `alpha_x`, `alpha_y` are the microfacet α (equal
 //! for the isotropic fits). `fitted_params` is 0 for the predictions (`beckmann-measured`,
 //! `measured-ndf`). `rel_rms` and `chi2_per_dof` are defined in [`super`].
+//!
+//! compare.json holds the whole [`Comparison`]: besides the fits, `cannot_compare` (null, or
+//! why no model could be judged: then compare.csv has its header only) and, per scope,
+//! `skipped` (models left out, each with its `reason`).
 
 use super::{Comparison, ModelFit, ScopeComparison};
 use crate::{Error, Result};
@@ -105,19 +109,32 @@ fn params(f: &ModelFit) -> String {
     s.join(" ")
 }
 
+/// α with 4 decimals, or in scientific notation where that would read 0.0000 (α = 1e-300).
+fn alpha(a: f64) -> String {
+    if a == 0.0 || a.abs() >= 1e-4 {
+        format!("{a:.4}")
+    } else {
+        format!("{a:.3e}")
+    }
+}
+
 /// The comparison as a readable table.
 pub fn format_comparison(c: &Comparison) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "compare: channel {}, bins with >= {} rays; alpha requested {:.4}, measured {:.4} (x {:.4}, y {:.4})",
+        "compare: channel {}, bins with >= {} rays; alpha requested {}, measured {} (x {}, y {})",
         c.channel,
         c.min_rays,
-        c.alpha_requested,
-        c.alpha_measured,
-        c.alpha_x_measured,
-        c.alpha_y_measured
+        alpha(c.alpha_requested),
+        alpha(c.alpha_measured),
+        alpha(c.alpha_x_measured),
+        alpha(c.alpha_y_measured)
     );
+    if let Some(why) = &c.cannot_compare {
+        let _ = writeln!(out, "cannot compare: {why}");
+        return out;
+    }
     let _ = writeln!(
         out,
         "rel RMS = sqrt(sum Ω⊥ ((model - sim)/sim)² / sum Ω⊥); chi2/dof against the standard errors; * = prediction, nothing fitted"
@@ -143,6 +160,9 @@ pub fn format_comparison(c: &Comparison) -> String {
                 100.0 * f.rel_rms,
                 f.chi2_per_dof
             );
+        }
+        for k in &s.skipped {
+            let _ = writeln!(out, "  {:<21} skipped: {}", k.model.name(), k.reason);
         }
     }
     out
