@@ -287,7 +287,7 @@ pub fn sweep_csv_text(scene: &Scene, rows: &[SweepRow]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::dir_name;
+    use super::alpha_dir_name;
 
     #[test]
     fn run_directories_have_short_exact_names() {
