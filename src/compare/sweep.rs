@@ -263,7 +263,12 @@ pub fn sweep_csv_text(scene: &Scene, rows: &[SweepRow]) -> String {
     };
     for r in rows {
         let c = &r.comparison;
-        let _ = write!(out, "{},{:.6}", crate::io::csv::number(r.alpha_requested), r.alpha_measured);
+        let _ = write!(
+            out,
+            "{},{:.6}",
+            crate::io::csv::number(r.alpha_requested),
+            r.alpha_measured
+        );
         for a in &c.albedo {
             let _ = write!(out, ",{a:.6}");
         }
