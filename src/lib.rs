@@ -18,6 +18,7 @@ pub mod fresnel;
 pub mod gonio;
 pub mod io;
 pub mod mesh;
+pub mod numeric;
 pub mod pipeline;
 pub mod plot;
 pub mod report;

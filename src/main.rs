@@ -500,16 +500,26 @@ fn accuracy(
     Ok(())
 }
 
+/// An α to four decimals, or to four significant digits when it is below 1e-3 (so that
+/// α = 1e-300 does not print as 0.0000).
+fn alpha4(a: f64) -> String {
+    if a != 0.0 && a.abs() < 1e-3 {
+        format!("{a:.3e}")
+    } else {
+        format!("{a:.4}")
+    }
+}
+
 fn print_summary(r: &RunReport, out: &Path) {
     let s = &r.surface;
     println!(
-        "surface: {} points, {} triangles, alpha requested {:.4}, measured {:.4} (x {:.4}, y {:.4}), {:.1} points per correlation length",
+        "surface: {} points, {} triangles, alpha requested {}, measured {} (x {}, y {}), {:.1} points per correlation length",
         s.points,
         s.triangles,
-        s.alpha_requested,
-        s.alpha_measured,
-        s.alpha_x_measured,
-        s.alpha_y_measured,
+        alpha4(s.alpha_requested),
+        alpha4(s.alpha_measured),
+        alpha4(s.alpha_x_measured),
+        alpha4(s.alpha_y_measured),
         s.points_per_correlation_length
     );
     println!(

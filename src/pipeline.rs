@@ -60,7 +60,16 @@ pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64
     let (hmin, hmax) = mesh.height_range();
     let n = heights.len() as f64;
     let mean = heights.iter().sum::<f64>() / n;
-    let rms = (heights.iter().map(|h| (h - mean).powi(2)).sum::<f64>() / n).sqrt();
+    // Scaled by a power of two where the squares would underflow (α ≲ 1e-150); exact otherwise.
+    let m =
+        crate::numeric::pow2_scale(heights.iter().fold(0.0_f64, |a, h| a.max((h - mean).abs())));
+    let rms = (heights
+        .iter()
+        .map(|h| ((h - mean) * m).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt()
+        / m;
     let report = SurfaceReport {
         alpha_requested: rms_alpha(spec.alpha_x, spec.alpha_y),
         alpha_measured: s.alpha,

@@ -103,6 +103,49 @@ fn compare_on_a_damaged_measured_alpha_names_run_json_and_the_field() {
 }
 
 #[test]
+fn a_tiny_alpha_surface_reports_its_statistics_instead_of_zero() {
+    // Item 7 (surface statistics). Heights and slopes scale linearly with α on the same points
+    // and spectrum, so α = 1e-300 must report the same ratios to the request as α = 0.3. Before,
+    // the squares of its slopes and heights underflowed: alpha_measured, alpha_field and
+    // height_rms were all 0.
+    let d = tempfile::tempdir().unwrap();
+    let mut ratios = Vec::new();
+    for (name, alpha) in [("tiny", 1e-300), ("glossy", 0.3)] {
+        let s = write(
+            d.path(),
+            &format!("{name}.toml"),
+            &scene(alpha, 1024, 2000, (9, 18), 1.0),
+        );
+        let (code, err) = run(d.path(), &s, name);
+        assert_eq!(code, 0, "{err}");
+        let r = json(&d.path().join(name).join("run.json"));
+        let f = |k: &str| r["surface"][k].as_f64().unwrap() / alpha;
+        ratios.push([
+            f("alpha_measured"),
+            f("alpha_x_measured"),
+            f("alpha_field"),
+            f("height_rms"),
+        ]);
+    }
+    for (k, name) in [
+        "alpha_measured",
+        "alpha_x_measured",
+        "alpha_field",
+        "height_rms",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let (tiny, glossy) = (ratios[0][k], ratios[1][k]);
+        assert!(glossy > 0.0, "{name}");
+        assert!(
+            (tiny / glossy - 1.0).abs() < 1e-9,
+            "{name}: {tiny} of the request at alpha 1e-300, {glossy} at 0.3"
+        );
+    }
+}
+
+#[test]
 fn runs_with_no_bin_to_judge_warn_and_exit_0_with_their_files() {
     // Item 8. Before: each exited 2 after writing run.json and the table ("at least one bin
     // with 100 or more rays").

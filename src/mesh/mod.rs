@@ -76,22 +76,42 @@ impl Mesh {
 
     /// Area-weighted slope statistics (weights: projected areas, which sum to 1).
     pub fn slope_stats(&self) -> SlopeStats {
-        let (mut sx, mut sy, mut sa) = (0.0, 0.0, 0.0);
+        let (stats, gmax) = self.slope_stats_scaled(1.0);
+        let m = crate::numeric::pow2_scale(gmax);
+        if m == 1.0 {
+            return stats;
+        }
+        // Slopes this small (α ≲ 1e-150) or large square to 0 or infinity: sum them scaled by
+        // a power of two, which is exact, and scale the result back.
+        let (s, _) = self.slope_stats_scaled(m);
+        SlopeStats {
+            alpha_x: s.alpha_x / m,
+            alpha_y: s.alpha_y / m,
+            alpha: s.alpha / m,
+        }
+    }
+
+    /// [`Mesh::slope_stats`] of the slopes multiplied by `m`, and the largest |slope| (unscaled).
+    fn slope_stats_scaled(&self, m: f64) -> (SlopeStats, f64) {
+        let (mut sx, mut sy, mut sa, mut gmax) = (0.0, 0.0, 0.0, 0.0_f64);
         for t in 0..self.triangles.len() {
             let n = self.cross(t);
             let a = n.z / 2.0;
             let (gx, gy) = (-n.x / n.z, -n.y / n.z);
+            gmax = gmax.max(gx.abs()).max(gy.abs());
+            let (gx, gy) = (gx * m, gy * m);
             sx += a * gx * gx;
             sy += a * gy * gy;
             sa += a;
         }
         let alpha_x = (2.0 * sx / sa).sqrt();
         let alpha_y = (2.0 * sy / sa).sqrt();
-        SlopeStats {
+        let stats = SlopeStats {
             alpha_x,
             alpha_y,
             alpha: ((sx + sy) / sa).sqrt(),
-        }
+        };
+        (stats, gmax)
     }
 
     /// Lowest and highest vertex height.

@@ -211,23 +211,42 @@ impl Heightfield {
             alpha_y: 0.0,
             sigma: var.sqrt(),
         };
-        let (fx, fy) = hf.field_alphas();
+        let m = crate::numeric::pow2_scale(
+            hf.c_re
+                .iter()
+                .chain(&hf.c_im)
+                .fold(0.0_f64, |a, c| a.max(c.abs())),
+        );
+        let (fx, fy) = hf.field_alphas(m);
         hf.alpha_x = fx;
         hf.alpha_y = fy;
+        if m != 1.0 {
+            // The squares of coefficients this small (α ≲ 1e-150) or large underflow or
+            // overflow: the RMS height from the scaled coefficients instead.
+            let v: f64 = hf
+                .c_re
+                .iter()
+                .zip(&hf.c_im)
+                .map(|(re, im)| ((re * m).powi(2) + (im * m).powi(2)) / 2.0)
+                .sum();
+            hf.sigma = v.sqrt() / m;
+        }
         Ok(hf)
     }
 
-    /// Exact (αx, αy) of the continuous field from its coefficients.
-    fn field_alphas(&self) -> (f64, f64) {
+    /// Exact (αx, αy) of the continuous field from its coefficients, each multiplied by the
+    /// power of two `m` (so that their squares neither underflow nor overflow; 1 for any
+    /// ordinary surface, where the result is bit for bit the unscaled one).
+    fn field_alphas(&self, m: f64) -> (f64, f64) {
         let (mut sx, mut sy) = (0.0, 0.0);
         for ky in 0..self.row_start.len() - 1 {
             for i in self.row_start[ky]..self.row_start[ky + 1] {
-                let p = self.c_re[i].powi(2) + self.c_im[i].powi(2);
+                let p = (self.c_re[i] * m).powi(2) + (self.c_im[i] * m).powi(2);
                 sx += p * (self.kx[i] as f64).powi(2);
                 sy += p * (ky as f64).powi(2);
             }
         }
-        (2.0 * PI * sx.sqrt(), 2.0 * PI * sy.sqrt())
+        (2.0 * PI * sx.sqrt() / m, 2.0 * PI * sy.sqrt() / m)
     }
 
     /// Number of Fourier modes.
