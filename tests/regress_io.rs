@@ -307,8 +307,9 @@ fn every_accepted_alpha_names_a_short_directory() {
 #[test]
 fn table_exr_of_5000_directions_is_written_in_linear_time() {
     // 5 000 directions of a 2 × 4 table: 18.5 s before (the exr crate's parallel writer copied
-    // every layer's header for each block), 0.32 s after on the same 2-core machine. The bound
-    // leaves a factor of 12 for slower machines and is still 1.5 times below the old cost.
+    // every layer's header for each block), 0.32 s after on the same 2-core machine. This guards
+    // the complexity, not a speed target: the bound leaves a factor of 12 for a slower or busy
+    // machine and is still 4.6 times below the quadratic cost.
     let mut inc = String::new();
     for k in 0..5000 {
         inc.push_str(&format!(
