@@ -21,7 +21,7 @@ pub use presets::{CONDUCTOR_PRESETS, ConductorPreset, conductor_preset};
 pub use validate::{
     MAX_ALPHA, MAX_BOUNCES, MAX_CHANNEL_NAME_BYTES, MAX_CHANNELS, MAX_CORRELATION_LENGTH,
     MAX_INCIDENT, MAX_PHI_BINS, MAX_POINTS, MAX_RAYS, MAX_THETA_BINS, MAX_THETA_I_DEG,
-    MAX_TOTAL_RAYS, axis_correlation_lengths,
+    MAX_TOTAL_RAYS, axis_correlation_lengths, axis_lengths,
 };
 
 use crate::{Error, Result};

@@ -44,12 +44,21 @@ pub fn spectral_modes(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> f6
 /// always had, and it now holds for each axis.
 pub const MAX_CORRELATION_LENGTH: f64 = 0.5;
 
+/// The correlation lengths along x and y of a request (αx, αy, ℓ): ℓx = ℓ√(αy/αx) and
+/// ℓy = ℓ√(αx/αy), so that √(ℓx ℓy) = ℓ and one height variance gives both slopes.
+pub fn axis_lengths(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> (f64, f64) {
+    (
+        correlation_length * (alpha_y / alpha_x).sqrt(),
+        correlation_length * (alpha_x / alpha_y).sqrt(),
+    )
+}
+
 /// Checks that the correlation lengths along x and y, ℓx = ℓ√(αy/αx) and ℓy = ℓ√(αx/αy)
-/// (`surface::axis_lengths`), are each at most [`MAX_CORRELATION_LENGTH`]: that is,
+/// ([`axis_lengths`]), are each at most [`MAX_CORRELATION_LENGTH`]: that is,
 /// ℓ ≤ 0.5·√(min(αx, αy)/max(αx, αy)). Rejections name `surface.correlation_length` with
 /// `surface.alpha_x` and `surface.alpha_y` and the largest accepted value of each.
 pub fn axis_correlation_lengths(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> Result<()> {
-    let (lx, ly) = crate::surface::axis_lengths(alpha_x, alpha_y, correlation_length);
+    let (lx, ly) = axis_lengths(alpha_x, alpha_y, correlation_length);
     let (long, axis) = if lx >= ly { (lx, "x") } else { (ly, "y") };
     if long <= MAX_CORRELATION_LENGTH {
         return Ok(());

@@ -22,7 +22,7 @@
 pub mod points;
 
 use crate::rng;
-use crate::scene::SurfaceSpec;
+use crate::scene::{SurfaceSpec, axis_lengths};
 use crate::{Error, Result};
 use rand::RngExt;
 use rayon::prelude::*;
@@ -30,15 +30,6 @@ use std::f64::consts::PI;
 
 /// Spectral cut: modes with π²(ℓx²kx² + ℓy²ky²) above this are dropped.
 const SPECTRAL_CUT: f64 = 18.0;
-
-/// The correlation lengths along x and y of a request (αx, αy, ℓ): ℓx = ℓ√(αy/αx) and
-/// ℓy = ℓ√(αx/αy), so that √(ℓx ℓy) = ℓ and one height variance gives both slopes.
-pub fn axis_lengths(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> (f64, f64) {
-    (
-        correlation_length * (alpha_y / alpha_x).sqrt(),
-        correlation_length * (alpha_x / alpha_y).sqrt(),
-    )
-}
 
 /// The bracket of the tilt exponent β searched first (all accepted scenes of earlier versions
 /// were solved within it, and are solved the same way, bit for bit).
@@ -128,7 +119,7 @@ impl Heightfield {
     ///
     /// Fails with [`Error::InvalidField`] (naming `surface.correlation_length`) when one axis has
     /// no Fourier mode within the spectral cut, so that its slope cannot be made nonzero: a
-    /// correlation length along an axis (see [`axis_lengths`]) of more than √18/π ≈ 1.35 tile
+    /// correlation length along an axis (see [`crate::scene::axis_lengths`]) of more than √18/π ≈ 1.35 tile
     /// widths. Scene validation rejects far less than that (each axis at most
     /// [`crate::scene::MAX_CORRELATION_LENGTH`]), so this only guards specs built in code.
     pub fn gaussian(spec: &SurfaceSpec, seed: u64) -> Result<Self> {
