@@ -43,29 +43,52 @@ fn scene_file(dir: &Path, name: &str, text: &str) -> String {
     p.to_str().unwrap().to_string()
 }
 
-fn spawn(args: &[&str], cwd: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_microsurf"))
+/// A child process that is killed when the test lets go of it, so that a failing test never
+/// leaves a simulation of 10¹¹ rays running.
+struct Kid(Child);
+
+impl Drop for Kid {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl std::ops::Deref for Kid {
+    type Target = Child;
+    fn deref(&self) -> &Child {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for Kid {
+    fn deref_mut(&mut self) -> &mut Child {
+        &mut self.0
+    }
+}
+
+fn spawn(args: &[&str], cwd: &Path) -> Kid {
+    Kid(Command::new(env!("CARGO_BIN_EXE_microsurf"))
         .args(args)
         .current_dir(cwd)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .unwrap()
+        .unwrap())
 }
 
-/// Waits for `child` at most `limit`; kills it and fails if it runs longer.
+/// Waits for `child` at most `limit`; fails if it runs longer (it is killed when dropped).
 fn wait_at_most(child: &mut Child, limit: Duration, what: &str) -> std::process::ExitStatus {
     let t0 = Instant::now();
     loop {
         if let Some(s) = child.try_wait().unwrap() {
             return s;
         }
-        if t0.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{what}: still running after {limit:?}");
-        }
+        assert!(
+            t0.elapsed() <= limit,
+            "{what}: still running after {limit:?}"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -247,7 +270,7 @@ fn concurrent_runs_to_one_directory_leave_one_runs_files() {
         reference.push(files.map(|f| fs::read(d.join(f)).unwrap()));
     }
     for attempt in 0..4 {
-        let mut kids: Vec<Child> = ["s3.toml", "s4.toml"]
+        let mut kids: Vec<Kid> = ["s3.toml", "s4.toml"]
             .iter()
             .map(|s| spawn(&["run", s, "--out", "shared", "--threads", "1"], tmp.path()))
             .collect();
