@@ -428,3 +428,77 @@ fn sweep_rejects_bad_alphas_naming_the_flag() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("missing.toml"), "{err}");
 }
+
+#[test]
+fn fits_that_leave_physics_are_flagged_and_good_ones_are_not() {
+    // A near-mirror (α = 1e-4) puts everything in a few bins: Lambert and Phong then fit k_d in
+    // the hundreds and Phong's exponent runs to the top of its range, which compare used to
+    // report without a word. A glossy α = 0.3 surface fits α well inside its range.
+    let dir = tempfile::tempdir().unwrap();
+    let scene = |alpha: f64| {
+        format!(
+            "seed = 1\n[surface]\nalpha = {alpha}\npoints = 16384\n[beam]\nrays = 100000\n\
+             theta_i_deg = [30, 60]\n[table]\ntheta_bins = 18\nphi_bins = 36\n"
+        )
+    };
+    let flags_of = |out: &str| {
+        let json: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.path().join(out).join("compare.json")).unwrap(),
+        )
+        .unwrap();
+        json["overall"]["fits"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| {
+                let flags: Vec<String> = f["flags"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|g| g.as_str().unwrap().to_string())
+                    .collect();
+                (f["model"].as_str().unwrap().to_string(), flags)
+            })
+            .collect::<std::collections::HashMap<_, _>>()
+    };
+    for (name, alpha) in [("mirror", 1e-4), ("glossy", 0.3)] {
+        std::fs::write(dir.path().join(format!("{name}.toml")), scene(alpha)).unwrap();
+        let (code, out, err) = microsurf(
+            &["run", &format!("{name}.toml"), "--out", name, "--no-plots"],
+            dir.path(),
+        );
+        assert_eq!(code, 0, "{err}");
+        if name == "mirror" {
+            assert!(out.contains("! exponent at the upper end"), "{out}");
+        }
+    }
+    let m = flags_of("mirror");
+    assert_eq!(m["lambert"], ["kd-above-1"]);
+    assert!(
+        m["phong"].contains(&"exponent-at-upper-bound".to_string()),
+        "{m:?}"
+    );
+    assert!(
+        m["phong"].contains(&"kd-plus-ks-above-1".to_string()),
+        "{m:?}"
+    );
+    let csv = std::fs::read_to_string(dir.path().join("mirror/compare.csv")).unwrap();
+    assert!(
+        csv.lines().any(|l| l.starts_with("all,,,phong,")
+            && l.ends_with(",exponent-at-upper-bound;kd-plus-ks-above-1")),
+        "{csv}"
+    );
+    let g = flags_of("glossy");
+    for model in [
+        "beckmann-correlated",
+        "ggx-correlated",
+        "phong",
+        "blinn-phong",
+    ] {
+        assert!(
+            g[model].iter().all(|f| !f.contains("bound")),
+            "{model}: {:?}",
+            g[model]
+        );
+    }
+}

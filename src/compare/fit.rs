@@ -53,6 +53,36 @@ pub struct Fitted {
     pub kd: f64,
     pub ks: f64,
     pub cost: f64,
+    /// Whether the nonlinear parameter ended at an end of its search range (then the best fit
+    /// may lie beyond it, and the parameter says only "at least" or "at most").
+    pub at_bound: Option<SearchEnd>,
+}
+
+/// An end of a parameter's search range.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SearchEnd {
+    Lower,
+    Upper,
+}
+
+impl Search {
+    /// The range's ends in the parameter itself (not its logarithm).
+    pub fn range(&self) -> (f64, f64) {
+        (self.lo.exp(), self.hi.exp())
+    }
+
+    /// Which end, if any, the parameter `p` lies at (within 1e-9 of the logarithmic range).
+    pub fn end_of(&self, p: f64) -> Option<SearchEnd> {
+        let x = p.ln();
+        let tol = 1e-9 * (self.hi - self.lo);
+        if x <= self.lo + tol {
+            Some(SearchEnd::Lower)
+        } else if x >= self.hi - tol {
+            Some(SearchEnd::Upper)
+        } else {
+            None
+        }
+    }
 }
 
 /// Σ w (k_d/π + k_s g − y)² minimised over k_d, k_s ≥ 0 (each optional): returns (k_d, k_s, S).
@@ -111,6 +141,7 @@ pub fn fit_lambert(sets: &[&BinSet]) -> Fitted {
         kd,
         ks: 0.0,
         cost,
+        at_bound: None,
     }
 }
 
@@ -130,6 +161,7 @@ where
             kd,
             ks,
             cost,
+            at_bound: None,
         }
     };
     search(EXPONENT_SEARCH, eval)
@@ -157,6 +189,7 @@ where
             kd: 0.0,
             ks: 0.0,
             cost,
+            at_bound: None,
         }
     };
     search(ALPHA_SEARCH, eval)
@@ -197,6 +230,7 @@ fn search(s: Search, eval: impl Fn(f64) -> Fitted) -> Fitted {
             best = f;
         }
     }
+    best.at_bound = s.end_of(best.param);
     best
 }
 

@@ -157,6 +157,105 @@ pub struct ModelFit {
     pub dof: usize,
     /// χ²/dof (NaN when no degree of freedom is left).
     pub chi2_per_dof: f64,
+    /// What is wrong with the fitted parameters, if anything ([`FitFlag`]): a parameter at an
+    /// end of its search range, or weights that reflect more energy than they receive.
+    pub flags: Vec<FitFlag>,
+}
+
+/// A warning about a fit's parameters. A flagged fit is still the best within its ranges, but
+/// its parameters do not describe the table physically, and should not be read as a measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FitFlag {
+    /// The Phong / Blinn-Phong exponent ended at the lower end of its search range (0.1).
+    ExponentAtLowerBound,
+    /// The exponent ended at the upper end (10⁵): the lobe is narrower than the fit can
+    /// express (a near-mirror table).
+    ExponentAtUpperBound,
+    /// The microfacet α ended at the lower end of its search range (0.003).
+    AlphaAtLowerBound,
+    /// The microfacet α ended at the upper end (4).
+    AlphaAtUpperBound,
+    /// Lambert's k_d > 1: a diffuse reflector with albedo k_d reflects more than it receives.
+    KdAboveOne,
+    /// Phong's or Blinn-Phong's k_d + k_s > 1: both lobes are normalised to albedo 1 at normal
+    /// incidence (the energy-normalised Phong (n+2)/2π and Giesen's exact Blinn-Phong factor),
+    /// so the model reflects more than it receives there.
+    KdPlusKsAboveOne,
+}
+
+impl Serialize for FitFlag {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl FitFlag {
+    /// The flag's name in compare.csv and compare.json.
+    pub fn name(self) -> &'static str {
+        match self {
+            FitFlag::ExponentAtLowerBound => "exponent-at-lower-bound",
+            FitFlag::ExponentAtUpperBound => "exponent-at-upper-bound",
+            FitFlag::AlphaAtLowerBound => "alpha-at-lower-bound",
+            FitFlag::AlphaAtUpperBound => "alpha-at-upper-bound",
+            FitFlag::KdAboveOne => "kd-above-1",
+            FitFlag::KdPlusKsAboveOne => "kd-plus-ks-above-1",
+        }
+    }
+
+    /// The flag in words, for the printed table.
+    pub fn describe(self) -> String {
+        let (elo, ehi) = fit::EXPONENT_SEARCH.range();
+        let (alo, ahi) = fit::ALPHA_SEARCH.range();
+        match self {
+            FitFlag::ExponentAtLowerBound => format!(
+                "exponent at the lower end of its search range ({elo:.2}): the best fit may lie below it"
+            ),
+            FitFlag::ExponentAtUpperBound => format!(
+                "exponent at the upper end of its search range ({ehi:.0}): the lobe is narrower than the fit can express"
+            ),
+            FitFlag::AlphaAtLowerBound => format!(
+                "alpha at the lower end of its search range ({alo:.3}): the best fit may lie below it"
+            ),
+            FitFlag::AlphaAtUpperBound => format!(
+                "alpha at the upper end of its search range ({ahi:.0}): the best fit may lie above it"
+            ),
+            FitFlag::KdAboveOne => {
+                "kd > 1: reflects more than it receives (a Lambertian albedo is at most 1)".into()
+            }
+            FitFlag::KdPlusKsAboveOne => {
+                "kd + ks > 1: reflects more than it receives at normal incidence".into()
+            }
+        }
+    }
+
+    /// The flags of a fit of `model` with these parameters.
+    fn of(model: ModelKind, f: &fit::Fitted) -> Vec<FitFlag> {
+        use fit::SearchEnd::{Lower, Upper};
+        let mut v = Vec::new();
+        match model {
+            ModelKind::Lambert => {
+                if f.kd > 1.0 {
+                    v.push(FitFlag::KdAboveOne);
+                }
+            }
+            ModelKind::Phong | ModelKind::BlinnPhong => {
+                match f.at_bound {
+                    Some(Lower) => v.push(FitFlag::ExponentAtLowerBound),
+                    Some(Upper) => v.push(FitFlag::ExponentAtUpperBound),
+                    None => {}
+                }
+                if f.kd + f.ks > 1.0 {
+                    v.push(FitFlag::KdPlusKsAboveOne);
+                }
+            }
+            _ => match f.at_bound {
+                Some(Lower) => v.push(FitFlag::AlphaAtLowerBound),
+                Some(Upper) => v.push(FitFlag::AlphaAtUpperBound),
+                None => {}
+            },
+        }
+        v
+    }
 }
 
 impl ModelFit {
@@ -474,10 +573,12 @@ impl Ctx<'_> {
             chi2: f64::NAN,
             dof: 0,
             chi2_per_dof: f64::NAN,
+            flags: Vec::new(),
         };
         let l = fit::fit_lambert(sets);
         fits.push(ModelFit {
             kd: Some(l.kd),
+            flags: FitFlag::of(ModelKind::Lambert, &l),
             ..blank(ModelKind::Lambert)
         });
         let p = fit::fit_lobe(sets, |n| Phong::normalized(0.0, 1.0, n));
@@ -485,6 +586,7 @@ impl Ctx<'_> {
             kd: Some(p.kd),
             ks: Some(p.ks),
             exponent: Some(p.param),
+            flags: FitFlag::of(ModelKind::Phong, &p),
             ..blank(ModelKind::Phong)
         });
         let b = fit::fit_lobe(sets, |n| BlinnPhong::exact(0.0, 1.0, n));
@@ -492,6 +594,7 @@ impl Ctx<'_> {
             kd: Some(b.kd),
             ks: Some(b.ks),
             exponent: Some(b.param),
+            flags: FitFlag::of(ModelKind::BlinnPhong, &b),
             ..blank(ModelKind::BlinnPhong)
         });
         for (kind, ggx, g2) in [
@@ -511,6 +614,7 @@ impl Ctx<'_> {
             fits.push(ModelFit {
                 alpha_x: Some(f.param),
                 alpha_y: Some(f.param),
+                flags: FitFlag::of(kind, &f),
                 ..blank(kind)
             });
         }

@@ -5,7 +5,9 @@
 //! whole-table fit or `theta_i=<θ>_phi_i=<φ>`; `theta_i_deg`, `phi_i_deg` are empty for `all`.
 //! Parameters a model does not have are empty; `alpha_x`, `alpha_y` are the microfacet α (equal
 //! for the isotropic fits). `fitted_params` is 0 for the predictions (`beckmann-measured`,
-//! `measured-ndf`). `rel_rms` and `chi2_per_dof` are defined in [`super`].
+//! `measured-ndf`). `rel_rms` and `chi2_per_dof` are defined in [`super`]. `flags` lists, separated
+//! by `;`, what is wrong with the fitted parameters ([`super::FitFlag`]: a parameter at an end of
+//! its search range, `kd-above-1`, `kd-plus-ks-above-1`); empty when nothing is.
 //!
 //! compare.json holds the whole [`Comparison`]: besides the fits, `cannot_compare` (null, or
 //! why no model could be judged: then compare.csv has its header only) and, per scope,
@@ -17,7 +19,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// compare.csv's header.
-pub const CSV_HEADER: &str = "scope,theta_i_deg,phi_i_deg,model,fitted_params,kd,ks,exponent,alpha_x,alpha_y,bins,rel_rms,chi2,dof,chi2_per_dof";
+pub const CSV_HEADER: &str = "scope,theta_i_deg,phi_i_deg,model,fitted_params,kd,ks,exponent,alpha_x,alpha_y,bins,rel_rms,chi2,dof,chi2_per_dof,flags";
 
 fn opt(v: Option<f64>) -> String {
     v.map(|x| format!("{x}")).unwrap_or_default()
@@ -51,7 +53,7 @@ pub fn csv_text(c: &Comparison) -> String {
         for f in &s.fits {
             let _ = writeln!(
                 out,
-                "{name},{t},{p},{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{name},{t},{p},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 f.model.name(),
                 f.fitted_params,
                 opt(f.kd),
@@ -63,7 +65,12 @@ pub fn csv_text(c: &Comparison) -> String {
                 num(f.rel_rms),
                 num(f.chi2),
                 f.dof,
-                num(f.chi2_per_dof)
+                num(f.chi2_per_dof),
+                f.flags
+                    .iter()
+                    .map(|g| g.name())
+                    .collect::<Vec<_>>()
+                    .join(";")
             );
         }
     }
@@ -137,7 +144,7 @@ pub fn format_comparison(c: &Comparison) -> String {
     }
     let _ = writeln!(
         out,
-        "rel RMS = sqrt(sum Ω⊥ ((model - sim)/sim)² / sum Ω⊥); chi2/dof against the standard errors; * = prediction, nothing fitted"
+        "rel RMS = sqrt(sum Ω⊥ ((model - sim)/sim)² / sum Ω⊥); chi2/dof against the standard errors; * = prediction, nothing fitted; ! = parameters not physical (see the lines below the fit)"
     );
     for s in c.directions.iter().chain(std::iter::once(&c.overall)) {
         let head = match s.incident {
@@ -152,14 +159,18 @@ pub fn format_comparison(c: &Comparison) -> String {
         );
         for f in &s.fits {
             let star = if f.fitted_params == 0 { "*" } else { "" };
+            let mark = if f.flags.is_empty() { "" } else { "  !" };
             let _ = writeln!(
                 out,
-                "  {:<21} {:<36} {:>8.2} % {:>12.4}",
+                "  {:<21} {:<36} {:>8.2} % {:>12.4}{mark}",
                 format!("{}{star}", f.model.name()),
                 params(f),
                 100.0 * f.rel_rms,
                 f.chi2_per_dof
             );
+            for g in &f.flags {
+                let _ = writeln!(out, "  {:<21} ! {}", "", g.describe());
+            }
         }
         for k in &s.skipped {
             let _ = writeln!(out, "  {:<21} skipped: {}", k.model.name(), k.reason);
