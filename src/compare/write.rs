@@ -88,9 +88,9 @@ pub fn json_text(c: &Comparison) -> Result<String> {
 /// Writes compare.csv and compare.json into `dir`. Returns the paths written.
 pub fn write_comparison(c: &Comparison, dir: &Path) -> Result<Vec<PathBuf>> {
     let csv = dir.join("compare.csv");
-    crate::plot::write_atomic(&csv, csv_text(c).as_bytes())?;
+    crate::io::atomic::write_file_atomic(&csv, csv_text(c).as_bytes())?;
     let json = dir.join("compare.json");
-    crate::plot::write_atomic(&json, json_text(c)?.as_bytes())?;
+    crate::io::atomic::write_file_atomic(&json, json_text(c)?.as_bytes())?;
     Ok(vec![csv, json])
 }
 

@@ -339,6 +339,28 @@ impl Drop for Staging {
     }
 }
 
+/// Writes one file atomically: `bytes` go to a fresh hidden sibling of `path`
+/// (`.{name}.tmp-{pid}-{n}`, a temporary [`DirKind::owns`] recognises), which is synced and
+/// renamed over `path`, so a reader sees the old file or the complete new one. The temporary is
+/// removed on failure. For the files `compare` and `plot` add to an existing run directory, and
+/// for single files inside a staging directory.
+pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    let (parent, name) = split(path)?;
+    let tmp = sibling(&parent, &name, "tmp");
+    let result = (|| {
+        let mut f = File::create(&tmp).map_err(|e| Error::io("creating", path, e))?;
+        f.write_all(bytes)
+            .map_err(|e| Error::io("writing", path, e))?;
+        f.sync_all().map_err(|e| Error::io("syncing", path, e))?;
+        fs::rename(&tmp, path).map_err(|e| Error::io("installing", path, e))
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
 /// `out`'s parent directory (`.` for a bare name) and final name component.
 fn split(out: &Path) -> Result<(PathBuf, OsString)> {
     let name = out.file_name().ok_or_else(|| Error::OutputDir {
@@ -574,6 +596,19 @@ mod tests {
         let s = Staging::create(out, DirKind::Run, false).unwrap();
         write(&s, "run.json", b"{}");
         s.commit().unwrap();
+    }
+
+    #[test]
+    fn a_single_file_is_replaced_atomically_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.png");
+        write_file_atomic(&p, b"one").unwrap();
+        write_file_atomic(&p, b"two").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"two");
+        assert_eq!(names(dir.path()), ["a.png"]);
+        let missing = dir.path().join("no").join("a.png");
+        assert!(write_file_atomic(&missing, b"x").is_err());
+        assert_eq!(names(dir.path()), ["a.png"]);
     }
 
     #[test]

@@ -1,15 +1,12 @@
 //! What every picture shares: the embedded font and its text layout, an RGB canvas drawn with
-//! plotters, the atomic PNG writer, the colour map and value scales, and number formatting for tick labels.
+//! plotters, the PNG encoder (written atomically by [`crate::io::atomic`]), the colour map and value scales, and number formatting for tick labels.
 
 use crate::{Error, Result};
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::fs::{self, File};
-use std::io::Write;
 use std::path::Path;
 use std::sync::LazyLock;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// DejaVu Sans (Bitstream Vera licence, see assets/fonts/DejaVuSans-LICENSE.txt), embedded so
 /// that text never depends on the fonts installed on the machine.
@@ -43,7 +40,7 @@ pub(crate) fn render_png(
             })?;
     }
     let png = encode_png(&buf, w, h, &what)?;
-    write_atomic(path, &png)
+    crate::io::atomic::write_file_atomic(path, &png)
 }
 
 /// PNG bytes of an RGB8 buffer.
@@ -57,38 +54,6 @@ pub(crate) fn encode_png(rgb: &[u8], w: u32, h: u32, what: &str) -> Result<Vec<u
             message: e.to_string(),
         })?;
     Ok(out)
-}
-
-static COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// Writes `bytes` to a fresh hidden sibling of `path`, syncs it and renames it over `path`, so a
-/// reader sees the old file or the complete new one. The temporary file is removed on failure.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path.file_name().ok_or_else(|| Error::OutputDir {
-        path: path.to_path_buf(),
-        message: "the path has no final name component".into(),
-    })?;
-    let parent = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp = parent.join(format!(
-        ".{}.tmp-{}-{n}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = File::create(&tmp).map_err(|e| Error::io("creating", path, e))?;
-        f.write_all(bytes)
-            .map_err(|e| Error::io("writing", path, e))?;
-        f.sync_all().map_err(|e| Error::io("syncing", path, e))?;
-        fs::rename(&tmp, path).map_err(|e| Error::io("installing", path, e))
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
 }
 
 /// A text style: pixel size (the font's ascent-to-descent height) and colour.
@@ -408,17 +373,5 @@ mod tests {
         assert_eq!(short(0.3), "0.3");
         assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
         assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
-    }
-
-    #[test]
-    fn atomic_write_replaces_and_leaves_no_temporary() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("a.png");
-        write_atomic(&p, b"one").unwrap();
-        write_atomic(&p, b"two").unwrap();
-        assert_eq!(fs::read(&p).unwrap(), b"two");
-        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
-        let missing = dir.path().join("no").join("a.png");
-        assert!(write_atomic(&missing, b"x").is_err());
     }
 }

@@ -36,7 +36,6 @@ pub use table_brdf::TableBrdf;
 use crate::report::RunReport;
 use crate::report::RunTable;
 use crate::{Error, Result};
-pub(crate) use canvas::write_atomic;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 
