@@ -10,7 +10,7 @@
 //! - `single_rays.rs`: rays at vertices and edges, tangential arrivals at facets.
 //! - `fresnel_grazing.rs`: conductor and Schlick reflectance at grazing.
 //! - `scene_values.rs`: absurd scene values rejected on reading.
-//! - `known_bugs.rs`: regression tests for the simulator bugs found here, with reproductions.
+//! - `fixed_bugs.rs`: regression tests for the simulator bugs found here and fixed, each with its reproduction.
 //!
 //! Sizes are small (1 000 to 5 000 points, 2 000 to 20 000 rays) so that the suite runs in
 //! seconds; the property tests use a fixed seed, a fixed case count and no failure files, so
@@ -20,9 +20,9 @@
 mod common;
 
 mod checks;
+mod fixed_bugs;
 mod fresnel_grazing;
 mod incidence;
-mod known_bugs;
 mod point_sets;
 mod scene_values;
 mod single_rays;

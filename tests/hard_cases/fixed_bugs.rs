@@ -119,6 +119,9 @@ fn beam_rays_tangent_to_facets_never_leak() {
     tangent_or_along_edges(&["tangent to a facet"]);
 }
 
+/// Fewest rays of each kind [`tangent_or_along_edges`] must build on each mesh.
+const MIN_BUILT: u64 = 5000;
+
 /// Beam rays built to lie exactly in a facet's plane, or along an edge: none may leak.
 fn tangent_or_along_edges(kinds: &[&str]) {
     let mut failures = Vec::new();
@@ -167,6 +170,14 @@ fn tangent_or_along_edges(kinds: &[&str]) {
                 continue;
             }
             let n = e.escaped + e.terminated + e.leaked + e.invalid;
+            // The test means something only if it built the rays it is about: of 20 000 tries
+            // per mesh, 11 671 to 20 000 qualify (the fewest on the smoothest mesh, α = 0.05,
+            // which has the fewest steep edges); a generator that silently builds none fails.
+            if n < MIN_BUILT {
+                failures.push(format!(
+                    "{what}: beam {kind}: only {n} rays were built, fewer than {MIN_BUILT}"
+                ));
+            }
             // An exactly tangent ray may graze several facets in a row; each graze relaunches
             // it (up to 64 times), and none may leak.
             if e.invalid > 0 || e.leaked > 0 {
