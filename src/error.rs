@@ -2,8 +2,10 @@
 
 use std::path::PathBuf;
 
-/// Everything that can go wrong in microsurf's library code.
+/// Everything that can go wrong in microsurf's library code. New kinds of error may be added in
+/// later versions, so a `match` on it needs a catch-all arm.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A scene value is missing, malformed or out of range. `field` is the dotted TOML path.
     #[error("{field} = {value}: {expected}")]

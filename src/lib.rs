@@ -8,6 +8,7 @@
 //! normal is +z; `wi` points toward the light, `wo` toward the viewer; argument order is always
 //! `(wi, wo)`. θ is polar from +z, φ azimuth from +x. Radians in code, degrees in files.
 #![forbid(unsafe_code)]
+#![deny(rustdoc::broken_intra_doc_links)]
 
 pub mod accuracy;
 pub mod analytic;

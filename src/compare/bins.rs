@@ -1,7 +1,7 @@
 //! The bins a comparison judges, with the quadrature nodes the fits evaluate models on.
 //!
 //! A bin enters when it rests on at least `min_rays` paths (default 100, as in
-//! [`crate::stats::weighted`]), its standard error is positive and its value is positive: below
+//! [`crate::stats::DEFAULT_MIN_RAYS`]), its standard error is positive and its value is positive: below
 //! ~100 paths the estimate and its error are too noisy to weigh a relative error by, and the
 //! fits are faster for skipping the empty tail.
 //!
