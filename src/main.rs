@@ -296,7 +296,9 @@ fn real_main_run(cli: Cli) -> Result<()> {
             no_mesh,
             min_rays,
             threads,
-        }) => in_pool(threads, || compare(&run_dir, no_mesh, min_rays)),
+        }) => in_pool(threads.map(usize::from), || {
+            compare(&run_dir, no_mesh, min_rays)
+        }),
         Some(Command::Sweep {
             scene,
             alphas,
@@ -386,12 +388,19 @@ fn warn_cannot_compare(c: &compare::Comparison, dir: &Path) {
     }
 }
 
-fn in_pool(threads: Option<u16>, f: impl FnOnce() -> Result<()> + Send) -> Result<()> {
+/// Runs `f` in a pool of `threads` workers (all cores when `None`): the one place the command
+/// line builds its thread pools.
+fn in_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
-        b = b.num_threads(usize::from(n));
+        b = b.num_threads(n);
     }
-    b.build()?.install(f)
+    b.build()
+        .with_context(|| {
+            let n = threads.map_or_else(|| "one per core".into(), |n| n.to_string());
+            format!("starting the worker threads (--threads: {n})")
+        })?
+        .install(f)
 }
 
 fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
@@ -421,13 +430,9 @@ fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
 }
 
 fn sweep(scene: &Scene, out: &Path, opts: &compare::sweep::SweepOptions) -> Result<()> {
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = opts.threads {
-        b = b.num_threads(n);
-    }
-    let rows = b
-        .build()?
-        .install(|| compare::sweep::run_sweep(scene, out, opts))?;
+    let rows = in_pool(opts.threads, || {
+        Ok(compare::sweep::run_sweep(scene, out, opts)?)
+    })?;
     for r in &rows {
         warn_cannot_compare(&r.comparison, &r.dir);
     }
@@ -450,12 +455,13 @@ fn accuracy(
 ) -> Result<()> {
     pipeline::check_memory(scene)?;
     let stage = Staging::create(out, DirKind::Accuracy, force)?;
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        b = b.num_threads(n);
-    }
-    let pool = b.build()?;
-    let rows = pool.install(|| microsurf::accuracy::study(scene, 7, if points { 5 } else { 0 }))?;
+    let rows = in_pool(threads, || {
+        Ok(microsurf::accuracy::study(
+            scene,
+            7,
+            if points { 5 } else { 0 },
+        )?)
+    })?;
     stage.write_file("accuracy.csv", |w| {
         microsurf::accuracy::write_csv(&rows, w)
             .map_err(|e| microsurf::Error::io("writing", "accuracy.csv", e))
