@@ -406,7 +406,6 @@ fn in_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> Result<T> + Send
 fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
     let t0 = std::time::Instant::now();
     let table = microsurf::io::read::read_run_dir(run_dir)?;
-    compare::validate_run_file(&table, &run_dir.join("run.json"))?;
     let mesh = if no_mesh {
         None
     } else {

@@ -488,14 +488,6 @@ pub fn validate_surface(
     Ok(())
 }
 
-/// [`validate_surface`] for a run read from disk: the error names `run_json` and the field.
-pub fn validate_run_file(table: &RunTable, run_json: &std::path::Path) -> Result<()> {
-    validate_surface(&table.surface).map_err(|(field, v)| Error::RunFile {
-        path: run_json.to_path_buf(),
-        message: format!("surface.{field} = {v}: expected {MEASURED_ALPHA_ACCEPTED}"),
-    })
-}
-
 /// Why no bin of `table` can be judged, with the counts that show it.
 fn no_bin_reason(table: &RunTable, opts: &CompareOptions) -> String {
     let (mut total, mut enough, mut zero_value, mut zero_err) = (0usize, 0usize, 0usize, 0usize);
