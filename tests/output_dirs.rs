@@ -3,7 +3,7 @@
 //! interrupted command leaves nothing behind, and a refusal comes before the first ray.
 
 mod common;
-use common::microsurf;
+use common::{microsurf, names};
 use std::fs;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -26,15 +26,6 @@ phi_bins = 18
 /// A scene that would trace for hours (10¹¹ rays per direction).
 fn endless() -> String {
     SMALL.replace("rays = 4000", "rays = 100000000000")
-}
-
-fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 fn scene_file(dir: &Path, name: &str, text: &str) -> String {

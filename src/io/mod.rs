@@ -104,6 +104,16 @@ pub(crate) fn check_channels(report: &RunReport, what: &str) -> Result<()> {
 /// Small hand-built reports and meshes shared by the tests of this module.
 #[cfg(test)]
 pub(crate) mod fixtures {
+    /// The sorted names of `dir`'s entries.
+    pub fn names(dir: &std::path::Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
     use crate::mesh::Mesh;
     use crate::report::{IncidentResult, RunReport, SurfaceReport, Timing};
     use crate::scene::*;
@@ -214,17 +224,9 @@ pub(crate) mod fixtures {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::fixtures::names;
     use std::fs;
     use std::path::PathBuf;
-
-    fn names(dir: &Path) -> Vec<String> {
-        let mut v: Vec<String> = fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        v.sort();
-        v
-    }
 
     fn setup() -> (tempfile::TempDir, PathBuf) {
         let tmp = tempfile::tempdir().unwrap();
