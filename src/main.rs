@@ -355,25 +355,32 @@ fn run(
     let (report, mesh) = pipeline::run(scene, &opts)?;
     microsurf::io::write_run_files(&report, ply.then_some(&mesh), &stage, "")?;
     let table = RunTable::from_report(&report);
-    let c = compare::compare_run(&table, Some(&mesh), &CompareOptions::default())
-        .with_context(|| format!("comparing {} with the reference models", out.display()))?;
-    let mut extra: Vec<&str> = vec!["compare.csv", "compare.json"];
-    compare::write_comparison(&c, stage.path())?;
-    if let Some(lights) = lights {
-        let opts = plot::PlotOptions {
-            models: compare::sweep::overlays(&c, &table, 0),
-            lights,
-            ..Default::default()
-        };
-        plot::plot_table(&table, stage.path(), &opts)
-            .with_context(|| format!("drawing the pictures of {}", out.display()))?;
-        extra.extend(plot::PICTURES);
-    }
+    // The table is the run's result: if the comparison or the pictures fail, the directory is
+    // still installed with what is complete (each file is written whole or not at all), and the
+    // error is reported after it.
+    let extras = (|| -> Result<(compare::Comparison, Vec<&str>)> {
+        let c = compare::compare_run(&table, Some(&mesh), &CompareOptions::default())
+            .with_context(|| format!("comparing {} with the reference models", out.display()))?;
+        compare::write_comparison(&c, stage.path())?;
+        let mut written = vec!["compare.csv", "compare.json"];
+        if let Some(lights) = lights {
+            let opts = plot::PlotOptions {
+                models: compare::sweep::overlays(&c, &table, 0),
+                lights,
+                ..Default::default()
+            };
+            plot::plot_table(&table, stage.path(), &opts)
+                .with_context(|| format!("drawing the pictures of {}", out.display()))?;
+            written.extend(plot::PICTURES);
+        }
+        Ok((c, written))
+    })();
     stage.commit()?;
     print_summary(&report, out);
+    let (c, written) = extras?;
     warn_cannot_compare(&c, out);
     compare::print_comparison(&c);
-    println!("wrote {}", extra.join(", "));
+    println!("wrote {}", written.join(", "));
     Ok(())
 }
 
