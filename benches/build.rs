@@ -34,6 +34,7 @@ fn main() {
         correlation_length: 0.05,
         points: n,
         pattern: Pattern::Jittered,
+        realizations: 1,
     };
     let mut stages: Vec<[f64; 4]> = Vec::new();
     pool.install(|| {

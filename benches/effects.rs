@@ -33,6 +33,7 @@ fn main() {
         correlation_length: 0.05,
         points,
         pattern: Pattern::Jittered,
+        realizations: 1,
     };
     pool.install(|| {
         let t0 = Instant::now();

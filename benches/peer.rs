@@ -68,6 +68,7 @@ fn main() {
         correlation_length: 0.05,
         points,
         pattern: Pattern::Jittered,
+        realizations: 1,
     };
     let (surface, _, _) = build_surface(&spec, 1).unwrap();
     let mesh = &surface.mesh;

@@ -413,7 +413,7 @@ fn in_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> Result<T> + Send
 fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
     let t0 = std::time::Instant::now();
     let table = microsurf::io::read::read_run_dir(run_dir)?;
-    let mesh = if no_mesh {
+    let mesh = if no_mesh || !compare::uses_mesh(&table) {
         None
     } else {
         Some(
@@ -534,14 +534,29 @@ fn print_summary(r: &RunReport, out: &Path) {
         alpha4(s.alpha_y_measured),
         s.points_per_correlation_length
     );
+    let e = &r.ensemble;
+    if e.realizations > 1 {
+        println!(
+            "ensemble: {} realizations of this surface, alpha measured {} +- {} (sd over \
+             realizations); error bars include tile-to-tile variance",
+            e.realizations,
+            alpha4(e.alpha_measured_mean),
+            alpha4(e.alpha_measured_sd)
+        );
+    } else {
+        println!(
+            "one realization of this surface: error bars hold ray noise only, not the \
+             variance between tiles (set surface.realizations for an ensemble)"
+        );
+    }
     println!(
         "{:>8} {:>8} {:>24} {:>9} {:>9} {:>9} {:>9}  leaked/invalid",
         "theta_i", "phi_i", "albedo (per channel)", "1 bounce", "2", "3", ">3"
     );
     for inc in &r.incidents {
         let t = &inc.tally;
-        let albedo: Vec<String> = t.albedo().iter().map(|a| format!("{a:.4}")).collect();
-        let b = t.albedo_by_bounce();
+        let albedo: Vec<String> = inc.albedo().iter().map(|a| format!("{a:.4}")).collect();
+        let b = inc.albedo_by_bounce();
         let get = |i: usize| b.get(i).copied().unwrap_or(0.0);
         let rest: f64 = b.iter().skip(3).sum();
         println!(

@@ -3,7 +3,9 @@
 use crate::error::{Error, Result};
 use crate::gonio::Gonio;
 use crate::mesh::Mesh;
-use crate::report::{RunReport, SurfaceReport, Timing};
+use crate::report::{
+    EnsembleReport, IncidentResult, RealizationReport, RunReport, SurfaceReport, Timing,
+};
 use crate::scene::{Scene, SurfaceSpec};
 use crate::surface::Heightfield;
 use crate::surface::points;
@@ -112,15 +114,31 @@ pub fn estimate_surface_memory(spec: &SurfaceSpec) -> u64 {
     spec.points as u64 * BYTES_PER_POINT
 }
 
-/// Rough peak memory of a run, bytes: triangulation (spade's DCEL and ghosts), mesh, grid, and
-/// the tallies.
+/// Bytes per vertex of a finished mesh (vertices, two triangles with their shifts): an
+/// ensemble keeps its first realization's mesh for surface.ply while it builds the others.
+const MESH_BYTES_PER_POINT: u64 = 100;
+
+/// Rough peak memory of a run, bytes: one realization's triangulation (spade's DCEL and
+/// ghosts), mesh and grid (realizations are built, traced and dropped one at a time), the first
+/// realization's mesh of an ensemble, and the tallies: per incident direction the sums over
+/// every realization, the ensemble's means and spreads, and the realization being added.
 pub fn estimate_memory(scene: &Scene) -> u64 {
     let p = scene.surface.points as u64;
     let bins = (scene.table.theta_bins * scene.table.phi_bins) as u64;
     let ch = scene.material.channels.len() as u64;
     let tally = bins * (ch * 16 + 8);
+    let ensemble = bins * ch * 24;
+    let kept_mesh = if scene.surface.realizations > 1 {
+        p * MESH_BYTES_PER_POINT
+    } else {
+        0
+    };
     let chunk_batch = 64 * crate::gonio::CHUNK * (8 + 8 * ch) * 2;
-    p * BYTES_PER_POINT + tally * (scene.beam.incident.len() as u64 + 1) + chunk_batch
+    p * BYTES_PER_POINT
+        + kept_mesh
+        + (2 * tally + ensemble) * scene.beam.incident.len() as u64
+        + tally
+        + chunk_batch
 }
 
 /// The environment variable that lowers the memory a command may plan for, in MiB.
@@ -213,42 +231,131 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<(RunReport, Mesh)> {
 
 fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunReport, Mesh)> {
     let start = Instant::now();
-    let (surface, surface_s, mesh_s) = build_surface(&scene.surface, scene.seed)?;
-    let t_accel = Instant::now();
-    let grid = Grid::build(&surface.mesh);
-    let accel_s = t_accel.elapsed().as_secs_f64();
-    let (incidents, trace_s) = trace(scene, &surface.mesh, &grid, scene.beam.rays, opts.progress);
-    let segments: u64 = incidents.iter().map(|r| r.segments).sum();
-    let total = scene.beam.rays * scene.beam.incident.len() as u64;
-    let timing = Timing {
-        surface_s,
-        mesh_s,
-        accel_s,
-        trace_s,
-        total_s: start.elapsed().as_secs_f64(),
-        rays_per_s: total as f64 / trace_s.max(1e-9),
-        segments_per_s: segments as f64 / trace_s.max(1e-9),
+    let spec = &scene.surface;
+    let realizations = spec.realizations.max(1);
+    crate::scene::check_realization_rays("beam.rays", scene.beam.rays, realizations)?;
+    let directions = scene.beam.incident.len() as u64;
+    let total = scene.beam.rays * directions;
+    let bar = opts.progress.then(|| progress_bar(total));
+    let mut timing = Timing {
         threads,
+        ..Timing::default()
     };
+    let mut incidents: Vec<IncidentResult> = Vec::new();
+    let mut members = Vec::with_capacity(realizations);
+    let mut first_mesh = None;
+    let mut segments = 0u64;
+    let mut done_before = 0u64;
+    for r in 0..realizations {
+        let seed = crate::rng::realization_seed(scene.seed, r);
+        let rays = realization_rays(scene.beam.rays, realizations, r);
+        let (surface, surface_s, mesh_s) = build_surface(spec, seed)?;
+        let t_accel = Instant::now();
+        let grid = Grid::build(&surface.mesh);
+        timing.accel_s += t_accel.elapsed().as_secs_f64();
+        timing.surface_s += surface_s;
+        timing.mesh_s += mesh_s;
+        let progress = |done: u64| {
+            if let Some(b) = &bar {
+                b.set_position(done_before + done);
+            }
+        };
+        let (res, trace_s) = trace_with(scene, seed, &surface.mesh, &grid, rays, &progress);
+        done_before += rays * directions;
+        timing.trace_s += trace_s;
+        segments += res.iter().map(|i| i.segments).sum::<u64>();
+        if incidents.is_empty() {
+            incidents = res;
+        } else {
+            for (acc, x) in incidents.iter_mut().zip(&res) {
+                acc.add_realization(x);
+            }
+        }
+        members.push(RealizationReport {
+            index: r,
+            seed,
+            rays,
+            surface: surface.report,
+            albedo: Vec::new(),
+        });
+        if r == 0 {
+            first_mesh = Some(surface.mesh);
+        }
+    }
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    for (r, m) in members.iter_mut().enumerate() {
+        m.albedo = incidents
+            .iter()
+            .map(|i| i.ensemble.albedo_of[r].clone())
+            .collect();
+    }
+    timing.total_s = start.elapsed().as_secs_f64();
+    timing.rays_per_s = total as f64 / timing.trace_s.max(1e-9);
+    timing.segments_per_s = segments as f64 / timing.trace_s.max(1e-9);
+    let ensemble = EnsembleReport::new(members);
     let report = RunReport {
         version: env!("CARGO_PKG_VERSION").to_string(),
         scene: scene.clone(),
-        surface: surface.report,
+        surface: ensemble.surface(),
+        ensemble,
         timing,
         incidents,
     };
-    Ok((report, surface.mesh))
+    Ok((report, first_mesh.expect("at least one realization")))
 }
 
-/// Traces `rays` rays for every incident direction of `scene` against a built surface.
-/// Returns the results and the tracing wall time in seconds.
+/// Rays per incident direction of realization `r`: `rays` split evenly over `realizations`,
+/// the first `rays % realizations` realizations taking one more.
+pub fn realization_rays(rays: u64, realizations: usize, r: usize) -> u64 {
+    let n = realizations as u64;
+    rays / n + u64::from((r as u64) < rays % n)
+}
+
+fn progress_bar(total: u64) -> indicatif::ProgressBar {
+    let b = indicatif::ProgressBar::new(total);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} tracing [{bar:40}] {pos}/{len} rays {per_sec} eta {eta}",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    b
+}
+
+/// Traces `rays` rays for every incident direction of `scene` against a built surface, with the
+/// scene's seed. Returns the results and the tracing wall time in seconds.
 pub fn trace(
     scene: &Scene,
     mesh: &Mesh,
     grid: &Grid,
     rays: u64,
     progress: bool,
-) -> (Vec<crate::report::IncidentResult>, f64) {
+) -> (Vec<IncidentResult>, f64) {
+    let bar = progress.then(|| progress_bar(rays * scene.beam.incident.len() as u64));
+    let out = trace_with(scene, scene.seed, mesh, grid, rays, &|done| {
+        if let Some(b) = &bar {
+            b.set_position(done);
+        }
+    });
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    out
+}
+
+/// [`trace`] with the beam's streams drawn from `seed` (a realization's), calling `progress`
+/// with the rays finished so far over every direction.
+pub fn trace_with(
+    scene: &Scene,
+    seed: u64,
+    mesh: &Mesh,
+    grid: &Grid,
+    rays: u64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> (Vec<IncidentResult>, f64) {
     let binning = Binning::new(scene.table.theta_bins, scene.table.phi_bins);
     let gonio = Gonio::new(
         mesh,
@@ -257,33 +364,13 @@ pub fn trace(
         scene.material.fresnel.clone(),
         scene.material.channels.len(),
         binning,
-        scene.seed,
+        seed,
     );
-    let total = rays * scene.beam.incident.len() as u64;
-    let bar = progress.then(|| {
-        let b = indicatif::ProgressBar::new(total);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} tracing [{bar:40}] {pos}/{len} rays {per_sec} eta {eta}",
-            )
-            .expect("static template")
-            .progress_chars("=> "),
-        );
-        b
-    });
     let t_trace = Instant::now();
     let mut incidents = Vec::with_capacity(scene.beam.incident.len());
     for (k, inc) in scene.beam.incident.iter().enumerate() {
         let before = k as u64 * rays;
-        let progress = |done: u64| {
-            if let Some(b) = &bar {
-                b.set_position(before + done);
-            }
-        };
-        incidents.push(gonio.run_incident(k, *inc, rays, &progress));
-    }
-    if let Some(b) = &bar {
-        b.finish_and_clear();
+        incidents.push(gonio.run_incident(k, *inc, rays, &|done| progress(before + done)));
     }
     (incidents, t_trace.elapsed().as_secs_f64())
 }

@@ -17,6 +17,21 @@ pub mod tag {
     pub const STARTS: u64 = 5;
     /// Visibility samples of `microsurf check`: indices (direction).
     pub const CHECK: u64 = 6;
+    /// The seed of an ensemble's realization: indices (realization).
+    pub const REALIZATION: u64 = 7;
+}
+
+/// The seed of realization `r` of a scene seeded `seed`: `seed` itself for realization 0 (so a
+/// one-tile scene is what it always was), else a seed drawn from its own stream of (`seed`, r).
+/// Every stream of realization r (spectrum, points, beam) derives from this seed, so any subset
+/// of an ensemble's realizations can be simulated on its own.
+pub fn realization_seed(seed: u64, r: usize) -> u64 {
+    use rand::RngExt;
+    if r == 0 {
+        seed
+    } else {
+        stream(seed, tag::REALIZATION, &[r as u64]).random()
+    }
 }
 
 /// SplitMix64 finaliser: a bijective mix of 64 bits.

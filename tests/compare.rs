@@ -12,7 +12,7 @@ use microsurf::analytic::{
 use microsurf::compare::{CompareOptions, ModelKind, compare_run};
 use microsurf::pipeline::{self, RunOptions};
 use microsurf::report::SurfaceReport;
-use microsurf::report::{IncidentTable, RunTable};
+use microsurf::report::{EnsembleReport, IncidentTable, RunTable};
 use microsurf::rng;
 use microsurf::scene::Scene;
 use microsurf::table::{Binning, Counters};
@@ -42,7 +42,7 @@ fn synthetic_table<B: Brdf>(model: &B, seed: u64) -> (RunTable, Vec<Vec<f64>>) {
     let scene = Scene::from_toml_str(SYNTHETIC, "<test>").unwrap();
     let binning = Binning::new(18, 36);
     let mut exact = vec![];
-    let incidents = scene
+    let incidents: Vec<IncidentTable> = scene
         .beam
         .incident
         .iter()
@@ -62,7 +62,9 @@ fn synthetic_table<B: Brdf>(model: &B, seed: u64) -> (RunTable, Vec<Vec<f64>>) {
                 counters: Counters::default(),
                 albedo: vec![1.0],
                 albedo_stderr: vec![0.0],
+                albedo_stderr_ray: vec![0.0],
                 albedo_by_bounce: vec![],
+                stderr_ray: avg.iter().map(|a| NOISE * a).collect(),
                 stderr: avg.iter().map(|a| NOISE * a).collect(),
                 rays: avg
                     .iter()
@@ -92,10 +94,17 @@ fn synthetic_table<B: Brdf>(model: &B, seed: u64) -> (RunTable, Vec<Vec<f64>>) {
         height_max: 0.0,
         height_rms: 0.0,
     };
+    let ensemble = EnsembleReport::one_tile(
+        scene.seed,
+        scene.beam.rays,
+        surface.clone(),
+        incidents.iter().map(|i| i.albedo.clone()).collect(),
+    );
     let t = RunTable {
         version: "test".into(),
         scene,
         surface,
+        ensemble,
         binning,
         incidents,
     };

@@ -118,6 +118,7 @@ fn facet_normals_point_up_on_a_rough_surface() {
         correlation_length: 0.1,
         points: 2000,
         pattern: Pattern::Jittered,
+        realizations: 1,
     };
     let hf = microsurf::surface::Heightfield::gaussian(&spec, 8).unwrap();
     let t = triangulate(&generate(Pattern::Jittered, 2000, 8)).unwrap();

@@ -83,7 +83,9 @@ fn compare_on_a_damaged_measured_alpha_names_run_json_and_the_field() {
     let run_json = d.path().join("ok/run.json");
     let mut r = json(&run_json);
     for (value, want) in [(-0.1, 2), (0.0, 0)] {
+        // The surface and its one realization's record, which must agree.
         r["surface"]["alpha_x_measured"] = serde_json::json!(value);
+        r["ensemble"]["members"][0]["surface"]["alpha_x_measured"] = serde_json::json!(value);
         std::fs::write(&run_json, serde_json::to_string_pretty(&r).unwrap()).unwrap();
         let _ = std::fs::remove_file(d.path().join("ok/compare.json"));
         let (code, _, err) = microsurf(&["compare", "ok", "--no-mesh"], d.path());

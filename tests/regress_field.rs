@@ -106,6 +106,7 @@ fn field_alpha_is_exact_at_the_axis_limit() {
                 correlation_length: l,
                 points: 16,
                 pattern: Pattern::Jittered,
+                realizations: 1,
             };
             let hf = Heightfield::gaussian(&spec, seed).unwrap();
             assert!(
@@ -127,6 +128,7 @@ fn an_axis_without_modes_is_a_typed_error_not_a_nan() {
         correlation_length: 0.5,
         points: 16,
         pattern: Pattern::Jittered,
+        realizations: 1,
     };
     match Heightfield::gaussian(&spec, 1) {
         Ok(hf) => panic!("synthesised: {} x {}", hf.alpha_x(), hf.alpha_y()),

@@ -133,6 +133,7 @@ fn beam_rays_are_walked_to_their_hit_however_far() {
         correlation_length: 0.5,
         points: 256,
         pattern: microsurf::scene::Pattern::Jittered,
+        realizations: 1,
     };
     let hf = Heightfield::gaussian(&spec, 4).unwrap();
     let t = triangulate(&points::generate(spec.pattern, spec.points, 4)).unwrap();

@@ -219,6 +219,7 @@ mod tests {
             correlation_length: 0.1,
             points: 1024,
             pattern: Pattern::Jittered,
+            realizations: 1,
         };
         let (s, _, _) = crate::pipeline::build_surface(&spec, 5).unwrap();
         let m = &s.mesh;

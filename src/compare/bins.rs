@@ -168,8 +168,10 @@ mod tests {
             counters: Counters::default(),
             albedo: vec![1.0],
             albedo_stderr: vec![0.0],
+            albedo_stderr_ray: vec![0.0],
             albedo_by_bounce: vec![],
             brdf: vec![0.3; n],
+            stderr_ray: vec![0.01; n],
             stderr: vec![0.01; n],
             rays: (0..n as u64).map(|i| 50 + 10 * i).collect(),
         };

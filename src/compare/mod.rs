@@ -356,6 +356,12 @@ impl Comparison {
     }
 }
 
+/// Whether the comparison of `table` uses its mesh (the measured-NDF model): only for a table
+/// of one tile, whose mesh it is. An ensemble's table is the mean over many tiles.
+pub fn uses_mesh(table: &RunTable) -> bool {
+    table.ensemble.realizations == 1
+}
+
 /// Re-synthesises a run's mesh from its scene (deterministic in the seed), after the memory
 /// check every surface build makes ([`crate::pipeline::check_surface_memory`]): a run.json
 /// whose `scene.surface.points` cannot be built here is an [`Error::TooLarge`], not an
@@ -432,14 +438,22 @@ pub fn compare_run(
         .all(|s| s.is_empty())
         .then(|| no_bin_reason(table, opts));
     let measured = match (mesh, &cannot_compare) {
-        (Some(m), None) => Some(measured_model(m, fresnel, opts.channel)?),
+        (Some(m), None) if uses_mesh(table) => Some(measured_model(m, fresnel, opts.channel)?),
         _ => None,
     };
+    let measured_skipped = (!uses_mesh(table)).then(|| {
+        format!(
+            "the measured-NDF model is built from one tile's facets, and this table is the mean \
+             of {} realizations (each its own tile); compare a run of one realization with it",
+            table.ensemble.realizations
+        )
+    });
     let ctx = Ctx {
         table,
         fresnel,
         opts,
         measured: measured.as_ref(),
+        measured_skipped,
         alpha: (s.alpha_x_measured, s.alpha_y_measured),
     };
     let directions = sets
@@ -535,6 +549,8 @@ struct Ctx<'a> {
     fresnel: &'a Fresnel,
     opts: &'a CompareOptions,
     measured: Option<&'a MicrofacetBrdf<MeasuredNdf>>,
+    /// Why the measured-NDF model is left out (an ensemble), if it is.
+    measured_skipped: Option<String>,
     alpha: (f64, f64),
 }
 
@@ -630,6 +646,11 @@ impl Ctx<'_> {
             let mut f = blank(ModelKind::MeasuredNdf);
             self.judge(&mut f, sets, m)?;
             fits.push(f);
+        } else if let Some(why) = &self.measured_skipped {
+            skipped.push(Skipped {
+                model: ModelKind::MeasuredNdf,
+                reason: why.clone(),
+            });
         }
         Ok(ScopeComparison {
             incident,

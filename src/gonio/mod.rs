@@ -152,11 +152,7 @@ impl<'a> Gonio<'a> {
             }
             progress(done);
         }
-        IncidentResult {
-            incident: inc,
-            tally,
-            segments,
-        }
+        IncidentResult::single(inc, tally, segments)
     }
 
     fn lit_facets(&self, wi: DVec3) -> Lit {
@@ -334,6 +330,7 @@ mod tests {
             correlation_length: 0.2,
             points: 2000,
             pattern: Pattern::Jittered,
+            realizations: 1,
         };
         let (surface, _, _) = build_surface(&spec, 5).unwrap();
         let mesh = &surface.mesh;
@@ -437,6 +434,7 @@ mod tests {
             correlation_length: 0.2,
             points: 500,
             pattern: Pattern::Jittered,
+            realizations: 1,
         };
         let (surface, _, _) = build_surface(&spec, 2).unwrap();
         let grid = Grid::build(&surface.mesh);

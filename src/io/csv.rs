@@ -1,6 +1,9 @@
 //! table.csv: one row per incident direction × outgoing bin (θo row-major, then φo) × channel.
 //!
-//! `brdf` and `stderr` are in 1/sr, `rays` is the number of paths that left through the bin.
+//! `brdf` and `stderr` are in 1/sr, `rays` is the number of paths that left through the bin
+//! (over every realization), `stderr_ray` (1/sr) the ray-only standard error. For one tile
+//! `stderr` is ray-only too and the two columns are equal; for an ensemble `stderr` comes from
+//! the spread between realizations (ray and tile noise) and `stderr_ray` leaves the tiles out.
 //! Numbers are printed as the shortest decimal that reads back to the same f64; magnitudes
 //! below 1e-5 or from 1e16 up use exponent notation (`1.5e-7`) instead of long runs of zeros.
 //! Bin edges are exact multiples of 90°/θ-bins and 360°/φ-bins rounded to 1e-9 degree, so an
@@ -15,7 +18,11 @@ use std::io::Write;
 const WHAT: &str = "table.csv";
 
 /// The header line of table.csv (without the line break).
-pub const HEADER: &str = "theta_i_deg,phi_i_deg,theta_o_min_deg,theta_o_max_deg,phi_o_min_deg,phi_o_max_deg,channel,brdf,stderr,rays";
+pub const HEADER: &str = "theta_i_deg,phi_i_deg,theta_o_min_deg,theta_o_max_deg,phi_o_min_deg,phi_o_max_deg,channel,brdf,stderr,rays,stderr_ray";
+
+/// The header of table.csv written before the `stderr_ray` column existed (every such run is
+/// one tile): read back with `stderr_ray` = `stderr`.
+pub const HEADER_ONE_TILE: &str = "theta_i_deg,phi_i_deg,theta_o_min_deg,theta_o_max_deg,phi_o_min_deg,phi_o_max_deg,channel,brdf,stderr,rays";
 
 /// Writes table.csv to `w` (which should be buffered).
 pub fn write_table_csv<W: Write>(report: &RunReport, w: &mut W) -> Result<()> {
@@ -53,20 +60,22 @@ pub fn write_table_csv<W: Write>(report: &RunReport, w: &mut W) -> Result<()> {
                             "the bin ({ti}, {pi}) of channel {name} at theta_i = {theta_i}°, phi_i = {phi_i}°"
                         )
                     };
-                    let f = finite(t.brdf(bin, c), WHAT, || format!("brdf of {}", at()))?;
-                    let se = finite(t.brdf_stderr(bin, c), WHAT, || {
-                        format!("stderr of {}", at())
+                    let f = finite(r.brdf(bin, c), WHAT, || format!("brdf of {}", at()))?;
+                    let se = finite(r.stderr(bin, c), WHAT, || format!("stderr of {}", at()))?;
+                    let se_ray = finite(r.stderr_ray(bin, c), WHAT, || {
+                        format!("stderr_ray of {}", at())
                     })?;
                     writeln!(
                         w,
-                        "{incident},{},{},{},{},{name},{},{},{}",
+                        "{incident},{},{},{},{},{name},{},{},{},{}",
                         theta_edges[ti],
                         theta_edges[ti + 1],
                         phi_edges[pi],
                         phi_edges[pi + 1],
                         number(f),
                         number(se),
-                        t.rays[bin]
+                        t.rays[bin],
+                        number(se_ray)
                     )
                     .map_err(io)?;
                 }
@@ -121,12 +130,12 @@ mod tests {
         assert_eq!(
             lines.next(),
             Some(
-                "theta_i_deg,phi_i_deg,theta_o_min_deg,theta_o_max_deg,phi_o_min_deg,phi_o_max_deg,channel,brdf,stderr,rays"
+                "theta_i_deg,phi_i_deg,theta_o_min_deg,theta_o_max_deg,phi_o_min_deg,phi_o_max_deg,channel,brdf,stderr,rays,stderr_ray"
             )
         );
         let rows: Vec<&str> = lines.collect();
         assert_eq!(rows.len(), 2 * 8 * 2);
-        assert!(rows.iter().all(|r| r.split(',').count() == 10));
+        assert!(rows.iter().all(|r| r.split(',').count() == 11));
         assert!(text.ends_with('\n'));
     }
 
@@ -169,11 +178,16 @@ mod tests {
         assert_eq!(brdf, t.brdf(6, 1), "printed value reads back exactly");
         assert_eq!(row[8].parse::<f64>().unwrap(), t.brdf_stderr(6, 1));
         assert_eq!(row[9].parse::<u64>().unwrap(), t.rays[6]);
+        assert_eq!(
+            row[10].parse::<f64>().unwrap(),
+            t.brdf_stderr(6, 1),
+            "one tile: stderr_ray is stderr"
+        );
         let rays: u64 = text
             .lines()
             .skip(1 + 16)
             .step_by(2)
-            .map(|l| l.rsplit(',').next().unwrap().parse::<u64>().unwrap())
+            .map(|l| l.split(',').nth(9).unwrap().parse::<u64>().unwrap())
             .sum();
         assert_eq!(rays, t.counters.escaped);
     }

@@ -2,7 +2,9 @@
 //!
 //! A layer is named `theta_i={θi}_phi_i={φi}` (degrees as printed by `{}`), is `phi_bins` wide
 //! and `theta_bins` high (row = θo bin, column = φo bin, so pixel index = bin index), and holds
-//! f32 channels `<channel>.brdf` and `<channel>.stderr` (1/sr) and a u32 channel `rays`.
+//! f32 channels `<channel>.brdf` and `<channel>.stderr` (1/sr) and a u32 channel `rays`: the
+//! values of table.csv's `brdf`, `stderr` and `rays` (its ray-only `stderr_ray` is in
+//! table.csv alone).
 //! Compression is ZIP (lossless).
 //!
 //! Names: the file is written without OpenEXR's long-names flag (the exr crate never sets it
@@ -80,14 +82,10 @@ fn layer(report: &RunReport, r: &IncidentResult) -> Result<Layer<AnyChannels<Fla
     let mut channels = Vec::with_capacity(2 * t.channels + 1);
     for (c, name) in report.scene.material.channels.iter().enumerate() {
         let brdf = (0..b.len())
-            .map(|bin| single(t.brdf(bin, c), || format!("brdf of {}", at(name, bin))))
+            .map(|bin| single(r.brdf(bin, c), || format!("brdf of {}", at(name, bin))))
             .collect::<Result<Vec<f32>>>()?;
         let stderr = (0..b.len())
-            .map(|bin| {
-                single(t.brdf_stderr(bin, c), || {
-                    format!("stderr of {}", at(name, bin))
-                })
-            })
+            .map(|bin| single(r.stderr(bin, c), || format!("stderr of {}", at(name, bin))))
             .collect::<Result<Vec<f32>>>()?;
         channels.push(AnyChannel::new(
             channel_name(&format!("{name}.brdf"))?,

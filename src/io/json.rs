@@ -2,15 +2,20 @@
 //! counters and albedos.
 //!
 //! Keys: `version`, `seed`, `table_csv_sha256` (when written with a run directory), `scene`,
-//! `surface`, `timing`, and `incident` (one object per incident direction with `theta_i_deg`,
-//! `phi_i_deg`, `launched`, `escaped`, `terminated`, `leaked`, `invalid`, `albedo`,
-//! `albedo_stderr`, `albedo_by_bounce`, `segments`, `edge_skips`).
+//! `surface` (the ensemble's statistics, [`crate::report::EnsembleReport::surface`]),
+//! `ensemble` (`realizations`, `tile_variance_in_stderr`, `alpha_measured_mean`,
+//! `alpha_measured_sd`, `alpha_measured_rms`, and `members`: per realization its `index`,
+//! `seed`, `rays` per direction, `surface` and `albedo` per direction and channel), `timing`,
+//! and `incident` (one object per incident direction with `theta_i_deg`, `phi_i_deg`,
+//! `launched`, `escaped`, `terminated`, `leaked`, `invalid` (over every realization),
+//! `albedo`, `albedo_stderr` (with tile variance for an ensemble), `albedo_stderr_ray`
+//! (ray-only), `albedo_by_bounce`, `segments`, `edge_skips`).
 //!
 //! `version` is the version of the microsurf that wrote the file (the crate version);
 //! `table_csv_sha256` is the SHA-256 of table.csv's bytes as written beside it, in lower-case
 //! hexadecimal. Both are checked when the run directory is read back (`io::read`).
 
-use crate::report::{IncidentResult, RunReport, SurfaceReport, Timing};
+use crate::report::{EnsembleReport, IncidentResult, RunReport, SurfaceReport, Timing};
 use crate::scene::Scene;
 use crate::{Error, Result};
 use serde::Serialize;
@@ -27,6 +32,7 @@ struct RunJson<'a> {
     table_csv_sha256: Option<&'a str>,
     scene: &'a Scene,
     surface: &'a SurfaceReport,
+    ensemble: &'a EnsembleReport,
     timing: &'a Timing,
     incident: Vec<IncidentJson>,
 }
@@ -44,6 +50,10 @@ pub(crate) struct IncidentJson {
     /// Directional albedo per channel.
     pub albedo: Vec<f64>,
     pub albedo_stderr: Vec<f64>,
+    /// Ray-only standard error of the albedo (absent in runs written before ensembles: then
+    /// equal to `albedo_stderr`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub albedo_stderr_ray: Option<Vec<f64>>,
     /// Energy fraction (first channel) leaving after exactly 1, 2, … bounces.
     pub albedo_by_bounce: Vec<f64>,
     #[serde(default)]
@@ -56,6 +66,7 @@ impl IncidentJson {
     fn new(r: &IncidentResult) -> Self {
         let t = &r.tally;
         let c = t.counters;
+        let a = r.albedo_stderr();
         Self {
             theta_i_deg: r.incident.theta_i_deg,
             phi_i_deg: r.incident.phi_i_deg,
@@ -64,9 +75,10 @@ impl IncidentJson {
             terminated: c.terminated,
             leaked: c.leaked,
             invalid: c.invalid,
-            albedo: t.albedo(),
-            albedo_stderr: t.albedo_stderr(),
-            albedo_by_bounce: t.albedo_by_bounce(),
+            albedo: r.albedo(),
+            albedo_stderr: a,
+            albedo_stderr_ray: Some(r.albedo_stderr_ray()),
+            albedo_by_bounce: r.albedo_by_bounce(),
             segments: r.segments,
             edge_skips: t.edge_skips,
         }
@@ -108,6 +120,7 @@ fn document<'a>(report: &'a RunReport, table_csv_sha256: Option<&'a str>) -> Run
         table_csv_sha256,
         scene: &report.scene,
         surface: &report.surface,
+        ensemble: &report.ensemble,
         timing: &report.timing,
         incident: report.incidents.iter().map(IncidentJson::new).collect(),
     }
@@ -187,7 +200,9 @@ mod tests {
         let v = written(&fixtures::report());
         assert_eq!(
             keys(&v),
-            ["incident", "scene", "seed", "surface", "timing", "version"]
+            [
+                "ensemble", "incident", "scene", "seed", "surface", "timing", "version"
+            ]
         );
         let inc = v["incident"].as_array().unwrap();
         assert_eq!(inc.len(), 2);
@@ -197,6 +212,7 @@ mod tests {
                 "albedo",
                 "albedo_by_bounce",
                 "albedo_stderr",
+                "albedo_stderr_ray",
                 "edge_skips",
                 "escaped",
                 "invalid",
@@ -209,6 +225,21 @@ mod tests {
             ]
         );
         assert_eq!(keys(&v["surface"]).len(), 16);
+        assert_eq!(
+            keys(&v["ensemble"]),
+            [
+                "alpha_measured_mean",
+                "alpha_measured_rms",
+                "alpha_measured_sd",
+                "members",
+                "realizations",
+                "tile_variance_in_stderr"
+            ]
+        );
+        assert_eq!(
+            keys(&v["ensemble"]["members"][0]),
+            ["albedo", "index", "rays", "seed", "surface"]
+        );
         assert!(v["timing"]["rays_per_s"].is_f64());
         assert_eq!(v["scene"]["material"]["fresnel"], "schlick");
         assert_eq!(v["scene"]["surface"]["pattern"], "jittered");

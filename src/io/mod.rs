@@ -115,7 +115,7 @@ pub(crate) mod fixtures {
     }
 
     use crate::mesh::Mesh;
-    use crate::report::{IncidentResult, RunReport, SurfaceReport, Timing};
+    use crate::report::{EnsembleReport, IncidentResult, RunReport, SurfaceReport, Timing};
     use crate::scene::*;
     use crate::table::{Binning, Tally};
     use glam::DVec3;
@@ -141,6 +141,7 @@ pub(crate) mod fixtures {
                 correlation_length: 0.05,
                 points: 1000,
                 pattern: Pattern::Jittered,
+                realizations: 1,
             },
             effects: Effects {
                 shadowing: true,
@@ -160,7 +161,7 @@ pub(crate) mod fixtures {
                 phi_bins: 4,
             },
         };
-        let incidents = incident
+        let incidents: Vec<IncidentResult> = incident
             .iter()
             .enumerate()
             .map(|(i, &inc)| {
@@ -172,34 +173,38 @@ pub(crate) mod fixtures {
                 }
                 tally.counters.terminated = 40;
                 tally.edge_skips = 3;
-                IncidentResult {
-                    incident: inc,
-                    tally,
-                    segments: 250 + i as u64,
-                }
+                IncidentResult::single(inc, tally, 250 + i as u64)
             })
             .collect();
+        let surface = SurfaceReport {
+            alpha_requested: 0.3,
+            alpha_measured: 0.29,
+            alpha_x_requested: 0.3,
+            alpha_y_requested: 0.3,
+            alpha_x_measured: 0.28,
+            alpha_y_measured: 0.3,
+            alpha_field: 0.295,
+            points: 998,
+            points_requested: 1000,
+            duplicates_merged: 2,
+            triangles: 1996,
+            modes: 64,
+            points_per_correlation_length: 1.58,
+            height_min: -0.1,
+            height_max: 0.12,
+            height_rms: 0.03,
+        };
+        let albedo: Vec<Vec<f64>> = incidents.iter().map(IncidentResult::albedo).collect();
         RunReport {
             version: "0.1.0".into(),
+            ensemble: EnsembleReport::one_tile(
+                scene.seed,
+                scene.beam.rays,
+                surface.clone(),
+                albedo,
+            ),
             scene,
-            surface: SurfaceReport {
-                alpha_requested: 0.3,
-                alpha_measured: 0.29,
-                alpha_x_requested: 0.3,
-                alpha_y_requested: 0.3,
-                alpha_x_measured: 0.28,
-                alpha_y_measured: 0.3,
-                alpha_field: 0.295,
-                points: 998,
-                points_requested: 1000,
-                duplicates_merged: 2,
-                triangles: 1996,
-                modes: 64,
-                points_per_correlation_length: 1.58,
-                height_min: -0.1,
-                height_max: 0.12,
-                height_rms: 0.03,
-            },
+            surface,
             timing: Timing {
                 trace_s: 0.5,
                 total_s: 1.0,

@@ -49,11 +49,10 @@
 //!   (4 · launched + 64) · ε relative (ε = 2⁻⁵²), so a good table always passes, while a value
 //!   like 1e308 (or one whose square overflows) is refused with its line and field.
 
-use super::csv::{HEADER, number};
+use super::csv::{HEADER, HEADER_ONE_TILE, number};
 use super::digest::{HashingReader, is_sha256_hex};
 use super::json::IncidentJson;
-use crate::report::SurfaceReport;
-use crate::report::{IncidentTable, RunTable};
+use crate::report::{EnsembleReport, IncidentTable, RunTable, SurfaceReport};
 use crate::scene::{MAX_BOUNCES, MAX_CHANNELS, MAX_INCIDENT, MAX_SCENE_BYTES, Scene};
 use crate::table::{Binning, Counters};
 use crate::{Error, Result};
@@ -89,6 +88,9 @@ struct RunJsonIn {
     table_csv_sha256: Option<String>,
     scene: Value,
     surface: SurfaceReport,
+    /// Absent in runs written before ensembles (one tile each).
+    #[serde(default)]
+    ensemble: Option<EnsembleReport>,
     incident: Vec<IncidentJson>,
 }
 
@@ -148,6 +150,7 @@ pub fn read_run_dir(dir: &Path) -> Result<RunTable> {
         version: json.version,
         scene: json.scene,
         surface: json.surface,
+        ensemble: json.ensemble,
         binning,
         incidents: tables,
     })
@@ -190,6 +193,7 @@ struct JsonPart {
     version: String,
     scene: Scene,
     surface: SurfaceReport,
+    ensemble: EnsembleReport,
     incidents: Vec<IncidentTable>,
     /// Largest path weight per incident direction (module doc, "Energy bounds").
     w_max: Vec<f64>,
@@ -303,38 +307,33 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
             ),
         ));
     }
-    let sf = &raw.surface;
-    for (name, v) in [
-        ("alpha_requested", sf.alpha_requested),
-        ("alpha_measured", sf.alpha_measured),
-        ("alpha_x_requested", sf.alpha_x_requested),
-        ("alpha_y_requested", sf.alpha_y_requested),
-        ("alpha_x_measured", sf.alpha_x_measured),
-        ("alpha_y_measured", sf.alpha_y_measured),
-        ("alpha_field", sf.alpha_field),
-        (
-            "points_per_correlation_length",
-            sf.points_per_correlation_length,
-        ),
-        ("height_rms", sf.height_rms),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(bad(
-                path,
-                format!("surface.{name} = {}: a finite number >= 0", number(v)),
-            ));
-        }
-    }
-    for (name, v) in [("height_min", sf.height_min), ("height_max", sf.height_max)] {
-        if !v.is_finite() {
-            return Err(bad(
-                path,
-                format!("surface.{name} = {}: a finite number", number(v)),
-            ));
-        }
-    }
-    let alpha = sf.alpha_measured;
+    check_surface(&raw.surface, "surface", path)?;
+    let realizations = scene.surface.realizations;
     let channels = scene.material.channels.len();
+    let ensemble = match raw.ensemble {
+        Some(e) => check_ensemble(e, &raw.surface, &scene, path)?,
+        None if realizations == 1 => EnsembleReport::one_tile(
+            scene.seed,
+            scene.beam.rays,
+            raw.surface.clone(),
+            raw.incident.iter().map(|i| i.albedo.clone()).collect(),
+        ),
+        None => {
+            return Err(bad(
+                path,
+                format!(
+                    "has no ensemble object but scene.surface.realizations = {realizations}: \
+                     a run of several realizations records each of them"
+                ),
+            ));
+        }
+    };
+    // The largest weight bound of any realization (module doc, "Ensembles").
+    let alpha = ensemble
+        .members
+        .iter()
+        .map(|m| m.surface.alpha_measured)
+        .fold(0.0, f64::max);
     let mut incidents = Vec::with_capacity(want.len());
     let mut w_max = Vec::with_capacity(want.len());
     for (k, (r, w)) in raw.incident.into_iter().zip(want).enumerate() {
@@ -347,7 +346,15 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
                 ),
             ));
         }
-        for (name, v) in [("albedo", &r.albedo), ("albedo_stderr", &r.albedo_stderr)] {
+        let albedo_stderr_ray = r
+            .albedo_stderr_ray
+            .clone()
+            .unwrap_or_else(|| r.albedo_stderr.clone());
+        for (name, v) in [
+            ("albedo", &r.albedo),
+            ("albedo_stderr", &r.albedo_stderr),
+            ("albedo_stderr_ray", &albedo_stderr_ray),
+        ] {
             if v.len() != channels {
                 return Err(bad(
                     path,
@@ -429,6 +436,7 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
         for (name, values) in [
             ("albedo", &r.albedo),
             ("albedo_stderr", &r.albedo_stderr),
+            ("albedo_stderr_ray", &albedo_stderr_ray),
             ("albedo_by_bounce", &r.albedo_by_bounce),
         ] {
             for (c, &v) in values.iter().enumerate() {
@@ -457,9 +465,11 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
             counters,
             albedo: r.albedo,
             albedo_stderr: r.albedo_stderr,
+            albedo_stderr_ray,
             albedo_by_bounce: r.albedo_by_bounce,
             brdf: Vec::new(),
             stderr: Vec::new(),
+            stderr_ray: Vec::new(),
             rays: Vec::new(),
         });
     }
@@ -467,11 +477,121 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
         version: raw.version,
         scene,
         surface: raw.surface,
+        ensemble,
         incidents,
         w_max,
         table_csv_sha256: raw.table_csv_sha256,
         path: path.to_path_buf(),
     })
+}
+
+/// The statistics of a surface report (`what` = `surface` or `ensemble.members[r].surface`)
+/// are finite, and ≥ 0 where they must be.
+fn check_surface(sf: &SurfaceReport, what: &str, path: &Path) -> Result<()> {
+    for (name, v) in [
+        ("alpha_requested", sf.alpha_requested),
+        ("alpha_measured", sf.alpha_measured),
+        ("alpha_x_requested", sf.alpha_x_requested),
+        ("alpha_y_requested", sf.alpha_y_requested),
+        ("alpha_x_measured", sf.alpha_x_measured),
+        ("alpha_y_measured", sf.alpha_y_measured),
+        ("alpha_field", sf.alpha_field),
+        (
+            "points_per_correlation_length",
+            sf.points_per_correlation_length,
+        ),
+        ("height_rms", sf.height_rms),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(bad(
+                path,
+                format!("{what}.{name} = {}: a finite number >= 0", number(v)),
+            ));
+        }
+    }
+    for (name, v) in [("height_min", sf.height_min), ("height_max", sf.height_max)] {
+        if !v.is_finite() {
+            return Err(bad(
+                path,
+                format!("{what}.{name} = {}: a finite number", number(v)),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// run.json's `ensemble` object: one member per realization of the scene, in order, with the
+/// seed and rays that realization has, finite statistics and albedos, and the summaries
+/// (`ensemble`'s α's and `surface`) that its members give.
+fn check_ensemble(
+    e: EnsembleReport,
+    surface: &SurfaceReport,
+    scene: &Scene,
+    path: &Path,
+) -> Result<EnsembleReport> {
+    let want = scene.surface.realizations;
+    if e.realizations != want || e.members.len() != want {
+        return Err(bad(
+            path,
+            format!(
+                "ensemble.realizations = {} with {} members but scene.surface.realizations = {want}",
+                e.realizations,
+                e.members.len()
+            ),
+        ));
+    }
+    let (dirs, channels) = (scene.beam.incident.len(), scene.material.channels.len());
+    for (r, m) in e.members.iter().enumerate() {
+        let at = format!("ensemble.members[{r}]");
+        let seed = crate::rng::realization_seed(scene.seed, r);
+        let rays = crate::pipeline::realization_rays(scene.beam.rays, want, r);
+        if m.index != r || m.seed != seed || m.rays != rays {
+            return Err(bad(
+                path,
+                format!(
+                    "{at} has index {}, seed {}, rays {} but realization {r} of this scene has \
+                     seed {seed} and {rays} rays per direction",
+                    m.index, m.seed, m.rays
+                ),
+            ));
+        }
+        check_surface(&m.surface, &format!("{at}.surface"), path)?;
+        if m.albedo.len() != dirs || m.albedo.iter().any(|a| a.len() != channels) {
+            return Err(bad(
+                path,
+                format!(
+                    "{at}.albedo: one list of {channels} values per incident direction ({dirs})"
+                ),
+            ));
+        }
+        if let Some(v) = m
+            .albedo
+            .iter()
+            .flatten()
+            .find(|v| !(v.is_finite() && **v >= 0.0))
+        {
+            return Err(bad(
+                path,
+                format!("{at}.albedo holds {}: a finite number >= 0", number(*v)),
+            ));
+        }
+    }
+    let again = EnsembleReport::new(e.members.clone());
+    if again != e {
+        return Err(bad(
+            path,
+            "ensemble: its alpha_measured_mean, _sd, _rms or tile_variance_in_stderr are not \
+             those of its members",
+        ));
+    }
+    if &e.surface() != surface {
+        return Err(bad(
+            path,
+            "surface is not the ensemble's summary of its members' surfaces (the RMS of their \
+             measured alphas and heights, their height range, the first member's counts)",
+        ));
+    }
+    Ok(e)
 }
 
 /// run.json's `scene` object as a validated [`Scene`]: it has the scene file's field names, so
@@ -544,6 +664,7 @@ fn read_table_csv<R: Read>(
     for t in &mut tables {
         t.brdf.reserve(per_incident);
         t.stderr.reserve(per_incident);
+        t.stderr_ray.reserve(per_incident);
         t.rays.reserve(b.len());
     }
     let mut buf = Vec::new();
@@ -555,12 +676,22 @@ fn read_table_csv<R: Read>(
         return Err(bad(path, "is empty (expected the header line)"));
     }
     let h = text(&buf, 1)?;
-    if h != HEADER {
+    let realizations = json.ensemble.realizations;
+    // A table without the stderr_ray column is one tile's (written before ensembles).
+    let width = if h == HEADER {
+        11
+    } else if h == HEADER_ONE_TILE && realizations == 1 {
+        10
+    } else {
         return Err(bad(
             path,
             format!("line 1: wrong header {}; expected {HEADER:?}", shown(&h)),
         ));
-    }
+    };
+    // Energy bounds of an ensemble (module doc): each realization's paths number at least
+    // q = ⌊rays / R⌋, so a mean over realizations of rays_r / n_r is at most rays / (R q).
+    let q = scene.beam.rays / realizations as u64;
+    let ensemble_slack = scene.beam.rays as f64 / (realizations as u64 * q) as f64;
     let mut row = 0usize;
     let mut lineno = 1;
     loop {
@@ -580,9 +711,9 @@ fn read_table_csv<R: Read>(
         }
         let at = |msg: String| bad(path, format!("line {lineno}: {msg}"));
         let fields = split_csv(&line).map_err(|m| at(m.into()))?;
-        if fields.len() != 10 {
+        if fields.len() != width {
             return Err(at(format!(
-                "{} fields, expected 10 ({HEADER})",
+                "{} fields, expected {width} ({h})",
                 fields.len()
             )));
         }
@@ -656,7 +787,7 @@ fn read_table_csv<R: Read>(
         let wm = json.w_max[k];
         let slack = 1.0 + tolerance(launched);
         let p = brdf * omega;
-        let p_max = wm * rays as f64 / launched as f64;
+        let p_max = wm * rays as f64 / launched as f64 * ensemble_slack;
         if !(brdf >= 0.0 && p <= p_max * slack) {
             return Err(at(format!(
                 "brdf = {}: from 0 to {} 1/sr; this bin's {rays} of {launched} paths can carry \
@@ -667,24 +798,59 @@ fn read_table_csv<R: Read>(
                 number(omega)
             )));
         }
-        let se_max = if launched >= 2 {
-            (wm * p.max(0.0) / (launched - 1) as f64).sqrt()
+        // Ray-only: at most √(w_max · P / (n − 1)) for one tile of n paths, and for R tiles of
+        // at least q paths √(w_max · P / (R (q − 1))). Between realizations (R ≥ 2): R values
+        // in [0, w_max] with mean P have a sample variance of at most R · w_max · P / (R − 1).
+        let p = p.max(0.0);
+        let se_ray_max = if realizations == 1 {
+            if launched >= 2 {
+                (wm * p / (launched - 1) as f64).sqrt()
+            } else {
+                0.0
+            }
         } else {
-            0.0
+            (wm * p * ensemble_slack / (realizations as u64 * q.saturating_sub(1).max(1)) as f64)
+                .sqrt()
         };
-        if !(stderr >= 0.0 && stderr * omega <= se_max * slack) {
-            return Err(at(format!(
-                "stderr = {}: from 0 to {} 1/sr (the largest standard error of a mean of \
-                 {launched} path values between 0 and {} whose mean is the bin's flux fraction \
-                 {})",
-                number(stderr),
-                number(se_max * slack / omega),
-                number(wm),
-                number(p)
-            )));
+        let se_max = if realizations == 1 {
+            se_ray_max
+        } else {
+            (wm * p / (realizations - 1) as f64).sqrt()
+        };
+        let stderr_ray = if width == 11 { num(10)? } else { stderr };
+        for (name, v, max, what) in [
+            (
+                "stderr",
+                stderr,
+                se_max,
+                if realizations == 1 {
+                    "paths"
+                } else {
+                    "realizations"
+                },
+            ),
+            ("stderr_ray", stderr_ray, se_ray_max, "paths"),
+        ] {
+            if !(v >= 0.0 && v * omega <= max * slack) {
+                let n = if what == "paths" {
+                    launched
+                } else {
+                    realizations as u64
+                };
+                return Err(at(format!(
+                    "{name} = {}: from 0 to {} 1/sr (the largest standard error of a mean of \
+                     {n} {what}' values between 0 and {} whose mean is the bin's flux fraction \
+                     {})",
+                    number(v),
+                    number(max * slack / omega),
+                    number(wm),
+                    number(p)
+                )));
+            }
         }
         t.brdf.push(brdf);
         t.stderr.push(stderr);
+        t.stderr_ray.push(stderr_ray);
         if c == 0 {
             t.rays.push(rays);
         } else if t.rays.last() != Some(&rays) {
@@ -827,6 +993,7 @@ mod tests {
         let out = tmp.path().join("run");
         let mut report = fixtures::report();
         report.scene.seed = u64::MAX;
+        report.ensemble.members[0].seed = u64::MAX;
         write_run_dir(&report, None, &out).unwrap();
         assert_eq!(read_run_dir(&out).unwrap().scene.seed, u64::MAX);
     }
@@ -908,7 +1075,7 @@ mod tests {
         short[3] = lines[3].rsplit_once(',').unwrap().0;
         write(short.join("\n") + "\n");
         let e = err(&out);
-        assert!(e.contains("line 4: 9 fields, expected 10"), "{e}");
+        assert!(e.contains("line 4: 10 fields, expected 11"), "{e}");
 
         let mut swapped = lines.clone();
         swapped.swap(1, 2);

@@ -231,7 +231,7 @@ pub(crate) mod testing {
                 phi_i_deg: p,
             })
             .collect();
-        let tables = incidents
+        let tables: Vec<IncidentTable> = incidents
             .iter()
             .map(|&inc| {
                 let wi = super::slice::direction(inc.theta_i_deg, inc.phi_i_deg);
@@ -253,13 +253,33 @@ pub(crate) mod testing {
                     },
                     albedo: vec![1.0],
                     albedo_stderr: vec![0.0],
+                    albedo_stderr_ray: vec![0.0],
                     albedo_by_bounce: vec![1.0],
+                    stderr_ray: brdf.iter().map(|f| 0.05 * f).collect(),
                     stderr: brdf.iter().map(|f| 0.05 * f).collect(),
                     brdf,
                     rays: vec![10; n],
                 }
             })
             .collect();
+        let surface = SurfaceReport {
+            alpha_requested: alpha,
+            alpha_measured: alpha,
+            alpha_x_requested: ax,
+            alpha_y_requested: ay,
+            alpha_x_measured: ax,
+            alpha_y_measured: ay,
+            alpha_field: alpha,
+            points: 1024,
+            points_requested: 1024,
+            duplicates_merged: 0,
+            triangles: 2048,
+            modes: 10,
+            points_per_correlation_length: 1.6,
+            height_min: -0.1,
+            height_max: 0.1,
+            height_rms: 0.03,
+        };
         RunTable {
             version: "test".into(),
             scene: Scene {
@@ -270,6 +290,7 @@ pub(crate) mod testing {
                     correlation_length: 0.05,
                     points: 1024,
                     pattern: Pattern::Jittered,
+                    realizations: 1,
                 },
                 effects: Effects {
                     shadowing: true,
@@ -291,24 +312,13 @@ pub(crate) mod testing {
                     phi_bins: bins.1,
                 },
             },
-            surface: SurfaceReport {
-                alpha_requested: alpha,
-                alpha_measured: alpha,
-                alpha_x_requested: ax,
-                alpha_y_requested: ay,
-                alpha_x_measured: ax,
-                alpha_y_measured: ay,
-                alpha_field: alpha,
-                points: 1024,
-                points_requested: 1024,
-                duplicates_merged: 0,
-                triangles: 2048,
-                modes: 10,
-                points_per_correlation_length: 1.6,
-                height_min: -0.1,
-                height_max: 0.1,
-                height_rms: 0.03,
-            },
+            surface: surface.clone(),
+            ensemble: crate::report::EnsembleReport::one_tile(
+                1,
+                1000,
+                surface.clone(),
+                vec![vec![1.0]; tables.len()],
+            ),
             binning,
             incidents: tables,
         }

@@ -206,10 +206,12 @@ mod tests {
             counters: Counters::default(),
             albedo: vec![0.0],
             albedo_stderr: vec![0.0],
+            albedo_stderr_ray: vec![0.0],
             albedo_by_bounce: vec![0.0],
             brdf: (0..n)
                 .map(|i| (1000 * (i / b.phi_bins) + i % b.phi_bins) as f64)
                 .collect(),
+            stderr_ray: vec![1.0; n],
             stderr: vec![1.0; n],
             rays: vec![1; n],
         }

@@ -7,9 +7,9 @@
 //! `io::read::read_run_dir` reads it back from a run directory. Everything that only looks at
 //! a finished table (the plots) takes a `RunTable`.
 
-use super::{RunReport, SurfaceReport};
+use super::{EnsembleReport, IncidentResult, RunReport, SurfaceReport};
 use crate::scene::{Incident, Scene};
-use crate::table::{Binning, Counters, Tally};
+use crate::table::{Binning, Counters};
 
 /// One incident direction's table.
 #[derive(Debug, Clone, PartialEq)]
@@ -18,38 +18,50 @@ pub struct IncidentTable {
     pub counters: Counters,
     /// Directional albedo per channel.
     pub albedo: Vec<f64>,
-    /// Standard error of the albedo per channel.
+    /// Standard error of the albedo per channel (with tile variance for an ensemble).
     pub albedo_stderr: Vec<f64>,
+    /// Ray-only standard error of the albedo per channel.
+    pub albedo_stderr_ray: Vec<f64>,
     /// Energy fraction (first channel) leaving after exactly 1, 2, … bounces.
     pub albedo_by_bounce: Vec<f64>,
     /// BRDF (1/sr) per bin and channel, index bin × channels + channel.
     pub brdf: Vec<f64>,
-    /// Standard error (1/sr) of `brdf`, same index.
+    /// Standard error (1/sr) of `brdf`, same index: ray-only for one tile, from the spread
+    /// between realizations (ray and tile noise) for an ensemble.
     pub stderr: Vec<f64>,
+    /// Ray-only standard error (1/sr) of `brdf`, same index (equal to `stderr` for one tile).
+    pub stderr_ray: Vec<f64>,
     /// Paths that left through each bin.
     pub rays: Vec<u64>,
 }
 
 impl IncidentTable {
-    /// The table of one tally.
-    pub fn from_tally(incident: Incident, t: &Tally) -> Self {
-        let n = t.binning.len();
-        let mut brdf = Vec::with_capacity(n * t.channels);
-        let mut stderr = Vec::with_capacity(n * t.channels);
-        for bin in 0..n {
+    /// The table of one incident direction's result.
+    pub fn from_result(r: &IncidentResult) -> Self {
+        let t = &r.tally;
+        let n = t.binning.len() * t.channels;
+        let (mut brdf, mut stderr, mut stderr_ray) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for bin in 0..t.binning.len() {
             for c in 0..t.channels {
-                brdf.push(t.brdf(bin, c));
-                stderr.push(t.brdf_stderr(bin, c));
+                brdf.push(r.brdf(bin, c));
+                stderr.push(r.stderr(bin, c));
+                stderr_ray.push(r.stderr_ray(bin, c));
             }
         }
         Self {
-            incident,
+            incident: r.incident,
             counters: t.counters,
-            albedo: t.albedo(),
-            albedo_stderr: t.albedo_stderr(),
-            albedo_by_bounce: t.albedo_by_bounce(),
+            albedo: r.albedo(),
+            albedo_stderr: r.albedo_stderr(),
+            albedo_stderr_ray: r.albedo_stderr_ray(),
+            albedo_by_bounce: r.albedo_by_bounce(),
             brdf,
             stderr,
+            stderr_ray,
             rays: t.rays.clone(),
         }
     }
@@ -76,7 +88,9 @@ pub struct RunTable {
     pub version: String,
     /// The resolved scene (its seed, material channels, beam and table resolution).
     pub scene: Scene,
+    /// The ensemble's surface statistics.
     pub surface: SurfaceReport,
+    pub ensemble: EnsembleReport,
     pub binning: Binning,
     /// One table per incident direction, in the scene's order.
     pub incidents: Vec<IncidentTable>,
@@ -89,12 +103,9 @@ impl RunTable {
             version: r.version.clone(),
             scene: r.scene.clone(),
             surface: r.surface.clone(),
+            ensemble: r.ensemble.clone(),
             binning: Binning::new(r.scene.table.theta_bins, r.scene.table.phi_bins),
-            incidents: r
-                .incidents
-                .iter()
-                .map(|i| IncidentTable::from_tally(i.incident, &i.tally))
-                .collect(),
+            incidents: r.incidents.iter().map(IncidentTable::from_result).collect(),
         }
     }
 

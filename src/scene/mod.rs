@@ -20,8 +20,9 @@ pub use incident::check_rays;
 pub use presets::{CONDUCTOR_PRESETS, ConductorPreset, conductor_preset};
 pub use validate::{
     MAX_ALPHA, MAX_BOUNCES, MAX_CHANNEL_NAME_BYTES, MAX_CHANNELS, MAX_CORRELATION_LENGTH,
-    MAX_INCIDENT, MAX_PHI_BINS, MAX_POINTS, MAX_RAYS, MAX_THETA_BINS, MAX_THETA_I_DEG,
-    MAX_TOTAL_RAYS, axis_correlation_lengths, axis_lengths,
+    MAX_INCIDENT, MAX_PHI_BINS, MAX_POINTS, MAX_RAYS, MAX_REALIZATIONS, MAX_THETA_BINS,
+    MAX_THETA_I_DEG, MAX_TOTAL_RAYS, axis_correlation_lengths, axis_lengths,
+    check_realization_rays,
 };
 
 use crate::{Error, Result};
@@ -63,6 +64,9 @@ pub struct SurfaceSpec {
     pub points: usize,
     /// How the sample points are laid out.
     pub pattern: Pattern,
+    /// Independent tiles of these statistics simulated and averaged (an ensemble); 1 is a
+    /// single tile, whose error bars hold ray noise only.
+    pub realizations: usize,
 }
 
 /// Which physical effects are simulated.
@@ -285,6 +289,7 @@ mod tests {
                 correlation_length: 0.05,
                 points: 262_144,
                 pattern: Pattern::Jittered,
+                realizations: 1,
             }
         );
         assert_eq!(

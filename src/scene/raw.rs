@@ -47,6 +47,8 @@ pub(crate) struct RawSurface {
     pub points: Option<i64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pattern: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub realizations: Option<i64>,
 }
 
 /// `[effects]`.
@@ -218,6 +220,7 @@ impl From<&Scene> for RawScene {
                 }
                 .to_owned(),
             ),
+            realizations: Some(saturating_i64(s.realizations as u64)),
         };
         let effects = RawEffects {
             shadowing: Some(scene.effects.shadowing),

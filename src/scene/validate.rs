@@ -88,6 +88,10 @@ pub fn axis_correlation_lengths(alpha_x: f64, alpha_y: f64, correlation_length: 
 }
 /// Largest accepted `surface.points`.
 pub const MAX_POINTS: u64 = 50_000_000;
+/// Largest accepted `surface.realizations`. An ensemble may also cost at most what one largest
+/// tile may: realizations × points ≤ [`MAX_POINTS`] and realizations × modes × points ≤
+/// [`MAX_SYNTHESIS`].
+pub const MAX_REALIZATIONS: u64 = 1024;
 /// Largest accepted `effects.max_bounces`.
 pub const MAX_BOUNCES: u64 = 1024;
 /// Most channels in `material.channels`.
@@ -105,6 +109,23 @@ const MISSING: &str = "(missing)";
 const ALPHA_RANGE: &str = "a finite number > 0 and <= 5";
 const UNIT_RANGE: &str = "finite and in [0, 1]";
 
+/// Every realization of an ensemble needs at least one ray per incident direction: `rays` (per
+/// direction; `field` names where it came from, `beam.rays` or a flag that overrides it) must
+/// be at least `realizations`.
+pub fn check_realization_rays(field: &str, rays: u64, realizations: usize) -> Result<()> {
+    if rays < realizations as u64 {
+        return Err(Error::field(
+            field,
+            rays,
+            format!(
+                "at least surface.realizations = {realizations} (the rays of each incident \
+                 direction are split evenly over the realizations, and each needs one)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Validates a parsed scene file and fills in defaults.
 pub(crate) fn resolve(raw: RawScene) -> Result<Scene> {
     let seed = seed(raw.seed)?;
@@ -113,6 +134,7 @@ pub(crate) fn resolve(raw: RawScene) -> Result<Scene> {
     let material = material(raw.material.unwrap_or_default())?;
     let beam = super::incident::beam(raw.beam.unwrap_or_default())?;
     let table = table(raw.table.unwrap_or_default())?;
+    check_realization_rays("beam.rays", beam.rays, surface.realizations)?;
     Ok(Scene {
         seed,
         surface,
@@ -234,12 +256,36 @@ fn surface(raw: Option<RawSurface>) -> Result<SurfaceSpec> {
             ));
         }
     };
+    let realizations = integer(
+        "surface.realizations",
+        raw.realizations,
+        1,
+        1,
+        MAX_REALIZATIONS,
+    )?;
+    let r = realizations as f64;
+    if realizations * points as u64 > MAX_POINTS || r * modes * points as f64 > MAX_SYNTHESIS {
+        let most = ((MAX_POINTS / points as u64) as f64)
+            .min((MAX_SYNTHESIS / (modes * points as f64)).floor())
+            .max(1.0);
+        return Err(Error::field(
+            "surface.realizations",
+            realizations,
+            format!(
+                "at most {most} for {points} points and correlation_length {correlation_length} \
+                 (an ensemble may cost what one largest tile may: realizations x points <= \
+                 {MAX_POINTS} and realizations x points x {modes:.3e} Fourier modes <= \
+                 {MAX_SYNTHESIS:e})"
+            ),
+        ));
+    }
     Ok(SurfaceSpec {
         alpha_x,
         alpha_y,
         correlation_length,
         points,
         pattern,
+        realizations: realizations as usize,
     })
 }
 

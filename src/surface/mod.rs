@@ -386,6 +386,7 @@ mod tests {
             correlation_length: l,
             points: 0,
             pattern: Pattern::Uniform,
+            realizations: 1,
         }
     }
 

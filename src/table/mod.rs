@@ -5,6 +5,9 @@
 //! BRDF estimate is f = P / Ω⊥ with P the fraction of launched flux leaving through it. The
 //! standard error comes from the per-path weights (Σw, Σw²), so it stays right when weights vary.
 
+mod ensemble;
+pub use ensemble::Ensemble;
+
 use glam::DVec3;
 use serde::Serialize;
 use std::f64::consts::{FRAC_PI_2, TAU};

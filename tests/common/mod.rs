@@ -13,6 +13,7 @@ pub fn spec(alpha: f64, points: usize) -> SurfaceSpec {
         correlation_length: 0.1,
         points,
         pattern: Pattern::Jittered,
+        realizations: 1,
     }
 }
 
