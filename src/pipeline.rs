@@ -119,8 +119,9 @@ pub fn estimate_surface_memory(spec: &SurfaceSpec) -> u64 {
 const MESH_BYTES_PER_POINT: u64 = 100;
 
 /// Rough peak memory of a run, bytes: one realization's triangulation (spade's DCEL and
-/// ghosts), mesh and grid (realizations are built, traced and dropped one at a time), the first
-/// realization's mesh of an ensemble, and the tallies: per incident direction the sums over
+/// ghosts), mesh and grid, twice for an ensemble (the next realization is built while one is
+/// traced; each is dropped once traced), the first realization's mesh of an ensemble, and the
+/// tallies: per incident direction the sums over
 /// every realization, the ensemble's means and spreads, and the realization being added.
 pub fn estimate_memory(scene: &Scene) -> u64 {
     let p = scene.surface.points as u64;
@@ -128,13 +129,13 @@ pub fn estimate_memory(scene: &Scene) -> u64 {
     let ch = scene.material.channels.len() as u64;
     let tally = bins * (ch * 16 + 8);
     let ensemble = bins * ch * 24;
-    let kept_mesh = if scene.surface.realizations > 1 {
-        p * MESH_BYTES_PER_POINT
+    let (tiles, kept_mesh) = if scene.surface.realizations > 1 {
+        (2, p * MESH_BYTES_PER_POINT)
     } else {
-        0
+        (1, 0)
     };
     let chunk_batch = 64 * crate::gonio::CHUNK * (8 + 8 * ch) * 2;
-    p * BYTES_PER_POINT
+    tiles * p * BYTES_PER_POINT
         + kept_mesh
         + (2 * tally + ensemble) * scene.beam.incident.len() as u64
         + tally
@@ -246,21 +247,42 @@ fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunR
     let mut first_mesh = None;
     let mut segments = 0u64;
     let mut done_before = 0u64;
-    for r in 0..realizations {
+    // Realization r + 1 is built (spade triangulates on one thread) while r is traced, so at
+    // most two tiles are in memory; each is dropped once traced.
+    let build = |r: usize| -> Result<Built> {
         let seed = crate::rng::realization_seed(scene.seed, r);
-        let rays = realization_rays(scene.beam.rays, realizations, r);
         let (surface, surface_s, mesh_s) = build_surface(spec, seed)?;
         let t_accel = Instant::now();
         let grid = Grid::build(&surface.mesh);
-        timing.accel_s += t_accel.elapsed().as_secs_f64();
-        timing.surface_s += surface_s;
-        timing.mesh_s += mesh_s;
+        Ok(Built {
+            seed,
+            surface,
+            grid,
+            surface_s,
+            mesh_s,
+            accel_s: t_accel.elapsed().as_secs_f64(),
+        })
+    };
+    let mut next = Some(build(0)?);
+    for r in 0..realizations {
+        let b = next.take().expect("built before its turn");
+        timing.surface_s += b.surface_s;
+        timing.mesh_s += b.mesh_s;
+        timing.accel_s += b.accel_s;
+        let rays = realization_rays(scene.beam.rays, realizations, r);
         let progress = |done: u64| {
-            if let Some(b) = &bar {
-                b.set_position(done_before + done);
+            if let Some(bar) = &bar {
+                bar.set_position(done_before + done);
             }
         };
-        let (res, trace_s) = trace_with(scene, seed, &surface.mesh, &grid, rays, &progress);
+        let trace_this = || trace_with(scene, b.seed, &b.surface.mesh, &b.grid, rays, &progress);
+        let ((res, trace_s), built) = if r + 1 < realizations {
+            let (traced, built) = rayon::join(trace_this, || build(r + 1));
+            (traced, Some(built?))
+        } else {
+            (trace_this(), None)
+        };
+        next = built;
         done_before += rays * directions;
         timing.trace_s += trace_s;
         segments += res.iter().map(|i| i.segments).sum::<u64>();
@@ -273,13 +295,13 @@ fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunR
         }
         members.push(RealizationReport {
             index: r,
-            seed,
+            seed: b.seed,
             rays,
-            surface: surface.report,
+            surface: b.surface.report,
             albedo: Vec::new(),
         });
         if r == 0 {
-            first_mesh = Some(surface.mesh);
+            first_mesh = Some(b.surface.mesh);
         }
     }
     if let Some(b) = &bar {
@@ -304,6 +326,16 @@ fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunR
         incidents,
     };
     Ok((report, first_mesh.expect("at least one realization")))
+}
+
+/// A realization's surface and grid, ready to trace.
+struct Built {
+    seed: u64,
+    surface: Surface,
+    grid: Grid,
+    surface_s: f64,
+    mesh_s: f64,
+    accel_s: f64,
 }
 
 /// Rays per incident direction of realization `r`: `rays` split evenly over `realizations`,

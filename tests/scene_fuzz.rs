@@ -326,11 +326,12 @@ fn clamp(text: &str) -> String {
 
 /// The scene's fields as dotted TOML paths: an exit-2 message that does not point at a line
 /// names one of these (or the `seed`).
-const FIELDS: [&str; 21] = [
+const FIELDS: [&str; 22] = [
     "surface.alpha",
     "surface.correlation_length",
     "surface.points",
     "surface.pattern",
+    "surface.realizations",
     "effects.shadowing",
     "effects.masking",
     "effects.max_bounces",

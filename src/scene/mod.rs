@@ -264,7 +264,9 @@ mod tests {
         let scene = Scene::default_scene();
         assert_eq!(scene.surface.alpha_x, 0.3);
         assert_eq!(scene.surface.alpha_y, 0.3);
-        assert_eq!(scene.surface.points, 262_144);
+        assert_eq!(scene.surface.points, 65_536);
+        assert_eq!(scene.surface.correlation_length, 0.1);
+        assert_eq!(scene.surface.realizations, 16);
         assert_eq!(scene.beam.rays, 500_000);
         assert_eq!(scene.beam.incident.len(), 4);
         assert_eq!(scene.channel_count(), 3);
