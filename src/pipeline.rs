@@ -215,7 +215,6 @@ pub fn check_memory(scene: &Scene) -> Result<()> {
 
 /// Runs `scene`. Returns the report and the mesh (for surface.ply).
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<(RunReport, Mesh)> {
-    check_memory(scene)?;
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = opts.threads {
         builder = builder.num_threads(n);
@@ -227,7 +226,19 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<(RunReport, Mesh)> {
             format!("could not start threads: {e}"),
         )
     })?;
-    pool.install(|| run_in_pool(scene, opts, pool.current_num_threads()))
+    pool.install(|| simulate(scene, opts.progress))
+}
+
+/// [`run`] on the current thread pool (a caller that already runs in one, such as a sweep or a
+/// check, does not nest another): checks memory, then builds and traces every realization.
+pub fn simulate(scene: &Scene, progress: bool) -> Result<(RunReport, Mesh)> {
+    check_memory(scene)?;
+    let threads = rayon::current_num_threads();
+    let opts = RunOptions {
+        threads: Some(threads),
+        progress,
+    };
+    run_in_pool(scene, &opts, threads)
 }
 
 fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunReport, Mesh)> {

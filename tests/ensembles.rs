@@ -257,3 +257,38 @@ fn too_few_rays_for_the_realizations_is_refused_before_any_work() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("surface.realizations = 2000"), "{err}");
 }
+
+/// Seed 3, 16 realizations of 4 096 points (ℓ = 0.1), 100 000 rays per direction,
+/// significance 0.01 (Šidák over the two θi). The isotropic ensemble passes the permutation
+/// test; an anisotropic one (αx = 0.2, αy = 0.4) is detected at the smallest p the 999
+/// splits can give.
+#[test]
+fn isotropy_phi_0_vs_90_is_asserted_for_ensembles_and_detects_anisotropy() {
+    use microsurf::check::{Context, Sizes, isotropy};
+    let make = |ax: f64, ay: f64| {
+        let mut spec = common::spec(ax, 4096);
+        spec.alpha_y = ay;
+        spec.realizations = 16;
+        let mut s = common::scene(spec, common::effects(true, true, 32), &[0.0], 1000, (9, 12));
+        s.seed = 3;
+        s
+    };
+    let sizes = Sizes {
+        isotropy_rays: 100_000,
+        ..Sizes::default()
+    };
+    let level = microsurf::stats::sidak_level(0.01, isotropy::THETA_I.len()).unwrap();
+    let iso = make(0.3, 0.3);
+    let ctx = Context::new(&iso, sizes).unwrap();
+    for (theta, t) in isotropy::ensemble_tests(&ctx).unwrap() {
+        let t = t.expect("bins to judge");
+        eprintln!("isotropic theta_i {theta}: p = {}", t.p_value);
+        assert!(t.p_value >= level, "theta_i {theta}: {t:?}");
+    }
+    let aniso = make(0.2, 0.4);
+    let ctx = Context::new(&aniso, sizes).unwrap();
+    for (theta, t) in isotropy::ensemble_tests(&ctx).unwrap() {
+        let t = t.expect("bins to judge");
+        assert_eq!(t.p_value, 1.0 / 1000.0, "theta_i {theta}: {t:?}");
+    }
+}

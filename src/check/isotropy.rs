@@ -17,6 +17,11 @@
 //! different windows of facet normals. At this check's ray counts both are resolved, so the χ²
 //! measures the tile's own structure (measured on the default scene: χ² ≈ 22 per dof), not the
 //! simulator's; the rotated-surface test above is the one that judges the simulator.
+//!
+//! **Ensemble (asserted).** For a scene of R ≥ 2 realizations, isotropy is a property the
+//! table must have: φi = 0° on the scene's R tiles against φi = 90° on R independent tiles,
+//! rotated, through the ensembles' own standard errors, judged by a permutation test over the
+//! 2R realization tables, one test per θi, Šidák 0.01 over them ([`ensemble_tests`]).
 
 use super::{Context, Line, Status, fmt_p, stats_err};
 use crate::error::Result;
@@ -24,7 +29,8 @@ use crate::mesh::Mesh;
 use crate::report::IncidentResult;
 use crate::scene::Effects;
 use crate::stats::{
-    Chi2Test, Estimates, SIGNIFICANCE, StatsError, WeightedOptions, chi2_difference, sidak_level,
+    Chi2Test, Estimates, SIGNIFICANCE, StatsError, WeightedOptions, chi2_difference_with_dof,
+    sidak_level,
 };
 use crate::trace::Grid;
 
@@ -34,6 +40,9 @@ pub const THETA_I: [f64; 2] = [40.0, 70.0];
 pub const BINS: (usize, usize) = (18, 36);
 /// Mixed into the seed of the rotated surface's runs.
 const ROTATED_SEED: u64 = 0x0090_DE60_0000_0007;
+/// Mixed into the seed of the second ensemble (lit from φi = 90°), so that its realizations
+/// are independent of the first's.
+const SECOND_ENSEMBLE_SEED: u64 = 0x0090_E115_0000_0007;
 /// Below this p-value an anisotropic surface counts as detected.
 pub const ANISOTROPIC_P: f64 = 1e-6;
 
@@ -67,6 +76,14 @@ pub fn rotated_difference(
     a: &IncidentResult,
     b: &IncidentResult,
 ) -> std::result::Result<Chi2Test, StatsError> {
+    // An ensemble's errors are estimated on R − 1 degrees of freedom (stats module notes).
+    let dof = |r: &IncidentResult| {
+        if r.realizations() > 1 {
+            (r.realizations() - 1) as f64
+        } else {
+            f64::INFINITY
+        }
+    };
     let (nt, np) = BINS;
     let shift = np / 4;
     let idx_a: Vec<usize> = (0..nt * np).collect();
@@ -74,16 +91,17 @@ pub fn rotated_difference(
         .iter()
         .map(|&k| (k / np) * np + (k % np + shift) % np)
         .collect();
-    let pick = |t: &crate::table::Tally, idx: &[usize]| {
+    // The result's own estimates: an ensemble's mean and spread, or one tile's.
+    let pick = |t: &IncidentResult, idx: &[usize]| {
         (
             idx.iter().map(|&k| t.brdf(k, 0)).collect::<Vec<_>>(),
-            idx.iter().map(|&k| t.brdf_stderr(k, 0)).collect::<Vec<_>>(),
-            idx.iter().map(|&k| t.rays[k]).collect::<Vec<_>>(),
+            idx.iter().map(|&k| t.stderr(k, 0)).collect::<Vec<_>>(),
+            idx.iter().map(|&k| t.tally.rays[k]).collect::<Vec<_>>(),
         )
     };
-    let (va, sa, ra) = pick(&a.tally, &idx_a);
-    let (vb, sb, rb) = pick(&b.tally, &idx_b);
-    chi2_difference(
+    let (va, sa, ra) = pick(a, &idx_a);
+    let (vb, sb, rb) = pick(b, &idx_b);
+    chi2_difference_with_dof(
         Estimates {
             values: &va,
             stderrs: &sa,
@@ -94,6 +112,7 @@ pub fn rotated_difference(
             stderrs: &sb,
             rays: &rb,
         },
+        (dof(a), dof(b)),
         &WeightedOptions::default(),
     )
 }
@@ -137,6 +156,134 @@ pub fn tests(ctx: &Context) -> Vec<(f64, Outcome, Outcome)> {
             (THETA_I[k], sim, surf)
         })
         .collect()
+}
+
+/// Random splits of the permutation test of [`ensemble_tests`].
+pub const PERMUTATIONS: usize = 999;
+
+/// The permutation test of one θi: the observed statistic, the bins it sums over, and its
+/// p-value among [`PERMUTATIONS`] random splits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PermutationTest {
+    pub statistic: f64,
+    pub bins: usize,
+    pub p_value: f64,
+}
+
+/// Σ over `bins` of (m₁ − m₂)² / (v₁/n₁ + v₂/n₂): the two groups' means and sample variances
+/// of each bin, over the realizations in `group` (true: group 1).
+fn split_statistic(tables: &[Vec<f64>], group: &[bool], bins: &[usize]) -> f64 {
+    bins.iter()
+        .map(|&b| {
+            let (mut n, mut s, mut q) = ([0.0f64; 2], [0.0f64; 2], [0.0f64; 2]);
+            for (t, &g) in tables.iter().zip(group) {
+                let k = usize::from(g);
+                n[k] += 1.0;
+                s[k] += t[b];
+                q[k] += t[b] * t[b];
+            }
+            let m = [s[0] / n[0], s[1] / n[1]];
+            let v = [
+                (q[0] - s[0] * m[0]).max(0.0) / (n[0] - 1.0),
+                (q[1] - s[1] * m[1]).max(0.0) / (n[1] - 1.0),
+            ];
+            let var = v[0] / n[0] + v[1] / n[1];
+            if var > 0.0 {
+                (m[0] - m[1]).powi(2) / var
+            } else {
+                0.0
+            }
+        })
+        .sum()
+}
+
+/// For an ensemble scene (R ≥ 2 realizations): per θi, the scene's own R tiles lit from
+/// φi = 0° against R independent tiles lit from φi = 90° (rotated by 90°). Isotropy holds for
+/// the ensemble, so this is asserted. The statistic is the χ²-like sum of squared
+/// differences of the two ensembles' means over their standard errors; its reference
+/// distribution comes from [`PERMUTATIONS`] random re-splits of the 2R realization tables
+/// into two groups of R (under isotropy the 2R tables are exchangeable), because the bins of
+/// one tile are correlated (one patch of facets lights neighbouring bins together) and an
+/// ensemble's errors are estimated from R values, so the plain χ² on the bins would be
+/// overdispersed (measured on the default scene: χ²/dof 1.04 to 1.34 over seed pairs).
+/// Bins with fewer than 100 paths over all 2R tables are left out.
+pub fn ensemble_tests(ctx: &Context) -> Result<Vec<(f64, Option<PermutationTest>)>> {
+    use rand::seq::SliceRandom;
+    let r = ctx.scene.surface.realizations;
+    let rays = ctx.sizes.isotropy_rays.max(r as u64);
+    let (nt, np) = BINS;
+    // Realization k of an ensemble seeded `seed` is the one-tile run seeded
+    // realization_seed(seed, k) with its share of the rays.
+    let tiles = |seed: u64, phi: f64| -> Result<Vec<Vec<IncidentResult>>> {
+        (0..r)
+            .map(|k| {
+                let inc: Vec<(f64, f64)> = THETA_I.iter().map(|&t| (t, phi)).collect();
+                let n = crate::pipeline::realization_rays(rays, r, k);
+                let mut s = ctx.check_scene(effects(ctx), &inc, n, BINS);
+                s.seed = crate::rng::realization_seed(seed, k);
+                s.surface.realizations = 1;
+                Ok(crate::pipeline::simulate(&s, false)?.0.incidents)
+            })
+            .collect()
+    };
+    let a = tiles(ctx.scene.seed, 0.0)?;
+    let b = tiles(ctx.scene.seed ^ SECOND_ENSEMBLE_SEED, 90.0)?;
+    let shift = np / 4;
+    let mut out = Vec::new();
+    for (k, &theta) in THETA_I.iter().enumerate() {
+        // B's column c + 9 against A's column c.
+        let rotated = |t: &IncidentResult| -> (Vec<f64>, Vec<u64>) {
+            (0..nt * np)
+                .map(|i| {
+                    let j = (i / np) * np + (i % np + shift) % np;
+                    (t.brdf(j, 0), t.tally.rays[j])
+                })
+                .unzip()
+        };
+        let mut tables = Vec::with_capacity(2 * r);
+        let mut rays_per_bin = vec![0u64; nt * np];
+        for (set, rotate) in [(&a, false), (&b, true)] {
+            for tile in set {
+                let (v, n) = if rotate {
+                    rotated(&tile[k])
+                } else {
+                    (
+                        (0..nt * np).map(|i| tile[k].brdf(i, 0)).collect(),
+                        tile[k].tally.rays.clone(),
+                    )
+                };
+                for (acc, x) in rays_per_bin.iter_mut().zip(n) {
+                    *acc += x;
+                }
+                tables.push(v);
+            }
+        }
+        let bins: Vec<usize> = (0..nt * np)
+            .filter(|&i| rays_per_bin[i] >= crate::stats::DEFAULT_MIN_RAYS)
+            .collect();
+        if bins.is_empty() {
+            out.push((theta, None));
+            continue;
+        }
+        let mut group: Vec<bool> = (0..2 * r).map(|i| i >= r).collect();
+        let observed = split_statistic(&tables, &group, &bins);
+        let mut rng = crate::rng::stream(ctx.scene.seed, crate::rng::tag::CHECK, &[90, k as u64]);
+        let above = (0..PERMUTATIONS)
+            .filter(|_| {
+                group.shuffle(&mut rng);
+                split_statistic(&tables, &group, &bins) >= observed
+            })
+            .count();
+        out.push((
+            theta,
+            Some(PermutationTest {
+                statistic: observed,
+                bins: bins.len(),
+                p_value: (1 + above) as f64 / (1 + PERMUTATIONS) as f64,
+            }),
+        ));
+    }
+    Ok(out)
 }
 
 pub fn check(ctx: &Context) -> Result<Vec<Line>> {
@@ -200,6 +347,27 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
         } else {
             Line::new(name + " (mildly anisotropic)", stat, "-", Status::Info)
         });
+    }
+    if isotropic && s.realizations > 1 {
+        for (theta, t) in ensemble_tests(ctx)? {
+            let name = format!(
+                "isotropy phi_i 0 vs 90 ensemble of {} theta_i={theta}",
+                s.realizations
+            );
+            lines.push(match t {
+                None => Line::skip(name, "no bin rests on 100 paths"),
+                Some(t) => Line::assert(
+                    name,
+                    format!(
+                        "sum of squared z = {:.1} over {} bins, permutation p = {:.4} \
+                         ({PERMUTATIONS} splits)",
+                        t.statistic, t.bins, t.p_value
+                    ),
+                    format!("p >= {} (Sidak 0.01 over {})", fmt_p(level), THETA_I.len()),
+                    t.p_value >= level,
+                ),
+            });
+        }
     }
     Ok(lines)
 }

@@ -8,7 +8,7 @@
 
 use super::{CompareOptions, Comparison, ModelKind, compare_run, write_comparison};
 use crate::io::atomic::{DirKind, Staging};
-use crate::pipeline::{self, RunOptions};
+use crate::pipeline;
 use crate::plot::{self, LobeOptions, NamedBrdf, SweepData, SweepLobe};
 use crate::report::RunTable;
 use crate::scene::Scene;
@@ -168,13 +168,8 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
         let s = alpha_scene(scene, a, opts.rays);
         let sub = alpha_dir_name(a);
         let dir = out.join(&sub);
-        let (report, mesh) = pipeline::run(
-            &s,
-            &RunOptions {
-                threads: opts.threads,
-                progress: false,
-            },
-        )?;
+        // The sweep runs in the command's thread pool: no pool nested in it.
+        let (report, mesh) = pipeline::simulate(&s, false)?;
         crate::io::write_run_files(&report, None, &stage, &sub)?;
         let table = RunTable::from_report(&report);
         let c = compare_run(&table, Some(&mesh), &opts.compare)?;

@@ -236,6 +236,16 @@ impl EnsembleReport {
         }])
     }
 
+    /// Degrees of freedom of the table's standard errors: R − 1 for an ensemble (estimated
+    /// from the spread of R realizations), infinite for one tile (from its many paths).
+    pub fn stderr_dof(&self) -> f64 {
+        if self.realizations > 1 {
+            (self.realizations - 1) as f64
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// The ensemble's surface statistics: one tile's for a single realization. For an ensemble,
     /// the measured α's, the field's α and the RMS height are RMS over the realizations (the
     /// ensemble's own), the height range spans them all, and the requested values and counts

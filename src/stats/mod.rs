@@ -25,6 +25,7 @@ pub use chi2::{Chi2Test, MIN_EXPECTED, PearsonOptions, pearson, pearson_with};
 pub use error::StatsError;
 pub use sidak::{FamilyDecision, SIGNIFICANCE, sidak_family, sidak_level};
 pub use weighted::{
-    DEFAULT_MIN_RAYS, Estimates, WeightedOptions, chi2_difference, chi2_vs_prediction,
-    difference_z, two_sided_p, z_scores,
+    DEFAULT_MIN_RAYS, Estimates, WeightedOptions, chi2_difference, chi2_difference_with_dof,
+    chi2_vs_prediction, chi2_vs_prediction_with_dof, difference_z, t_to_chi2, two_sided_p,
+    z_scores,
 };

@@ -15,8 +15,22 @@
 //! bin whose estimate has no paths at all is invisible to these tests; Pearson's test on the
 //! ray counts ([`super::pearson`]) sees it.
 
+//!
+//! # Standard errors estimated from few samples
+//!
+//! An ensemble's standard error comes from the spread of R realizations: it is itself an
+//! estimate on ν = R − 1 degrees of freedom, so (x − μ)/σ follows Student's t with ν degrees,
+//! not a standard normal, and t² has mean ν/(ν − 2) and a heavy tail (ν = 15: mean 1.15, and
+//! a 4σ excursion 40 times as likely as for a normal). [`chi2_vs_prediction_with_dof`] and
+//! [`chi2_difference_with_dof`] take each cell's t (for a difference of two estimates, with the
+//! Welch–Satterthwaite degrees of freedom ν = (σa² + σb²)² / (σa⁴/νa + σb⁴/νb)) through its
+//! two-sided p-value to the z² with the same p-value, z² = Φ⁻¹(p/2)², so that each term is
+//! χ²₁ again and the sum is χ² on the cells. With ν = ∞ (errors from many paths) the term
+//! is the plain z².
+
 use super::chi2::{Chi2Test, chi2_sf};
 use super::error::{StatsError, check_values, same_len};
+use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 use std::f64::consts::SQRT_2;
 
 /// Default [`WeightedOptions::min_rays`].
@@ -70,6 +84,25 @@ impl Default for WeightedOptions {
     }
 }
 
+/// The χ²₁ value with the same two-sided p-value as Student's t with `dof` degrees of freedom
+/// (the module notes); t² itself when `dof` is above 10⁷ (where t and the normal differ by
+/// less than the accuracy of the t distribution's tail), or when p underflows (|t| so large
+/// that the cell fails any test either way).
+pub fn t_to_chi2(t: f64, dof: f64) -> f64 {
+    if !(dof <= 1e7) || !t.is_finite() {
+        return t * t;
+    }
+    let Ok(st) = StudentsT::new(0.0, 1.0, dof) else {
+        return t * t;
+    };
+    let half_p = st.sf(t.abs());
+    if !(half_p > 1e-300) {
+        return t * t;
+    }
+    let z = Normal::standard().inverse_cdf(half_p);
+    z * z
+}
+
 /// Σ ((x − μ)/σ)² over the cells with σ > 0 and at least `min_rays` paths, on
 /// cells − `fitted_params` degrees of freedom. `pooled` counts the cells left out.
 ///
@@ -77,6 +110,18 @@ impl Default for WeightedOptions {
 /// freedom left.
 pub fn chi2_vs_prediction(
     est: Estimates<'_>,
+    predictions: &[f64],
+    opts: &WeightedOptions,
+) -> Result<Chi2Test, StatsError> {
+    chi2_vs_prediction_with_dof(est, f64::INFINITY, predictions, opts)
+}
+
+/// [`chi2_vs_prediction`] for standard errors estimated on `dof` degrees of freedom (an
+/// ensemble of R realizations: R − 1), each term calibrated through Student's t
+/// ([`t_to_chi2`]).
+pub fn chi2_vs_prediction_with_dof(
+    est: Estimates<'_>,
+    dof: f64,
     predictions: &[f64],
     opts: &WeightedOptions,
 ) -> Result<Chi2Test, StatsError> {
@@ -90,7 +135,7 @@ pub fn chi2_vs_prediction(
     check_values(WHAT, "predictions", predictions, false)?;
     let terms = (0..est.values.len())
         .filter(|&i| est.stderrs[i] > 0.0 && est.rays[i] >= opts.min_rays)
-        .map(|i| ((est.values[i] - predictions[i]) / est.stderrs[i]).powi(2));
+        .map(|i| t_to_chi2((est.values[i] - predictions[i]) / est.stderrs[i], dof));
     finish(WHAT, terms, est.values.len(), opts.fitted_params)
 }
 
@@ -104,6 +149,18 @@ pub fn chi2_difference(
     b: Estimates<'_>,
     opts: &WeightedOptions,
 ) -> Result<Chi2Test, StatsError> {
+    chi2_difference_with_dof(a, b, (f64::INFINITY, f64::INFINITY), opts)
+}
+
+/// [`chi2_difference`] for standard errors estimated on `dof` = (νa, νb) degrees of freedom,
+/// each term calibrated through Student's t with the Welch–Satterthwaite degrees of freedom
+/// ([`t_to_chi2`]).
+pub fn chi2_difference_with_dof(
+    a: Estimates<'_>,
+    b: Estimates<'_>,
+    dof: (f64, f64),
+    opts: &WeightedOptions,
+) -> Result<Chi2Test, StatsError> {
     const WHAT: &str = "chi-square of differences";
     a.check(WHAT)?;
     b.check(WHAT)?;
@@ -111,7 +168,12 @@ pub fn chi2_difference(
     let var = |i: usize| a.stderrs[i].powi(2) + b.stderrs[i].powi(2);
     let terms = (0..a.values.len())
         .filter(|&i| var(i) > 0.0 && a.rays[i].saturating_add(b.rays[i]) >= opts.min_rays)
-        .map(|i| (a.values[i] - b.values[i]).powi(2) / var(i));
+        .map(|i| {
+            let (va, vb) = (a.stderrs[i].powi(2), b.stderrs[i].powi(2));
+            // Welch–Satterthwaite; a side with infinite degrees adds nothing to the sum.
+            let nu = (va + vb).powi(2) / (va * va / dof.0 + vb * vb / dof.1);
+            t_to_chi2((a.values[i] - b.values[i]) / var(i).sqrt(), nu)
+        });
     finish(WHAT, terms, a.values.len(), opts.fitted_params)
 }
 
@@ -185,6 +247,34 @@ mod tests {
             stderrs,
             rays,
         }
+    }
+
+    /// Seed 11: for Student's t samples on ν = 15 the calibrated terms have the χ²₁ mean and
+    /// tail, the raw t² do not (mean ν/(ν − 2) = 1.154); with ν = ∞ the term is z².
+    #[test]
+    fn t_calibration_turns_student_t_squares_into_chi2_1() {
+        use statrs::distribution::{ContinuousCDF, StudentsT};
+        let st = StudentsT::new(0.0, 1.0, 15.0).unwrap();
+        let mut r = rng::stream(11, rng::tag::TEST, &[]);
+        let n = 200_000;
+        let (mut raw, mut cal, mut tail) = (0.0, 0.0, 0usize);
+        for _ in 0..n {
+            let t = st.inverse_cdf(r.random::<f64>().clamp(1e-12, 1.0 - 1e-12));
+            raw += t * t;
+            let c = t_to_chi2(t, 15.0);
+            cal += c;
+            tail += usize::from(c > 6.634_896_601); // χ²₁ 0.99 quantile
+        }
+        let (raw, cal) = (raw / n as f64, cal / n as f64);
+        // Standard error of a χ²₁ mean over 2e5 samples: √(2/2e5) = 0.0032.
+        assert!((cal - 1.0).abs() < 0.013, "calibrated mean {cal}");
+        assert!((raw - 15.0 / 13.0).abs() < 0.03, "raw mean {raw}");
+        let frac = tail as f64 / n as f64;
+        assert!((frac - 0.01).abs() < 0.0012, "tail {frac}");
+        assert_eq!(t_to_chi2(2.5, f64::INFINITY), 6.25);
+        assert_eq!(t_to_chi2(2.5, 1e9), 6.25);
+        let near = t_to_chi2(2.5, 1e4);
+        assert!(near < 6.25 && near > 6.24, "{near}");
     }
 
     #[test]
