@@ -9,7 +9,7 @@ use common::microsurf;
 use microsurf::analytic::{
     BinRule, Brdf, G2Form, MicrofacetBrdf, Ndf, Phong, bin_averages_with, direction,
 };
-use microsurf::compare::{CompareOptions, ModelKind, compare_run};
+use microsurf::compare::{CompareOptions, FitSet, ModelKind, compare_run, fit};
 use microsurf::pipeline::{self, RunOptions};
 use microsurf::report::SurfaceReport;
 use microsurf::report::{IncidentTable, RunTable};
@@ -187,11 +187,13 @@ const FINE: CompareOptions = CompareOptions {
 };
 const QUADRATURE_BIAS: f64 = 0.006;
 
-// Tolerance of the recovery tests: 4 standard errors of the linearised least-squares fit. The
-// fit weighs by Ω⊥/f_sim² rather than the optimal 1/σ² (here the same up to Ω⊥, which varies
-// by a factor ~20 over the rows), so its true spread is somewhat above the optimal one, and
-// dividing by the noisy f_sim biases amplitudes low by ~NOISE² = 0.04 %; 4σ covers both with
-// a false-failure rate far below 1 % for the fixed seeds used.
+// Tolerance of the recovery tests: 4 of the standard errors the fit reports (the sandwich of
+// its objective, checked against the scatter over seeds by
+// `reported_alpha_stderr_matches_the_scatter_over_seeds`). The objective (a symmetric χ² on
+// bin energies, weights ∝ 1/P) is not the optimal one for these tables, whose noise is a
+// constant relative 2 % (optimal weights ∝ 1/P², `param_stderrs`): its spread is larger than
+// the optimal one (measured: 1.2–4 × for these models), never smaller, which the tests check
+// too. 4σ has a false-failure rate far below 1 % for the fixed seeds used.
 const SIGMAS: f64 = 4.0;
 
 #[test]
@@ -202,24 +204,33 @@ fn phong_fit_recovers_the_parameters_of_a_noisy_phong_table() {
     let c = compare_run(&table, None, &FINE).unwrap();
     let f = c.overall_fit(ModelKind::Phong).unwrap();
     let got = [f.kd.unwrap(), f.ks.unwrap(), f.exponent.unwrap()];
-    let se = param_stderrs(&table, &truth, make);
+    let optimal = param_stderrs(&table, &truth, make);
+    let reported = [f.kd_stderr, f.ks_stderr, f.exponent_stderr].map(Option::unwrap);
     for i in 0..3 {
-        let z = (got[i] - truth[i]) / se[i];
+        let z = (got[i] - truth[i]) / reported[i];
         eprintln!(
-            "param {i}: {} vs {} (stderr {}, z {z:.2})",
-            got[i], truth[i], se[i]
+            "param {i}: {} vs {} (reported stderr {}, z {z:.2}; optimal stderr {})",
+            got[i], truth[i], reported[i], optimal[i]
         );
         assert!(
             z.abs() < SIGMAS,
             "param {i}: {} vs {} ± {}",
             got[i],
             truth[i],
-            se[i]
+            reported[i]
+        );
+        // No unbiased fit can beat the optimal weighting (Cramér–Rao); 10 × would mean the
+        // objective had thrown most of the table away.
+        assert!(
+            (0.9 * optimal[i]..10.0 * optimal[i]).contains(&reported[i]),
+            "param {i}: reported stderr {} vs optimal {}",
+            reported[i],
+            optimal[i]
         );
     }
     let d = compare_run(&table, None, &CompareOptions::default()).unwrap();
     let n = d.overall_fit(ModelKind::Phong).unwrap().exponent.unwrap();
-    let allowed = SIGMAS * se[2] + QUADRATURE_BIAS * truth[2];
+    let allowed = SIGMAS * reported[2] + QUADRATURE_BIAS * truth[2];
     assert!((n - truth[2]).abs() < allowed, "default rule: n = {n}");
     // Every direction alone fits it too, within its own (larger) uncertainty: a loose 3 %.
     for d in &c.directions {
@@ -248,11 +259,16 @@ fn beckmann_fit_recovers_alpha_of_a_noisy_beckmann_table() {
     let c = compare_run(&table, None, &FINE).unwrap();
     let f = c.overall_fit(ModelKind::BeckmannCorrelated).unwrap();
     let got = f.alpha_x.unwrap();
-    let se = param_stderrs(&table, &[truth], make)[0];
-    eprintln!("alpha {got} vs {truth} ± {se}");
+    let optimal = param_stderrs(&table, &[truth], make)[0];
+    let se = f.alpha_stderr.unwrap();
+    eprintln!("alpha {got} vs {truth} ± {se} (optimal stderr {optimal})");
     assert!(
         ((got - truth) / se).abs() < SIGMAS,
         "{got} vs {truth} ± {se}"
+    );
+    assert!(
+        (0.9 * optimal..10.0 * optimal).contains(&se),
+        "reported stderr {se} vs optimal {optimal}"
     );
     let d = compare_run(&table, None, &CompareOptions::default()).unwrap();
     let a = d
@@ -279,6 +295,35 @@ fn beckmann_fit_recovers_alpha_of_a_noisy_beckmann_table() {
     );
 }
 
+#[test]
+fn reported_alpha_stderr_matches_the_scatter_over_seeds() {
+    // 40 noisy Beckmann tables (seeds 100..140, the same truth): the standard deviation of the
+    // fitted α over the seeds must match the mean reported standard error. With 40 samples the
+    // sample deviation has a relative spread of 1/√78 ≈ 11 %; the band [0.65, 1.5] is > 3 of
+    // those each side (false-failure rate < 0.3 %), and fails for a sandwich off by ~1.5 ×.
+    let truth = 0.25;
+    let make = |a: f64| MicrofacetBrdf::new(Ndf::beckmann(a), G2Form::HeightCorrelated);
+    let (mut fitted, mut reported) = (vec![], vec![]);
+    for seed in 100..140 {
+        let (table, _) = synthetic_table(&make(truth), seed);
+        let sets: Vec<FitSet> = table
+            .incidents
+            .iter()
+            .map(|inc| FitSet::new(inc, &table.binning, 0, 3))
+            .collect();
+        let refs: Vec<&FitSet> = sets.iter().collect();
+        let f = fit::fit_alpha(&refs, make);
+        fitted.push(f.param);
+        reported.push(f.stderr.param.unwrap());
+    }
+    let n = fitted.len() as f64;
+    let mean = fitted.iter().sum::<f64>() / n;
+    let sd = (fitted.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let se = reported.iter().sum::<f64>() / n;
+    eprintln!("α over seeds: mean {mean}, sd {sd}; mean reported stderr {se}");
+    assert!((0.65..1.5).contains(&(sd / se)), "sd {sd} vs reported {se}");
+}
+
 const GLOSSY: &str = r#"
 seed = 3
 [surface]
@@ -303,11 +348,11 @@ fn simulate(alpha: f64) -> microsurf::compare::Comparison {
 
 #[test]
 fn fitted_blinn_phong_exponent_tracks_walter_and_lambert_error_falls_with_alpha() {
-    // Measured on these scenes (seed 3): the whole-table Blinn-Phong exponent is 1.25, 1.27,
-    // 1.28 × (2/α² − 2) at α = 0.1, 0.2, 0.3 (measured α), i.e. consistently ~25 % sharper
-    // than Walter's correspondence, because the fit also has a diffuse term that takes the
-    // multiply scattered tails and weighs every judged bin's relative error alike. Tolerance:
-    // the ratio in [0.9, 1.5], and the exponent falls with α.
+    // Measured on these scenes (seed 3): the whole-table Blinn-Phong exponent is 1.03, 1.03,
+    // 1.00 × (2/α² − 2) at α = 0.1, 0.2, 0.3 (measured α). (The relative-error fit used before
+    // the energy objective gave 1.25–1.28: it weighed every judged bin's relative error alike,
+    // so the diffuse term took the multiply scattered tails and sharpened the lobe.) Tolerance:
+    // the ratio in [0.9, 1.15], and the exponent falls with α.
     let mut last = f64::INFINITY;
     let mut lambert = vec![];
     for alpha in [0.1, 0.2, 0.3] {
@@ -320,7 +365,7 @@ fn fitted_blinn_phong_exponent_tracks_walter_and_lambert_error_falls_with_alpha(
         let walter = 2.0 / c.alpha_measured.powi(2) - 2.0;
         eprintln!("alpha {alpha}: Blinn-Phong n = {n:.2}, 2/α²−2 = {walter:.2}");
         assert!(
-            (0.9..1.5).contains(&(n / walter)),
+            (0.9..1.15).contains(&(n / walter)),
             "α = {alpha}: {n} vs {walter}"
         );
         assert!(n < last, "α = {alpha}: {n} not below {last}");
@@ -329,8 +374,9 @@ fn fitted_blinn_phong_exponent_tracks_walter_and_lambert_error_falls_with_alpha(
             lambert.push(c.overall_fit(ModelKind::Lambert).unwrap().rel_rms);
         }
     }
-    // Lambert's error at α = 0.1, 0.4, 1.0: measured 0.75, 0.46, 0.25; each step must fall by
-    // at least 0.1.
+    // Lambert's error at α = 0.1, 0.4, 1.0: measured 1.00 (k_d = 0: a Lambertian that lights
+    // the whole hemisphere fits a sharp lobe worse than nothing), 0.47, 0.26; each step must
+    // fall by at least 0.1.
     for alpha in [0.4, 1.0] {
         lambert.push(
             simulate(alpha)
@@ -429,11 +475,46 @@ fn sweep_rejects_bad_alphas_naming_the_flag() {
     assert!(err.contains("missing.toml"), "{err}");
 }
 
+/// The flags a fit's parameters call for, worked out from compare.json's numbers alone: an
+/// exponent or α at an end of its search range (0.1 – 1e5, 0.003 – 4, within 1e-6 relative),
+/// Lambert's k_d > 1, Phong's or Blinn-Phong's k_d + k_s > 1.
+fn expected_flags(f: &serde_json::Value) -> Vec<String> {
+    let get = |k: &str| f[k].as_f64();
+    let at = |v: f64, lo: f64, hi: f64, name: &str| {
+        if v <= lo * (1.0 + 1e-6) {
+            vec![format!("{name}-at-lower-bound")]
+        } else if v >= hi * (1.0 - 1e-6) {
+            vec![format!("{name}-at-upper-bound")]
+        } else {
+            vec![]
+        }
+    };
+    match f["model"].as_str().unwrap() {
+        "lambert" => match get("kd") {
+            Some(kd) if kd > 1.0 => vec!["kd-above-1".to_string()],
+            _ => vec![],
+        },
+        "phong" | "blinn-phong" => {
+            let mut v = at(get("exponent").unwrap(), 0.1, 1e5, "exponent");
+            if get("kd").unwrap() + get("ks").unwrap() > 1.0 {
+                v.push("kd-plus-ks-above-1".to_string());
+            }
+            v
+        }
+        "beckmann-measured" | "measured-ndf" => vec![],
+        _ => at(get("alpha_x").unwrap(), 0.003, 4.0, "alpha"),
+    }
+}
+
 #[test]
 fn fits_that_leave_physics_are_flagged_and_good_ones_are_not() {
-    // A near-mirror (α = 1e-4) puts everything in a few bins: Lambert and Phong then fit k_d in
-    // the hundreds and Phong's exponent runs to the top of its range, which compare used to
-    // report without a word. A glossy α = 0.3 surface fits α well inside its range.
+    // A near-mirror (α = 1e-4) puts everything in a few bins. The energy objective keeps
+    // Lambert's k_d near what the table reflects (a Lambertian lights the whole hemisphere,
+    // which the empty bins count against it: here k_d = 0, where the old relative-error fit
+    // gave k_d in the hundreds), but Phong's and Blinn-Phong's weights k_d + k_s exceed 1
+    // (their lobes are normalised at normal incidence and lose energy at 30°–60°), which must
+    // be flagged. Every fit of every scope carries exactly the flags its numbers call for. A
+    // glossy α = 0.3 surface fits α well inside its range.
     let dir = tempfile::tempdir().unwrap();
     let scene = |alpha: f64| {
         format!(
@@ -441,11 +522,13 @@ fn fits_that_leave_physics_are_flagged_and_good_ones_are_not() {
              theta_i_deg = [30, 60]\n[table]\ntheta_bins = 18\nphi_bins = 36\n"
         )
     };
-    let flags_of = |out: &str| {
-        let json: serde_json::Value = serde_json::from_str(
+    let json_of = |out: &str| -> serde_json::Value {
+        serde_json::from_str(
             &std::fs::read_to_string(dir.path().join(out).join("compare.json")).unwrap(),
         )
-        .unwrap();
+        .unwrap()
+    };
+    let flags_of = |json: &serde_json::Value| {
         json["overall"]["fits"]
             .as_array()
             .unwrap()
@@ -469,26 +552,45 @@ fn fits_that_leave_physics_are_flagged_and_good_ones_are_not() {
         );
         assert_eq!(code, 0, "{err}");
         if name == "mirror" {
-            assert!(out.contains("! exponent at the upper end"), "{out}");
+            assert!(out.contains("! kd + ks > 1"), "{out}");
+        }
+        let json = json_of(name);
+        let scopes = json["directions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .chain(std::iter::once(&json["overall"]));
+        for scope in scopes {
+            for f in scope["fits"].as_array().unwrap() {
+                let got: Vec<String> = f["flags"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|g| g.as_str().unwrap().to_string())
+                    .collect();
+                assert_eq!(got, expected_flags(f), "{name}: {f}");
+            }
         }
     }
-    let m = flags_of("mirror");
-    assert_eq!(m["lambert"], ["kd-above-1"]);
-    assert!(
-        m["phong"].contains(&"exponent-at-upper-bound".to_string()),
-        "{m:?}"
-    );
-    assert!(
-        m["phong"].contains(&"kd-plus-ks-above-1".to_string()),
-        "{m:?}"
-    );
+    let mj = json_of("mirror");
+    let m = flags_of(&mj);
+    let lambert = mj["overall"]["fits"][0].clone();
+    assert_eq!(lambert["model"], "lambert");
+    assert!(lambert["kd"].as_f64().unwrap() <= 1.0, "{lambert}");
+    assert!(m["lambert"].is_empty(), "{m:?}");
+    for model in ["phong", "blinn-phong"] {
+        assert!(
+            m[model].contains(&"kd-plus-ks-above-1".to_string()),
+            "{model}: {m:?}"
+        );
+    }
     let csv = std::fs::read_to_string(dir.path().join("mirror/compare.csv")).unwrap();
     assert!(
-        csv.lines().any(|l| l.starts_with("all,,,phong,")
-            && l.ends_with(",exponent-at-upper-bound;kd-plus-ks-above-1")),
+        csv.lines()
+            .any(|l| l.starts_with("all,,,phong,") && l.ends_with(",kd-plus-ks-above-1")),
         "{csv}"
     );
-    let g = flags_of("glossy");
+    let g = flags_of(&json_of("glossy"));
     for model in [
         "beckmann-correlated",
         "ggx-correlated",
@@ -500,5 +602,89 @@ fn fits_that_leave_physics_are_flagged_and_good_ones_are_not() {
             "{model}: {:?}",
             g[model]
         );
+    }
+}
+
+#[test]
+fn a_table_brighter_than_lambert_allows_is_flagged() {
+    // A Lambertian table of k_d = 1.5 (reflects more than it receives): the fit recovers it
+    // and says it is not physical.
+    let (table, _) = synthetic_table(&microsurf::analytic::Lambert::new(1.5), 7);
+    let c = compare_run(&table, None, &CompareOptions::default()).unwrap();
+    let f = c.overall_fit(ModelKind::Lambert).unwrap();
+    let kd = f.kd.unwrap();
+    assert!((kd / 1.5 - 1.0).abs() < 0.01, "k_d {kd}");
+    assert_eq!(
+        f.flags.iter().map(|g| g.name()).collect::<Vec<_>>(),
+        ["kd-above-1"]
+    );
+}
+
+const CONVERGENCE: &str = r#"
+seed = 5
+[surface]
+alpha = 0.3
+correlation_length = 0.1
+points = 16384
+[material]
+channels = ["r"]
+[beam]
+rays = RAYS
+theta_i_deg = [0, 45]
+[table]
+theta_bins = 18
+phi_bins = 24
+"#;
+
+/// The whole-table fits of the convergence scene at `rays` rays per direction (Beckmann α,
+/// GGX α, Lambert k_d), each with its reported standard error.
+fn whole_table_fits(rays: u64) -> [(f64, f64); 3] {
+    let scene =
+        Scene::from_toml_str(&CONVERGENCE.replace("RAYS", &rays.to_string()), "<test>").unwrap();
+    let (report, _) = pipeline::run(&scene, &RunOptions::default()).unwrap();
+    let c = compare_run(
+        &RunTable::from_report(&report),
+        None,
+        &CompareOptions::default(),
+    )
+    .unwrap();
+    let fit = |k| c.overall_fit(k).unwrap();
+    let (b, g, l) = (
+        fit(ModelKind::BeckmannCorrelated),
+        fit(ModelKind::GgxCorrelated),
+        fit(ModelKind::Lambert),
+    );
+    [
+        (b.alpha_x.unwrap(), b.alpha_stderr.unwrap()),
+        (g.alpha_x.unwrap(), g.alpha_stderr.unwrap()),
+        (l.kd.unwrap(), l.kd_stderr.unwrap()),
+    ]
+}
+
+#[test]
+fn whole_table_fits_converge_as_rays_grow() {
+    // The same surface (seed 5) at 80 000 and 16 × as many rays per direction: what the fit
+    // estimates must not depend on how many bins the rays happen to fill. Tolerances: α within
+    // 1 %, k_d within 2 %. Measured: Beckmann α 0.2942 / 0.2946 (−0.11 %), GGX α 0.2577 /
+    // 0.2583 (−0.23 %), Lambert k_d 0.6769 / 0.6770 (−0.01 %); the relative-error fit this
+    // replaced gave 0.3130 / 0.2509 (+24.8 %), 0.3069 / 0.1721 (+78 %), 0.860 / 0.116 (+644 %).
+    // Significance: the tolerances are ≥ 3.3 combined reported standard errors of the two
+    // counts (GGX, the noisiest, 0.30 % against 1 %; Beckmann 0.16 %; Lambert 0.32 % against
+    // 2 %), so another seed would fail by noise alone with probability ≲ 0.1 %; each difference
+    // must also stay within 4 of them (measured z = −0.69, −0.74, −0.04).
+    let lo = whole_table_fits(80_000);
+    let hi = whole_table_fits(1_280_000);
+    eprintln!("80 000 rays: {lo:?}; 1 280 000 rays: {hi:?}");
+    for (name, i, tol) in [
+        ("beckmann α", 0, 0.01),
+        ("ggx α", 1, 0.01),
+        ("lambert k_d", 2, 0.02),
+    ] {
+        let ((lo, lo_se), (hi, hi_se)) = (lo[i], hi[i]);
+        let r = lo / hi - 1.0;
+        assert!(r.abs() < tol, "{name}: {lo} vs {hi} ({:+.2} %)", 100.0 * r);
+        let z = (lo - hi) / lo_se.hypot(hi_se);
+        eprintln!("{name}: {:+.2} %, z = {z:.2}", 100.0 * r);
+        assert!(z.abs() < 4.0, "{name}: {lo} ± {lo_se} vs {hi} ± {hi_se}");
     }
 }

@@ -1,20 +1,23 @@
-//! The bins a comparison judges, with the quadrature nodes the fits evaluate models on.
+//! The bins a comparison judges ([`BinSet`]) and the bins the fits use ([`FitSet`]).
 //!
-//! A bin enters when it rests on at least `min_rays` paths (default 100, as in
-//! [`crate::stats::DEFAULT_MIN_RAYS`]), its standard error is positive and its value is positive: below
-//! ~100 paths the estimate and its error are too noisy to weigh a relative error by, and the
-//! fits are faster for skipping the empty tail.
+//! A bin is *judged* when it rests on at least `min_rays` paths (default 100, as in
+//! [`crate::stats::DEFAULT_MIN_RAYS`]), its standard error is positive and its value is positive:
+//! below ~100 paths the estimate and its error are too noisy to weigh a relative error by. The
+//! reported errors (`rel_rms`, `chi2_per_dof`, `bins`) are taken over the judged bins.
 //!
-//! During a fit a model's bin average ∫_bin f cos θo dωo / Ω⊥ is taken with the n × n midpoint
-//! rule in (sin²θo, φo) — exactly [`crate::analytic::bin_average`] with `n` nodes, but with the
-//! outgoing directions computed once per bin instead of at every evaluation (a unit test checks
-//! the two agree). The final errors are re-evaluated with a finer rule through
+//! The fits use *every* bin of each incident direction ([`FitSet`]), empty ones included, as
+//! energies P = f Ω⊥ ([`super::fit`] says why). A model's bin average ∫_bin f cos θo dωo / Ω⊥ is
+//! taken there with the n × n midpoint rule in (sin²θo, φo) — exactly
+//! [`crate::analytic::bin_average`] with `n` nodes, but with the outgoing directions computed
+//! once per bin instead of at every evaluation (a unit test checks the two agree). The final
+//! errors are re-evaluated on the judged bins with a finer rule through
 //! [`crate::analytic::bin_average_with`].
 
 use crate::analytic::{BinRule, Brdf, bin_average_with};
 use crate::report::IncidentTable;
 use crate::table::Binning;
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// The judged bins of one incident direction.
 #[derive(Debug, Clone)]
@@ -31,35 +34,19 @@ pub struct BinSet {
     pub rays: Vec<u64>,
     /// Projected solid angle Ω⊥ of each bin.
     pub omega: Vec<f64>,
-    /// Outgoing directions of the fit rule, `nodes_per_bin` per bin, bin-major.
-    nodes: Vec<DVec3>,
-    nodes_per_bin: usize,
 }
 
 impl BinSet {
     /// The bins of `inc` (channel `channel`) with at least `min_rays` paths, a positive value and
-    /// a positive standard error, with `fit_nodes` × `fit_nodes` midpoint nodes per bin.
-    pub fn new(
-        inc: &IncidentTable,
-        binning: &Binning,
-        channel: usize,
-        min_rays: u64,
-        fit_nodes: usize,
-    ) -> Self {
-        let wi = crate::analytic::direction(
-            inc.incident.theta_i_deg.to_radians(),
-            inc.incident.phi_i_deg.to_radians(),
-        );
-        let n = fit_nodes.max(1);
+    /// a positive standard error.
+    pub fn new(inc: &IncidentTable, binning: &Binning, channel: usize, min_rays: u64) -> Self {
         let mut s = Self {
-            wi,
+            wi: incident_direction(inc),
             bins: vec![],
             value: vec![],
             stderr: vec![],
             rays: vec![],
             omega: vec![],
-            nodes: vec![],
-            nodes_per_bin: n * n,
         };
         for bin in 0..binning.len() {
             let (v, e, r) = (
@@ -77,6 +64,81 @@ impl BinSet {
             s.rays.push(r);
             s.omega
                 .push(binning.projected_solid_angle(bin / binning.phi_bins));
+        }
+        s
+    }
+
+    /// Number of judged bins.
+    pub fn len(&self) -> usize {
+        self.bins.len()
+    }
+
+    /// True when no bin is judged.
+    pub fn is_empty(&self) -> bool {
+        self.bins.is_empty()
+    }
+
+    /// The model's bin averages with `rule`, one per judged bin.
+    pub fn averages_with<B: Brdf + ?Sized>(
+        &self,
+        model: &B,
+        binning: &Binning,
+        rule: BinRule,
+    ) -> Vec<f64> {
+        self.bins
+            .iter()
+            .map(|&b| bin_average_with(model, self.wi, binning, b, rule))
+            .collect()
+    }
+}
+
+fn incident_direction(inc: &IncidentTable) -> DVec3 {
+    crate::analytic::direction(
+        inc.incident.theta_i_deg.to_radians(),
+        inc.incident.phi_i_deg.to_radians(),
+    )
+}
+
+/// Every bin of one incident direction, as energies, with the fit rule's nodes: what the fits
+/// see ([`super::fit`]).
+#[derive(Debug, Clone)]
+pub struct FitSet {
+    /// Direction toward the light.
+    pub wi: DVec3,
+    /// Projected solid angle Ω⊥ of each bin (every bin of the table, in table order).
+    pub omega: Vec<f64>,
+    /// Simulated energy fraction P_s = f_sim Ω⊥ of each bin (0 for an empty bin, and for a value
+    /// that is not a finite number ≥ 0).
+    pub energy: Vec<f64>,
+    /// Its standard error, σ_f Ω⊥ (0 where the table's is not a finite number ≥ 0).
+    pub sigma: Vec<f64>,
+    /// Outgoing directions of the fit rule, `nodes_per_bin` per bin, bin-major.
+    nodes: Vec<DVec3>,
+    nodes_per_bin: usize,
+}
+
+/// Bins per parallel work item of [`FitSet::energies`].
+const BINS_PER_TASK: usize = 256;
+
+impl FitSet {
+    /// Every bin of `inc` (channel `channel`), with `fit_nodes` × `fit_nodes` midpoint nodes per
+    /// bin.
+    pub fn new(inc: &IncidentTable, binning: &Binning, channel: usize, fit_nodes: usize) -> Self {
+        let n = fit_nodes.max(1);
+        let finite = |v: f64| if v.is_finite() && v > 0.0 { v } else { 0.0 };
+        let mut s = Self {
+            wi: incident_direction(inc),
+            omega: Vec::with_capacity(binning.len()),
+            energy: Vec::with_capacity(binning.len()),
+            sigma: Vec::with_capacity(binning.len()),
+            nodes: Vec::with_capacity(binning.len() * n * n),
+            nodes_per_bin: n * n,
+        };
+        for bin in 0..binning.len() {
+            let o = binning.projected_solid_angle(bin / binning.phi_bins);
+            s.omega.push(o);
+            s.energy.push(finite(inc.brdf(bin, channel)) * o);
+            s.sigma.push(finite(inc.stderr(bin, channel)) * o);
             let (t0, t1) = binning.theta_edges(bin / binning.phi_bins);
             let (p0, p1) = binning.phi_edges(bin % binning.phi_bins);
             let (s0, s1) = (t0.sin().powi(2), t1.sin().powi(2));
@@ -92,46 +154,36 @@ impl BinSet {
         s
     }
 
-    /// Number of judged bins.
+    /// Number of bins.
     pub fn len(&self) -> usize {
-        self.bins.len()
+        self.omega.len()
     }
 
-    /// True when no bin is judged.
+    /// True when the table has no bin.
     pub fn is_empty(&self) -> bool {
-        self.bins.is_empty()
+        self.omega.is_empty()
     }
 
-    /// The fit weight of each bin, Ω⊥/f_sim², so that Σ w (f_model − f_sim)² / Σ Ω⊥ is the
-    /// squared relative RMS error of [`rel_rms`].
-    pub fn weights(&self) -> Vec<f64> {
-        self.omega
-            .iter()
-            .zip(&self.value)
-            .map(|(o, v)| o / (v * v))
-            .collect()
-    }
-
-    /// The model's bin averages with the fit rule, one per judged bin.
-    pub fn fit_averages<B: Brdf + ?Sized>(&self, model: &B) -> Vec<f64> {
+    /// The model's bin averages with the fit rule (1/sr), one per bin.
+    pub fn fit_averages<B: Brdf + Sync + ?Sized>(&self, model: &B) -> Vec<f64> {
         let w = 1.0 / self.nodes_per_bin as f64;
         self.nodes
-            .chunks(self.nodes_per_bin)
-            .map(|c| c.iter().map(|&wo| model.eval(self.wi, wo)).sum::<f64>() * w)
+            .par_chunks(self.nodes_per_bin * BINS_PER_TASK)
+            .flat_map_iter(|task| {
+                task.chunks(self.nodes_per_bin)
+                    .map(|c| c.iter().map(|&wo| model.eval(self.wi, wo)).sum::<f64>() * w)
+                    .collect::<Vec<_>>()
+            })
             .collect()
     }
 
-    /// The model's bin averages with `rule`, one per judged bin.
-    pub fn averages_with<B: Brdf + ?Sized>(
-        &self,
-        model: &B,
-        binning: &Binning,
-        rule: BinRule,
-    ) -> Vec<f64> {
-        self.bins
-            .iter()
-            .map(|&b| bin_average_with(model, self.wi, binning, b, rule))
-            .collect()
+    /// The model's bin energies P_m = (bin average) Ω⊥ with the fit rule, one per bin.
+    pub fn energies<B: Brdf + Sync + ?Sized>(&self, model: &B) -> Vec<f64> {
+        let mut e = self.fit_averages(model);
+        for (e, o) in e.iter_mut().zip(&self.omega) {
+            *e *= o;
+        }
+        e
     }
 }
 
@@ -173,16 +225,22 @@ mod tests {
             stderr: vec![0.01; n],
             rays: (0..n as u64).map(|i| 50 + 10 * i).collect(),
         };
-        let s = BinSet::new(&inc, &b, 0, 100, 3);
+        let s = BinSet::new(&inc, &b, 0, 100);
         assert_eq!(s.len(), (0..n).filter(|&i| 50 + 10 * i >= 100).count());
+        let f = FitSet::new(&inc, &b, 0, 3);
+        assert_eq!(f.len(), n);
         let m = Phong::normalized(0.2, 0.7, 15.0);
-        let fit = s.fit_averages(&m);
-        for (k, &bin) in s.bins.iter().enumerate() {
-            let want = bin_average(&m, s.wi, &b, bin, 3);
+        let fit = f.fit_averages(&m);
+        let energy = f.energies(&m);
+        for bin in 0..n {
+            let want = bin_average(&m, f.wi, &b, bin, 3);
             assert!(
-                (fit[k] - want).abs() <= 1e-12 * want.abs().max(1.0),
+                (fit[bin] - want).abs() <= 1e-12 * want.abs().max(1.0),
                 "bin {bin}"
             );
+            let o = b.projected_solid_angle(bin / b.phi_bins);
+            assert!((energy[bin] - want * o).abs() <= 1e-12 * (want * o).max(1.0));
+            assert!((f.energy[bin] - 0.3 * o).abs() <= 1e-15);
         }
     }
 }

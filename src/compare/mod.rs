@@ -20,8 +20,14 @@
 //! `measured-ndf` needs the mesh ([`compare_run`]'s `mesh`); for a run read from disk
 //! [`rebuild_mesh`] re-synthesises it from the scene (deterministic in the seed).
 //!
-//! Bins: those with at least `min_rays` paths (default 100), a positive value and a positive
-//! standard error ([`bins`]). When no bin of any direction qualifies (too few rays for the
+//! Fits: every model's parameters minimise a symmetric χ² on bin *energies* (f Ω⊥) over every
+//! bin of the scope's directions, empty bins included, with no ray threshold ([`fit`]): bounded
+//! by the albedos, so faint tail bins cannot set the result, and convergent as rays grow. Each
+//! fitted parameter gets a standard error from the objective's curvature and the table's
+//! standard errors (a sandwich, bins treated as independent); one held at a bound gets none.
+//!
+//! Judged bins: those with at least `min_rays` paths (default 100), a positive value and a positive
+//! standard error ([`bins`]); the reported errors below are over them. When no bin of any direction qualifies (too few rays for the
 //! bins, reflectance 0, a flat mirror whose one bin has standard error 0, a single bin), the
 //! comparison *cannot be made*: that is not an error, [`compare_run`] returns a [`Comparison`]
 //! with no fits and the reason in [`Comparison::cannot_compare`] (written to compare.json; the
@@ -38,8 +44,8 @@
 //! Errors:
 //! - `rel_rms` = sqrt(Σ Ω⊥ ((f_model − f_sim)/f_sim)² / Σ Ω⊥) over the judged bins: the relative
 //!   error averaged over projected solid angle (each bin counts by the share of the cosine-
-//!   weighted hemisphere it covers, so refining the table does not change the measure). The
-//!   fits minimise this same quantity ([`fit`]).
+//!   weighted hemisphere it covers, so refining the table does not change the measure). It is
+//!   what the fits were judged by before they moved to energies, and stays comparable.
 //! - `chi2_per_dof` = Σ ((f_model − f_sim)/σ)² / (bins − fitted parameters) against the table's
 //!   standard errors ([`crate::stats::chi2_vs_prediction`]); 1 means the model is as good as
 //!   the noise can tell, and large values measure how many standard errors the model misses by.
@@ -50,7 +56,7 @@ pub mod fit;
 pub mod sweep;
 pub mod write;
 
-pub use bins::BinSet;
+pub use bins::{BinSet, FitSet};
 pub use write::{print_comparison, write_comparison};
 
 use crate::analytic::{
@@ -157,6 +163,14 @@ pub struct ModelFit {
     pub dof: usize,
     /// χ²/dof (NaN when no degree of freedom is left).
     pub chi2_per_dof: f64,
+    /// Standard errors of the fitted parameters ([`fit`]): `None` for a parameter the model does
+    /// not have or did not fit, one held at a bound (a weight at 0, an exponent or α at an end
+    /// of its search range), or when the fit's curvature is singular.
+    pub kd_stderr: Option<f64>,
+    pub ks_stderr: Option<f64>,
+    pub exponent_stderr: Option<f64>,
+    /// Of the isotropic α (alpha_x = alpha_y).
+    pub alpha_stderr: Option<f64>,
     /// What is wrong with the fitted parameters, if anything ([`FitFlag`]): a parameter at an
     /// end of its search range, or weights that reflect more energy than they receive.
     pub flags: Vec<FitFlag>,
@@ -417,15 +431,7 @@ pub fn compare_run(
     let sets: Vec<BinSet> = table
         .incidents
         .iter()
-        .map(|inc| {
-            BinSet::new(
-                inc,
-                &table.binning,
-                opts.channel,
-                opts.min_rays,
-                opts.fit_nodes,
-            )
-        })
+        .map(|inc| BinSet::new(inc, &table.binning, opts.channel, opts.min_rays))
         .collect();
     let cannot_compare = sets
         .iter()
@@ -442,13 +448,29 @@ pub fn compare_run(
         measured: measured.as_ref(),
         alpha: (s.alpha_x_measured, s.alpha_y_measured),
     };
+    // The fits see every bin (as energies); nothing to fit when no bin can be judged.
+    let fit_sets: Vec<FitSet> = match cannot_compare {
+        None => table
+            .incidents
+            .par_iter()
+            .map(|inc| FitSet::new(inc, &table.binning, opts.channel, opts.fit_nodes))
+            .collect(),
+        Some(_) => vec![],
+    };
     let directions = sets
         .par_iter()
-        .zip(&table.incidents)
-        .map(|(set, inc)| ctx.scope(&[set], Some(inc.incident)))
+        .enumerate()
+        .map(|(k, set)| {
+            ctx.scope(
+                &[set],
+                &fit_sets.get(k).into_iter().collect::<Vec<_>>(),
+                Some(table.incidents[k].incident),
+            )
+        })
         .collect::<Result<Vec<_>>>()?;
     let all: Vec<&BinSet> = sets.iter().collect();
-    let overall = ctx.scope(&all, None)?;
+    let all_fit: Vec<&FitSet> = fit_sets.iter().collect();
+    let overall = ctx.scope(&all, &all_fit, None)?;
     Ok(Comparison {
         channel: channels[opts.channel].clone(),
         min_rays: opts.min_rays,
@@ -539,7 +561,13 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
-    fn scope(&self, sets: &[&BinSet], incident: Option<Incident>) -> Result<ScopeComparison> {
+    /// Fits every model to `fit_sets` and judges it on `sets` (the same directions).
+    fn scope(
+        &self,
+        sets: &[&BinSet],
+        fit_sets: &[&FitSet],
+        incident: Option<Incident>,
+    ) -> Result<ScopeComparison> {
         let bins: usize = sets.iter().map(|s| s.len()).sum();
         let mut fits = Vec::new();
         let mut skipped = Vec::new();
@@ -565,30 +593,33 @@ impl Ctx<'_> {
             chi2: f64::NAN,
             dof: 0,
             chi2_per_dof: f64::NAN,
+            kd_stderr: None,
+            ks_stderr: None,
+            exponent_stderr: None,
+            alpha_stderr: None,
             flags: Vec::new(),
         };
-        let l = fit::fit_lambert(sets);
+        let l = fit::fit_lambert(fit_sets);
         fits.push(ModelFit {
             kd: Some(l.kd),
+            kd_stderr: l.stderr.kd,
             flags: FitFlag::of(ModelKind::Lambert, &l),
             ..blank(ModelKind::Lambert)
         });
-        let p = fit::fit_lobe(sets, |n| Phong::normalized(0.0, 1.0, n));
-        fits.push(ModelFit {
-            kd: Some(p.kd),
-            ks: Some(p.ks),
-            exponent: Some(p.param),
-            flags: FitFlag::of(ModelKind::Phong, &p),
-            ..blank(ModelKind::Phong)
-        });
-        let b = fit::fit_lobe(sets, |n| BlinnPhong::exact(0.0, 1.0, n));
-        fits.push(ModelFit {
-            kd: Some(b.kd),
-            ks: Some(b.ks),
-            exponent: Some(b.param),
-            flags: FitFlag::of(ModelKind::BlinnPhong, &b),
-            ..blank(ModelKind::BlinnPhong)
-        });
+        let lobe = |kind, f: fit::Fitted| ModelFit {
+            kd: Some(f.kd),
+            ks: Some(f.ks),
+            exponent: Some(f.param),
+            kd_stderr: f.stderr.kd,
+            ks_stderr: f.stderr.ks,
+            exponent_stderr: f.stderr.param,
+            flags: FitFlag::of(kind, &f),
+            ..blank(kind)
+        };
+        let p = fit::fit_lobe(fit_sets, |n| Phong::normalized(0.0, 1.0, n));
+        fits.push(lobe(ModelKind::Phong, p));
+        let b = fit::fit_lobe(fit_sets, |n| BlinnPhong::exact(0.0, 1.0, n));
+        fits.push(lobe(ModelKind::BlinnPhong, b));
         for (kind, ggx, g2) in [
             (ModelKind::BeckmannSeparable, false, G2Form::Separable),
             (
@@ -599,13 +630,14 @@ impl Ctx<'_> {
             (ModelKind::GgxSeparable, true, G2Form::Separable),
             (ModelKind::GgxCorrelated, true, G2Form::HeightCorrelated),
         ] {
-            let f = fit::fit_alpha(sets, |a| {
+            let f = fit::fit_alpha(fit_sets, |a| {
                 let ndf = if ggx { Ndf::ggx(a) } else { Ndf::beckmann(a) };
                 MicrofacetBrdf::new(ndf, g2).with_fresnel(self.fresnel, ch)
             });
             fits.push(ModelFit {
                 alpha_x: Some(f.param),
                 alpha_y: Some(f.param),
+                alpha_stderr: f.stderr.param,
                 flags: FitFlag::of(kind, &f),
                 ..blank(kind)
             });
