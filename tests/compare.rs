@@ -437,6 +437,24 @@ fn compare_and_sweep_write_their_files() {
     );
     // 2 directions + the whole table, 9 models each.
     assert_eq!(csv.lines().count(), 1 + 3 * 9, "{csv}");
+    // Every row has the header's fields; the fitted α carries its standard error, in the
+    // file and in the printed table (alpha=0.1234±0.0012).
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for line in csv.lines() {
+        assert_eq!(line.split(',').count(), header.len(), "{line}");
+    }
+    let row: Vec<&str> = csv
+        .lines()
+        .find(|l| l.starts_with("all,,,beckmann-correlated,"))
+        .unwrap()
+        .split(',')
+        .collect();
+    let se: f64 = row[col("alpha_stderr")].parse().unwrap();
+    let alpha: f64 = row[col("alpha_x")].parse().unwrap();
+    assert!(se > 0.0 && se < 0.1 * alpha, "α {alpha} ± {se}");
+    assert_eq!(row[col("kd_stderr")], "");
+    assert!(out.contains(&format!("alpha={alpha:.4}±{se:.4}")), "{out}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("r/compare.json")).unwrap())
             .unwrap();

@@ -5,7 +5,9 @@
 //! whole-table fit or `theta_i=<θ>_phi_i=<φ>`; `theta_i_deg`, `phi_i_deg` are empty for `all`.
 //! Parameters a model does not have are empty; `alpha_x`, `alpha_y` are the microfacet α (equal
 //! for the isotropic fits). `fitted_params` is 0 for the predictions (`beckmann-measured`,
-//! `measured-ndf`). `rel_rms` and `chi2_per_dof` are defined in [`super`]. `flags` lists, separated
+//! `measured-ndf`). `rel_rms` and `chi2_per_dof` are defined in [`super`]. `kd_stderr`,
+//! `ks_stderr`, `exponent_stderr`, `alpha_stderr` are the fitted parameters' standard errors
+//! ([`super::fit`]), empty for a parameter the model does not fit or one held at a bound. `flags` lists, separated
 //! by `;`, what is wrong with the fitted parameters ([`super::FitFlag`]: a parameter at an end of
 //! its search range, `kd-above-1`, `kd-plus-ks-above-1`); empty when nothing is.
 //!
@@ -19,7 +21,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// compare.csv's header.
-pub const CSV_HEADER: &str = "scope,theta_i_deg,phi_i_deg,model,fitted_params,kd,ks,exponent,alpha_x,alpha_y,bins,rel_rms,chi2,dof,chi2_per_dof,flags";
+pub const CSV_HEADER: &str = "scope,theta_i_deg,phi_i_deg,model,fitted_params,kd,ks,exponent,alpha_x,alpha_y,bins,rel_rms,chi2,dof,chi2_per_dof,kd_stderr,ks_stderr,exponent_stderr,alpha_stderr,flags";
 
 fn opt(v: Option<f64>) -> String {
     v.map(|x| format!("{x}")).unwrap_or_default()
@@ -53,7 +55,7 @@ pub fn csv_text(c: &Comparison) -> String {
         for f in &s.fits {
             let _ = writeln!(
                 out,
-                "{name},{t},{p},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{name},{t},{p},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 f.model.name(),
                 f.fitted_params,
                 opt(f.kd),
@@ -66,6 +68,10 @@ pub fn csv_text(c: &Comparison) -> String {
                 num(f.chi2),
                 f.dof,
                 num(f.chi2_per_dof),
+                opt(f.kd_stderr),
+                opt(f.ks_stderr),
+                opt(f.exponent_stderr),
+                opt(f.alpha_stderr),
                 f.flags
                     .iter()
                     .map(|g| g.name())
@@ -94,19 +100,27 @@ pub fn write_comparison(c: &Comparison, dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(vec![csv, json])
 }
 
+/// `v` with `decimals` decimals, followed by `±stderr` (same decimals) when there is one.
+fn pm(v: f64, se: Option<f64>, decimals: usize) -> String {
+    match se {
+        Some(e) => format!("{v:.decimals$}±{e:.decimals$}"),
+        None => format!("{v:.decimals$}"),
+    }
+}
+
 fn params(f: &ModelFit) -> String {
     let mut s = Vec::new();
     if let Some(v) = f.kd {
-        s.push(format!("kd={v:.4}"));
+        s.push(format!("kd={}", pm(v, f.kd_stderr, 4)));
     }
     if let Some(v) = f.ks {
-        s.push(format!("ks={v:.4}"));
+        s.push(format!("ks={}", pm(v, f.ks_stderr, 4)));
     }
     if let Some(v) = f.exponent {
-        s.push(format!("n={v:.2}"));
+        s.push(format!("n={}", pm(v, f.exponent_stderr, 2)));
     }
     match (f.alpha_x, f.alpha_y) {
-        (Some(x), Some(y)) if x == y => s.push(format!("alpha={x:.4}")),
+        (Some(x), Some(y)) if x == y => s.push(format!("alpha={}", pm(x, f.alpha_stderr, 4))),
         (Some(x), Some(y)) => s.push(format!("alpha_x={x:.4} alpha_y={y:.4}")),
         _ => {}
     }
@@ -144,7 +158,7 @@ pub fn format_comparison(c: &Comparison) -> String {
     }
     let _ = writeln!(
         out,
-        "rel RMS = sqrt(sum Ω⊥ ((model - sim)/sim)² / sum Ω⊥); chi2/dof against the standard errors; * = prediction, nothing fitted; ! = parameters not physical (see the lines below the fit)"
+        "rel RMS = sqrt(sum Ω⊥ ((model - sim)/sim)² / sum Ω⊥); chi2/dof against the standard errors; ± = standard error of a fitted parameter (none when held at a bound); * = prediction, nothing fitted; ! = parameters not physical (see the lines below the fit)"
     );
     for s in c.directions.iter().chain(std::iter::once(&c.overall)) {
         let head = match s.incident {
@@ -154,7 +168,7 @@ pub fn format_comparison(c: &Comparison) -> String {
         let _ = writeln!(out, "\n{head}: {} bins", s.bins);
         let _ = writeln!(
             out,
-            "  {:<21} {:<36} {:>9} {:>12}",
+            "  {:<21} {:<50} {:>9} {:>12}",
             "model", "parameters", "rel RMS", "chi2/dof"
         );
         for f in &s.fits {
@@ -162,7 +176,7 @@ pub fn format_comparison(c: &Comparison) -> String {
             let mark = if f.flags.is_empty() { "" } else { "  !" };
             let _ = writeln!(
                 out,
-                "  {:<21} {:<36} {:>8.2} % {:>12.4}{mark}",
+                "  {:<21} {:<50} {:>8.2} % {:>12.4}{mark}",
                 format!("{}{star}", f.model.name()),
                 params(f),
                 100.0 * f.rel_rms,
