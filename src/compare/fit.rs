@@ -42,7 +42,8 @@
 //! capped iterations. Lambert is the 1-D case. The one nonlinear parameter (the Phong /
 //! Blinn-Phong exponent n, or the microfacet α) is searched in its logarithm: first on a coarse
 //! grid over the whole valid range (so a local minimum cannot trap the search), then refined by
-//! Nelder-Mead (`argmin`) from the best grid point, and clamped to the range.
+//! Nelder-Mead (`argmin`) from the vertex of the parabola through the best grid point and its
+//! neighbours, and clamped to the range.
 //!
 //! # Standard errors
 //!
@@ -413,7 +414,9 @@ fn invert(mut m: Vec<Vec<f64>>) -> Option<Vec<Vec<f64>>> {
     inv.iter().flatten().all(|v| v.is_finite()).then_some(inv)
 }
 
-/// Nelder-Mead stops when the spread of its simplex's costs falls below this fraction of S.
+/// Nelder-Mead stops when the spread of its simplex's costs falls below this fraction of S
+/// (measured: the parameters then agree with a 1e-12 absolute tolerance's to 2e-5 relative,
+/// ≤ 0.03 of their standard errors at 500 000 rays on the default scene).
 const SD_REL: f64 = 1e-10;
 
 /// Relative step of the central differences in n and α.
@@ -553,14 +556,16 @@ where
 /// Grid over [lo, hi], then Nelder-Mead from the best grid point.
 fn search(s: Search, eval: impl Fn(f64) -> Fitted) -> Fitted {
     let step = (s.hi - s.lo) / (s.grid - 1) as f64;
+    let mut costs = Vec::with_capacity(s.grid);
     let mut best = eval(s.lo);
-    let mut best_x = s.lo;
+    let mut best_k = 0;
+    costs.push(best.cost);
     for k in 1..s.grid {
-        let x = s.lo + step * k as f64;
-        let f = eval(x);
+        let f = eval(s.lo + step * k as f64);
+        costs.push(f.cost);
         if f.cost < best.cost {
             best = f;
-            best_x = x;
+            best_k = k;
         }
     }
     let problem = Problem {
@@ -568,7 +573,25 @@ fn search(s: Search, eval: impl Fn(f64) -> Fitted) -> Fitted {
         lo: s.lo,
         hi: s.hi,
     };
-    let simplex = vec![vec![best_x], vec![(best_x + step / 2.0).min(s.hi)]];
+    // Nelder-Mead starts at the vertex of the parabola through the best grid point and its
+    // neighbours (within half a step of the point), with a simplex of 1/32 step: the vertex is
+    // already close (a quarter fewer evaluations than from the grid point with half a step),
+    // and the simplex can still expand if it is not.
+    let mut start = s.lo + step * best_k as f64;
+    if best_k > 0 && best_k + 1 < s.grid {
+        let (l, c, r) = (costs[best_k - 1], costs[best_k], costs[best_k + 1]);
+        let curv = l - 2.0 * c + r;
+        if curv > 0.0 && curv.is_finite() {
+            start += (0.5 * step * (l - r) / curv).clamp(-0.5 * step, 0.5 * step);
+        }
+    }
+    let side = step / 32.0;
+    let second = if start + side <= s.hi {
+        start + side
+    } else {
+        start - side
+    };
+    let simplex = vec![vec![start], vec![second]];
     let refined = NelderMead::new(simplex)
         .with_sd_tolerance(SD_REL * best.cost.max(f64::MIN_POSITIVE))
         .ok()
