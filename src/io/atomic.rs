@@ -65,6 +65,9 @@ pub const SWEEP_FILES: &[&str] = &["sweep.csv", "sweep.png"];
 /// The files of an accuracy study directory.
 pub const ACCURACY_FILES: &[&str] = &["accuracy.csv", "accuracy.png"];
 
+/// The files of a Smith study directory.
+pub const SMITH_FILES: &[&str] = &["smith.csv", "smith.json", "smith.png"];
+
 /// What kind of output a directory holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DirKind {
@@ -74,6 +77,8 @@ pub enum DirKind {
     Sweep,
     /// An accuracy study: accuracy.csv and accuracy.png.
     Accuracy,
+    /// A single-scattering Smith study: smith.csv, smith.json and smith.png.
+    Smith,
 }
 
 impl DirKind {
@@ -83,6 +88,7 @@ impl DirKind {
             DirKind::Run => "run",
             DirKind::Sweep => "sweep",
             DirKind::Accuracy => "accuracy",
+            DirKind::Smith => "smith",
         }
     }
 
@@ -92,11 +98,17 @@ impl DirKind {
             DirKind::Run => "a run",
             DirKind::Sweep => "a sweep",
             DirKind::Accuracy => "an accuracy study",
+            DirKind::Smith => "a Smith study",
         }
     }
 
     fn from_name(s: &str) -> Option<Self> {
-        [DirKind::Run, DirKind::Sweep, DirKind::Accuracy]
+        [
+            DirKind::Run,
+            DirKind::Sweep,
+            DirKind::Accuracy,
+            DirKind::Smith,
+        ]
             .into_iter()
             .find(|k| k.name() == s)
     }
@@ -106,6 +118,7 @@ impl DirKind {
             DirKind::Run => RUN_FILES,
             DirKind::Sweep => SWEEP_FILES,
             DirKind::Accuracy => ACCURACY_FILES,
+            DirKind::Smith => SMITH_FILES,
         }
     }
 
