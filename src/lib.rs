@@ -25,6 +25,7 @@ pub mod plot;
 pub mod report;
 pub mod rng;
 pub mod scene;
+pub mod smith;
 pub mod stats;
 pub mod surface;
 pub mod table;

@@ -22,6 +22,7 @@ mod canvas;
 pub mod hemisphere;
 pub mod lobes;
 pub mod slice;
+pub mod smith;
 pub mod spheres;
 pub mod sweep;
 pub mod table_brdf;
