@@ -184,6 +184,36 @@ enum Command {
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: Option<u16>,
     },
+    /// Single scattering against Beckmann + Smith across roughness and incidence: run the
+    /// scene's surface (its points, correlation length and realizations) at each isotropic α
+    /// with shadowing and masking on, one bounce and reflectance 1, and write smith.csv,
+    /// smith.json and smith.png (albedo gaps, chi-square and lobe differences against the
+    /// height-correlated and separable Smith models at the measured α).
+    Smith {
+        /// The scene file (TOML); its alpha, effects, material and incident directions are
+        /// replaced.
+        scene: PathBuf,
+        /// Comma-separated Beckmann α values in (0, 5].
+        #[arg(long, default_value = "0.1,0.2,0.3,0.5,0.8")]
+        alphas: String,
+        /// Comma-separated incident polar angles in degrees, in [0, 89.99] (φi = 0).
+        #[arg(long, default_value = "0,30,60,75,85")]
+        theta_i: String,
+        /// Rays per incident direction (default: the scene's), split over the realizations.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        rays: Option<u64>,
+        /// Output directory for smith.csv, smith.json and smith.png (replaced only if it is
+        /// empty or a previous Smith study directory).
+        #[arg(long, default_value = "microsurf-smith")]
+        out: PathBuf,
+        /// Replace a previous Smith study directory even when it holds files microsurf did not
+        /// write (they are deleted).
+        #[arg(long)]
+        force: bool,
+        /// Worker threads (default: all cores). The result does not depend on it.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+        threads: Option<u16>,
+    },
     /// Check the scene's surface against theory: NDF, NDF-only oracle, masking, single
     /// scattering, furnace, reciprocity, isotropy. Prints one line per check (name, statistic,
     /// threshold, PASS/FAIL/INFO/SKIP, SKIP naming why a check cannot be made on this surface);
@@ -331,6 +361,26 @@ fn real_main_run(cli: Cli) -> Result<()> {
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
             accuracy(&s, &out, force, points, threads.map(usize::from))
+        }
+        Some(Command::Smith {
+            scene,
+            alphas,
+            theta_i,
+            rays,
+            out,
+            force,
+            threads,
+        }) => {
+            let alphas = compare::sweep::parse_alphas(&alphas)?;
+            let theta_i = microsurf::smith::parse_theta_i(&theta_i)?;
+            let mut s = Scene::load(&scene)
+                .with_context(|| format!("loading scene {}", scene.display()))?;
+            if let Some(r) = rays {
+                microsurf::scene::check_rays("--rays", r, theta_i.len())?;
+                microsurf::scene::check_realization_rays("--rays", r, s.surface.realizations)?;
+                s.beam.rays = r;
+            }
+            smith(&s, &alphas, &theta_i, &out, force, threads.map(usize::from))
         }
         Some(Command::Check { .. }) => unreachable!("handled in real_main"),
     }
@@ -508,6 +558,87 @@ fn accuracy(
     println!(
         "wrote {} and accuracy.png",
         out.join("accuracy.csv").display()
+    );
+    Ok(())
+}
+
+fn smith(
+    scene: &Scene,
+    alphas: &[f64],
+    theta_i: &[f64],
+    out: &Path,
+    force: bool,
+    threads: Option<usize>,
+) -> Result<()> {
+    microsurf::smith::validate(scene, alphas, theta_i)?;
+    if scene.surface.realizations < 2 {
+        eprintln!(
+            "warning: surface.realizations = 1: the error bars hold ray noise only, not the \
+             variance between tiles, so the chi-square measures how this tile's NDF differs \
+             from Beckmann rather than single scattering from Smith (set \
+             surface.realizations, e.g. 32, for an ensemble)"
+        );
+    }
+    let stage = Staging::create(out, DirKind::Smith, force)?;
+    let opts = RunOptions {
+        threads,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let t0 = std::time::Instant::now();
+    let rows = in_pool(threads, || {
+        Ok(microsurf::smith::study_with(
+            scene, alphas, theta_i, &opts,
+        )?)
+    })?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    stage.write_file("smith.csv", |w| microsurf::smith::write_csv(&rows, w))?;
+    stage.write_file("smith.json", |w| microsurf::smith::write_json(&rows, w))?;
+    let (correlated, separable) = microsurf::smith::gap_series(&rows);
+    plot::smith::render_smith(
+        &format!(
+            "{} points, {} realizations, {} rays per direction",
+            scene.surface.points, scene.surface.realizations, scene.beam.rays
+        ),
+        &correlated,
+        &separable,
+        &stage.path().join("smith.png"),
+    )?;
+    stage.commit()?;
+    println!(
+        "{:>6} {:>8} {:>6} {:>8} {:>17} {:>9} {:>7} {:>9} {:>9} {:>9} {:>8} {:>7}",
+        "alpha",
+        "measured",
+        "theta",
+        "albedo",
+        "stderr",
+        "gap corr",
+        "z",
+        "gap sep",
+        "chi2/dof",
+        "p corr",
+        "lobe L2",
+        "verdict"
+    );
+    for r in &rows {
+        println!(
+            "{:>6} {:>8.4} {:>6} {:>8.4} {:>17.2e} {:>+9.4} {:>+7.1} {:>+9.4} {:>9.3} {:>9.2e} {:>7.2}% {:>7}",
+            r.alpha_requested,
+            r.alpha_measured,
+            r.theta_i_deg,
+            r.albedo_sim,
+            r.albedo_sim_stderr,
+            r.gap_correlated,
+            r.gap_correlated_z,
+            r.gap_separable,
+            r.chi2_per_dof_correlated,
+            r.p_correlated,
+            100.0 * r.lobe_rel_l2_correlated,
+            r.verdict
+        );
+    }
+    println!(
+        "study took {wall_s:.1} s; wrote {}, smith.json and smith.png",
+        out.join("smith.csv").display()
     );
     Ok(())
 }
