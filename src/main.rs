@@ -586,9 +586,7 @@ fn smith(
     };
     let t0 = std::time::Instant::now();
     let rows = in_pool(threads, || {
-        Ok(microsurf::smith::study_with(
-            scene, alphas, theta_i, &opts,
-        )?)
+        Ok(microsurf::smith::study_with(scene, alphas, theta_i, &opts)?)
     })?;
     let wall_s = t0.elapsed().as_secs_f64();
     stage.write_file("smith.csv", |w| microsurf::smith::write_csv(&rows, w))?;

@@ -7,8 +7,8 @@
 //! reflectance 1, at each θi (φi = 0) with the scene's rays and table resolution. Each
 //! (α, θi) table is compared with the Torrance–Sparrow model with Beckmann D at the ensemble's
 //! *measured* (αx, αy) and the height-correlated and the separable Smith G2, through bin
-//! averages ([`bin_averages`], 24 × 24 nodes per bin), as check 4 does for one tile
-//! ([`crate::check::single`]):
+//! averages ([`bin_averages`], 24 × 24 nodes per bin), as check 4
+//! ([`crate::check::single`]) does for one tile on 6 × 6 nodes:
 //!
 //! - the albedo gap: simulated albedo − the model's albedo summed over the same bins
 //!   (Σ f̄_b Ω⊥_b), and the gap over the simulated albedo's standard error;
@@ -87,7 +87,8 @@ pub struct SmithRow {
     pub verdict: &'static str,
 }
 
-const THETA_ACCEPTED: &str = "a comma-separated list of distinct angles in degrees in [0, 89.99], e.g. 0,30,60,75,85";
+const THETA_ACCEPTED: &str =
+    "a comma-separated list of distinct angles in degrees in [0, 89.99], e.g. 0,30,60,75,85";
 
 /// Parses `--theta-i`: a comma-separated list of distinct incident polar angles in
 /// [0, [`MAX_THETA_I_DEG`]] degrees.
@@ -223,8 +224,7 @@ pub fn study_with(
                 format!("a surface with a Beckmann distribution at its measured alpha ({why})"),
             )
         })?;
-        let correlated =
-            MicrofacetBrdf::new(Ndf::beckmann_aniso(ax, ay), G2Form::HeightCorrelated);
+        let correlated = MicrofacetBrdf::new(Ndf::beckmann_aniso(ax, ay), G2Form::HeightCorrelated);
         let separable = MicrofacetBrdf::new(Ndf::beckmann_aniso(ax, ay), G2Form::Separable);
         for inc in &table.incidents {
             let wi = direction(inc.incident.theta_i_deg.to_radians(), 0.0);
@@ -395,4 +395,3 @@ pub fn gap_series(rows: &[SmithRow]) -> (Vec<GapSeries>, Vec<GapSeries>) {
     };
     (series(|r| r.gap_correlated), series(|r| r.gap_separable))
 }
-

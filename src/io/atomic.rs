@@ -109,8 +109,8 @@ impl DirKind {
             DirKind::Accuracy,
             DirKind::Smith,
         ]
-            .into_iter()
-            .find(|k| k.name() == s)
+        .into_iter()
+        .find(|k| k.name() == s)
     }
 
     fn files(self) -> &'static [&'static str] {
