@@ -89,14 +89,14 @@ impl Default for WeightedOptions {
 /// less than the accuracy of the t distribution's tail), or when p underflows (|t| so large
 /// that the cell fails any test either way).
 pub fn t_to_chi2(t: f64, dof: f64) -> f64 {
-    if !(dof <= 1e7) || !t.is_finite() {
+    if dof.is_nan() || dof > 1e7 || !t.is_finite() {
         return t * t;
     }
     let Ok(st) = StudentsT::new(0.0, 1.0, dof) else {
         return t * t;
     };
     let half_p = st.sf(t.abs());
-    if !(half_p > 1e-300) {
+    if half_p.is_nan() || half_p <= 1e-300 {
         return t * t;
     }
     let z = Normal::standard().inverse_cdf(half_p);
