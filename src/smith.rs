@@ -13,7 +13,9 @@
 //! - the albedo gap: simulated albedo − the model's albedo summed over the same bins
 //!   (Σ f̄_b Ω⊥_b), and the gap over the simulated albedo's standard error;
 //! - χ² of the table against the model through the bins' standard errors
-//!   ([`chi2_vs_prediction`], bins with at least [`DEFAULT_MIN_RAYS`] paths and σ > 0);
+//!   ([`chi2_vs_prediction_with_dof`], bins with at least [`DEFAULT_MIN_RAYS`] paths and
+//!   σ > 0; each term calibrated through Student's t on the R − 1 degrees of freedom of an
+//!   ensemble's errors);
 //! - the lobe's relative L2 difference ‖f_sim − f_model‖/‖f_model‖ and the noise floor
 //!   ‖σ‖/‖f_model‖, both in the Ω⊥ norm over every bin.
 //!
@@ -32,7 +34,7 @@ use crate::pipeline::{self, RunOptions};
 use crate::plot::smith::GapSeries;
 use crate::report::{IncidentTable, RunTable};
 use crate::scene::{Effects, Fresnel, Incident, MAX_THETA_I_DEG, Scene};
-use crate::stats::{DEFAULT_MIN_RAYS, Estimates, WeightedOptions, chi2_vs_prediction};
+use crate::stats::{DEFAULT_MIN_RAYS, Estimates, WeightedOptions, chi2_vs_prediction_with_dof};
 use crate::{Error, Result};
 use serde::Serialize;
 use std::io::Write;
@@ -236,8 +238,9 @@ pub fn study_with(
     Ok(rows)
 }
 
-/// χ² of a table against a model: (χ²/dof, p, dof), NaN and 0 when no bin can enter.
-fn chi2(f: &[f64], se: &[f64], rays: &[u64], model: &[f64]) -> (f64, f64, usize) {
+/// χ² of a table against a model, its errors estimated on `stderr_dof` degrees of freedom:
+/// (χ²/dof, p, dof), NaN and 0 when no bin can enter.
+fn chi2(f: &[f64], se: &[f64], rays: &[u64], model: &[f64], stderr_dof: f64) -> (f64, f64, usize) {
     let est = Estimates {
         values: f,
         stderrs: se,
@@ -247,7 +250,7 @@ fn chi2(f: &[f64], se: &[f64], rays: &[u64], model: &[f64]) -> (f64, f64, usize)
         min_rays: DEFAULT_MIN_RAYS,
         fitted_params: 0,
     };
-    match chi2_vs_prediction(est, model, &opts) {
+    match chi2_vs_prediction_with_dof(est, stderr_dof, model, &opts) {
         Ok(t) => (t.statistic / t.dof as f64, t.p_value, t.dof),
         Err(_) => (f64::NAN, f64::NAN, 0),
     }
@@ -271,8 +274,8 @@ fn row(
     let s2: f64 = norm2(&|k| se[k]);
     let (albedo_correlated, albedo_separable) = (albedo(fc), albedo(fs));
     let (albedo_sim, albedo_sim_stderr) = (inc.albedo[0], inc.albedo_stderr[0]);
-    let (chi_c, p_c, dof) = chi2(&f, &se, &inc.rays, fc);
-    let (chi_s, p_s, _) = chi2(&f, &se, &inc.rays, fs);
+    let (chi_c, p_c, dof) = chi2(&f, &se, &inc.rays, fc, table.ensemble.stderr_dof());
+    let (chi_s, p_s, _) = chi2(&f, &se, &inc.rays, fs, table.ensemble.stderr_dof());
     let gap_c = albedo_sim - albedo_correlated;
     let gap_s = albedo_sim - albedo_separable;
     SmithRow {

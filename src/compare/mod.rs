@@ -47,7 +47,9 @@
 //!   weighted hemisphere it covers, so refining the table does not change the measure). It is
 //!   what the fits were judged by before they moved to energies, and stays comparable.
 //! - `chi2_per_dof` = Σ ((f_model − f_sim)/σ)² / (bins − fitted parameters) against the table's
-//!   standard errors ([`crate::stats::chi2_vs_prediction`]); 1 means the model is as good as
+//!   standard errors ([`crate::stats::chi2_vs_prediction_with_dof`]: for an ensemble each
+//!   term is calibrated through Student's t on the R − 1 degrees of freedom of its errors); 1
+//!   means the model is as good as
 //!   the noise can tell, and large values measure how many standard errors the model misses by.
 //!   The simulation includes multiple scattering, which no single-scattering model here has.
 
@@ -66,7 +68,7 @@ use crate::analytic::{
 use crate::mesh::Mesh;
 use crate::report::RunTable;
 use crate::scene::{Fresnel, Incident};
-use crate::stats::{Estimates, WeightedOptions, chi2_vs_prediction};
+use crate::stats::{Estimates, WeightedOptions, chi2_vs_prediction_with_dof};
 use crate::{Error, Result};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -721,7 +723,9 @@ impl Ctx<'_> {
             min_rays: self.opts.min_rays,
             fitted_params: f.fitted_params,
         };
-        if let Ok(t) = chi2_vs_prediction(est, &preds, &w) {
+        if let Ok(t) =
+            chi2_vs_prediction_with_dof(est, self.table.ensemble.stderr_dof(), &preds, &w)
+        {
             f.chi2 = t.statistic;
             f.dof = t.dof;
             f.chi2_per_dof = t.statistic / t.dof as f64;
