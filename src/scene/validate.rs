@@ -89,8 +89,8 @@ pub fn axis_correlation_lengths(alpha_x: f64, alpha_y: f64, correlation_length: 
 /// Largest accepted `surface.points`.
 pub const MAX_POINTS: u64 = 50_000_000;
 /// Largest accepted `surface.realizations`. An ensemble may also cost at most what one largest
-/// tile may: realizations × points ≤ [`MAX_POINTS`] and realizations × modes × points ≤
-/// [`MAX_SYNTHESIS`].
+/// tile may: realizations × points ≤ [`MAX_POINTS`] and realizations × modes × points ≤ 5·10¹⁰
+/// (the mode evaluations one tile's synthesis may take).
 pub const MAX_REALIZATIONS: u64 = 1024;
 /// Largest accepted `effects.max_bounces`.
 pub const MAX_BOUNCES: u64 = 1024;
