@@ -5,7 +5,34 @@
 //! r∥ = (η cos θi − cos θt)/(η cos θi + cos θt), r⊥ = (cos θi − η cos θt)/(cos θi + η cos θt),
 //! F = (|r∥|² + |r⊥|²)/2 (unpolarised light).
 
-use crate::scene::Fresnel;
+use serde::Serialize;
+
+/// The facet reflectance model, one value per channel.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "fresnel", rename_all = "lowercase")]
+pub enum Fresnel {
+    /// A constant reflectance per channel.
+    None {
+        /// Reflectance in [0, 1], one per channel.
+        reflectance: Vec<f64>,
+    },
+    /// Schlick's approximation with normal-incidence reflectance `f0` per channel.
+    Schlick {
+        /// Reflectance at normal incidence in [0, 1], one per channel.
+        f0: Vec<f64>,
+    },
+    /// A conductor with complex index of refraction n + ik per channel.
+    Conductor {
+        /// The canonical preset name `eta` and `k` came from, if any.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        preset: Option<String>,
+        /// Real part n > 0, one per channel.
+        eta: Vec<f64>,
+        /// Extinction coefficient k >= 0, one per channel.
+        k: Vec<f64>,
+    },
+}
+
 
 /// A minimal complex number for the conductor formulas.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -16,6 +16,7 @@ pub mod check;
 pub mod compare;
 pub mod error;
 pub mod fresnel;
+pub mod geometry;
 pub mod gonio;
 pub mod io;
 pub mod mesh;

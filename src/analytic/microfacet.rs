@@ -17,7 +17,7 @@ use super::Brdf;
 use super::ndf::Ndf;
 use super::smith::{G2Form, g1_from_lambda};
 use crate::fresnel::{conductor, schlick};
-use crate::scene::Fresnel;
+use crate::fresnel::Fresnel;
 use glam::DVec3;
 
 /// A microfacet normal distribution together with its Smith Λ: what the microfacet model needs.

@@ -173,12 +173,7 @@ fn bin_average_nodes<B: Brdf + ?Sized>(
     acc
 }
 
-/// The unit direction with polar angle `theta` and azimuth `phi` (radians).
-pub fn direction(theta: f64, phi: f64) -> DVec3 {
-    let (st, ct) = theta.sin_cos();
-    let (sp, cp) = phi.sin_cos();
-    DVec3::new(st * cp, st * sp, ct)
-}
+pub use crate::geometry::direction;
 
 #[cfg(test)]
 mod tests {

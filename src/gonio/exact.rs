@@ -7,7 +7,7 @@
 
 use super::path::facet_reflectance;
 use crate::mesh::Mesh;
-use crate::scene::Fresnel;
+use crate::fresnel::Fresnel;
 use crate::table::Binning;
 use glam::DVec3;
 

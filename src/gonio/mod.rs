@@ -17,7 +17,9 @@ pub mod path;
 use crate::mesh::Mesh;
 use crate::report::IncidentResult;
 use crate::rng;
-use crate::scene::{Effects, Fresnel, Incident};
+use crate::fresnel::Fresnel;
+use crate::geometry::Incident;
+use serde::Serialize;
 use crate::table::{Binning, Counters, Tally};
 use crate::trace::{FacetRef, Grid, Outcome};
 use alias::Alias;
@@ -36,11 +38,17 @@ pub const BATCH: u64 = 64;
 /// are out of cache by their next sweep).
 pub const WAVE: usize = 16;
 
-/// Direction toward (θ, φ) in radians.
-pub fn direction(theta: f64, phi: f64) -> DVec3 {
-    let (st, ct) = theta.sin_cos();
-    let (sp, cp) = phi.sin_cos();
-    DVec3::new(st * cp, st * sp, ct)
+pub use crate::geometry::direction;
+
+/// Which physical effects are simulated.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Effects {
+    /// Trace the beam's first hit (true) or light facets by projected area without occlusion.
+    pub shadowing: bool,
+    /// Trace reflected rays against the surface (true) or let them leave after one bounce.
+    pub masking: bool,
+    /// Reflections allowed before a path that hits the surface again is terminated.
+    pub max_bounces: u32,
 }
 
 /// Everything needed to shoot beams at one mesh.

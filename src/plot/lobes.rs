@@ -22,7 +22,7 @@ use super::canvas::{
 use super::slice::{self, Curve, Slice};
 use crate::Result;
 use crate::report::RunTable;
-use crate::scene::Incident;
+use crate::geometry::Incident;
 use plotters::prelude::*;
 use std::path::Path;
 

@@ -13,9 +13,8 @@
 
 use super::Brdf;
 use crate::report::IncidentTable;
-use crate::scene::Incident;
+use crate::geometry::Incident;
 use crate::table::Binning;
-use glam::DVec3;
 
 /// One table bin on a slice.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -165,11 +164,7 @@ pub fn model_curve(
     }
 }
 
-/// The unit vector at polar angle `theta_deg` and azimuth `phi_deg`.
-pub fn direction(theta_deg: f64, phi_deg: f64) -> DVec3 {
-    let (t, p) = (theta_deg.to_radians(), phi_deg.to_radians());
-    DVec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
-}
+pub use crate::geometry::direction_deg as direction;
 
 /// `deg` wrapped into [0, 360).
 pub(crate) fn wrap_deg(deg: f64) -> f64 {
@@ -275,7 +270,7 @@ mod tests {
             phi_i_deg: 0.0,
         };
         // A "BRDF" that returns the outgoing direction's x component.
-        let f = |_wi: DVec3, wo: DVec3| wo.x;
+        let f = |_wi: glam::DVec3, wo: glam::DVec3| wo.x;
         let c = model_curve("x", &f, inc, 180.0, 0.0, 30.0);
         let t: Vec<f64> = c.values.iter().map(|v| v.0).collect();
         assert_eq!(t, [-60.0, -30.0, 0.0, 30.0, 60.0]);

@@ -19,11 +19,16 @@ mod validate;
 pub use incident::check_rays;
 pub use presets::{CONDUCTOR_PRESETS, ConductorPreset, conductor_preset};
 pub use validate::{
-    MAX_ALPHA, MAX_BOUNCES, MAX_CHANNEL_NAME_BYTES, MAX_CHANNELS, MAX_CORRELATION_LENGTH,
-    MAX_INCIDENT, MAX_PHI_BINS, MAX_POINTS, MAX_RAYS, MAX_REALIZATIONS, MAX_THETA_BINS,
-    MAX_THETA_I_DEG, MAX_TOTAL_RAYS, axis_correlation_lengths, axis_lengths,
-    check_realization_rays,
+    MAX_ALPHA, MAX_BOUNCES, MAX_CHANNEL_NAME_BYTES, MAX_CHANNELS, MAX_INCIDENT, MAX_PHI_BINS,
+    MAX_POINTS, MAX_RAYS, MAX_REALIZATIONS, MAX_THETA_BINS, MAX_THETA_I_DEG, MAX_TOTAL_RAYS,
+    axis_correlation_lengths, check_realization_rays,
 };
+
+pub use crate::fresnel::Fresnel;
+pub use crate::geometry::Incident;
+pub use crate::gonio::Effects;
+pub use crate::surface::{MAX_CORRELATION_LENGTH, Pattern, SurfaceSpec, axis_lengths};
+pub use crate::table::TableSpec;
 
 use crate::{Error, Result};
 use serde::Serialize;
@@ -40,71 +45,9 @@ pub const MAX_SCENE_BYTES: u64 = 32 << 20;
 /// The default scene's TOML text (examples/scenes/default.toml), embedded in the library.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../../examples/scenes/default.toml");
 
-/// How sample points are laid on the unit torus.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Pattern {
-    /// Independent uniform points.
-    Uniform,
-    /// One uniform point per cell of a near-square stratification with exactly `points` cells.
-    Jittered,
-}
 
-/// The random surface.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SurfaceSpec {
-    /// Beckmann α along x: √2 × RMS slope ∂h/∂x.
-    pub alpha_x: f64,
-    /// Beckmann α along y.
-    pub alpha_y: f64,
-    /// Correlation length of the Gaussian autocorrelation exp(−r²/ℓ²), torus units.
-    /// For anisotropic surfaces this is the geometric mean √(ℓx ℓy).
-    pub correlation_length: f64,
-    /// Number of sample points (vertices before duplicates are merged).
-    pub points: usize,
-    /// How the sample points are laid out.
-    pub pattern: Pattern,
-    /// Independent tiles of these statistics simulated and averaged (an ensemble); 1 is a
-    /// single tile, whose error bars hold ray noise only.
-    pub realizations: usize,
-}
 
-/// Which physical effects are simulated.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
-pub struct Effects {
-    /// Trace the beam's first hit (true) or light facets by projected area without occlusion.
-    pub shadowing: bool,
-    /// Trace reflected rays against the surface (true) or let them leave after one bounce.
-    pub masking: bool,
-    /// Reflections allowed before a path that hits the surface again is terminated.
-    pub max_bounces: u32,
-}
 
-/// The facet reflectance model, one value per channel.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "fresnel", rename_all = "lowercase")]
-pub enum Fresnel {
-    /// A constant reflectance per channel.
-    None {
-        /// Reflectance in [0, 1], one per channel.
-        reflectance: Vec<f64>,
-    },
-    /// Schlick's approximation with normal-incidence reflectance `f0` per channel.
-    Schlick {
-        /// Reflectance at normal incidence in [0, 1], one per channel.
-        f0: Vec<f64>,
-    },
-    /// A conductor with complex index of refraction n + ik per channel.
-    Conductor {
-        /// The canonical preset name `eta` and `k` came from, if any.
-        #[serde(skip_serializing_if = "Option::is_none")]
-        preset: Option<String>,
-        /// Real part n > 0, one per channel.
-        eta: Vec<f64>,
-        /// Extinction coefficient k >= 0, one per channel.
-        k: Vec<f64>,
-    },
-}
 
 /// Facet material: channel names and Fresnel model.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -116,14 +59,6 @@ pub struct Material {
     pub fresnel: Fresnel,
 }
 
-/// One incident direction, in degrees.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Incident {
-    /// Polar angle from +z toward the light, in [0, [`MAX_THETA_I_DEG`]] degrees.
-    pub theta_i_deg: f64,
-    /// Azimuth from +x, counter-clockwise, in [0, 360).
-    pub phi_i_deg: f64,
-}
 
 /// The parallel beam: rays per incident direction and the list of incident directions.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -134,14 +69,6 @@ pub struct Beam {
     pub incident: Vec<Incident>,
 }
 
-/// Resolution of the outgoing-direction table: uniform bins in θo ∈ [0°, 90°] and φo ∈ [0°, 360°).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct TableSpec {
-    /// Bins in θo over [0°, 90°].
-    pub theta_bins: usize,
-    /// Bins in φo over [0°, 360°).
-    pub phi_bins: usize,
-}
 
 /// A validated scene.
 #[derive(Debug, Clone, PartialEq, Serialize)]

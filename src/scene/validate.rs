@@ -9,6 +9,7 @@ use super::field::{fmt_num, integer, number};
 use super::presets::{PRESET_NAMES, conductor_preset};
 use super::raw::{NumOrList, RawEffects, RawMaterial, RawScene, RawSeed, RawSurface, RawTable};
 use super::{Effects, Fresnel, Material, Pattern, Scene, SurfaceSpec, TableSpec};
+use crate::surface::{MAX_CORRELATION_LENGTH, axis_lengths, spectral_modes};
 use crate::{Error, Result};
 
 /// Largest accepted `surface.alpha` (and `alpha_x`, `alpha_y`).
@@ -19,39 +20,6 @@ pub const MAX_ANISOTROPY: f64 = 100.0;
 pub const MAX_MODES: f64 = 4e6;
 /// Most mode evaluations (modes × points) the height synthesis may take (about a minute).
 pub const MAX_SYNTHESIS: f64 = 5e10;
-
-/// Approximate number of Fourier modes of a heightfield: the half ellipse
-/// π²(ℓx²kx² + ℓy²ky²) ≤ 18 of integer wave vectors (see `surface`).
-pub fn spectral_modes(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> f64 {
-    let lx = correlation_length * (alpha_y / alpha_x).sqrt();
-    let ly = correlation_length * (alpha_x / alpha_y).sqrt();
-    let r = 18f64.sqrt() / std::f64::consts::PI;
-    std::f64::consts::FRAC_PI_2 * (r / lx).max(1.0) * (r / ly).max(1.0)
-}
-
-/// Largest accepted `surface.correlation_length`, in torus units; for an anisotropic surface,
-/// the largest accepted correlation length along either axis (see
-/// [`axis_correlation_lengths`]).
-///
-/// The tile is one unit wide, so its Fourier modes have integer wave numbers and the Gaussian
-/// spectrum exp(−π²ℓ²k²) along an axis of correlation length ℓ is sampled at k = 0, ±1, ±2, …
-/// up to the cut |k| ≤ √18/(πℓ) ≈ 1.35/ℓ. At ℓ = 0.5 that leaves |k| ≤ 2; beyond 0.675 only
-/// |k| = 1 carries the axis's slope, and beyond 1.35 nothing does (its α could not be made
-/// nonzero). How far the lattice sum of the slope variance, Σ k² e^{−π²ℓ²k²}, is from the
-/// continuous spectrum's integral is 2 e^{−1/ℓ²}(2/ℓ² − 1) by Poisson summation: 0.06 % at
-/// ℓ = 0.3, 4 % at 0.4, 26 % at 0.5, 57 % at 0.6. Up to 0.5 the realised spectrum is tilted to
-/// the requested αx/αy (see `surface`), so α is exact; 0.5 is the limit the isotropic surface
-/// always had, and it now holds for each axis.
-pub const MAX_CORRELATION_LENGTH: f64 = 0.5;
-
-/// The correlation lengths along x and y of a request (αx, αy, ℓ): ℓx = ℓ√(αy/αx) and
-/// ℓy = ℓ√(αx/αy), so that √(ℓx ℓy) = ℓ and one height variance gives both slopes.
-pub fn axis_lengths(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> (f64, f64) {
-    (
-        correlation_length * (alpha_y / alpha_x).sqrt(),
-        correlation_length * (alpha_x / alpha_y).sqrt(),
-    )
-}
 
 /// Checks that the correlation lengths along x and y, ℓx = ℓ√(αy/αx) and ℓy = ℓ√(αx/αy)
 /// ([`axis_lengths`]), are each at most [`MAX_CORRELATION_LENGTH`]: that is,
@@ -94,8 +62,9 @@ pub const MAX_POINTS: u64 = 50_000_000;
 pub const MAX_REALIZATIONS: u64 = 1024;
 /// Largest accepted `effects.max_bounces`.
 pub const MAX_BOUNCES: u64 = 1024;
-/// Most channels in `material.channels`.
-pub const MAX_CHANNELS: usize = 32;
+/// Most channels in `material.channels`: as many as a path carries
+/// ([`crate::gonio::path::MAX_CHANNELS`], its weights live on the stack).
+pub const MAX_CHANNELS: usize = crate::gonio::path::MAX_CHANNELS;
 /// Longest channel name, in bytes. Each channel `c` becomes the EXR channels `c.brdf` and
 /// `c.stderr`; table.exr is written without OpenEXR's long-names flag, whose channel names hold
 /// at most 31 bytes, so a name may have 31 − `".stderr".len()` = 24 bytes.

@@ -16,13 +16,75 @@
 //! For an anisotropic request the correlation lengths are ℓx = ℓ√(αy/αx), ℓy = ℓ√(αx/αy), so
 //! that √(ℓx ℓy) = ℓ and one height variance σ² gives both slopes (α = 2σ/ℓ per axis). The tile
 //! is one unit wide, so an axis whose correlation length is long against it has few modes: scenes
-//! accept at most 0.5 along each axis ([`crate::scene::MAX_CORRELATION_LENGTH`] explains why),
+//! accept at most 0.5 along each axis ([`MAX_CORRELATION_LENGTH`] explains why),
 //! and an axis with no mode at all (ℓ > √18/π) is an error here, not a NaN.
 
 pub mod points;
 
+/// Approximate number of Fourier modes of a heightfield: the half ellipse
+/// π²(ℓx²kx² + ℓy²ky²) ≤ 18 of integer wave vectors (see `surface`).
+pub fn spectral_modes(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> f64 {
+    let (lx, ly) = axis_lengths(alpha_x, alpha_y, correlation_length);
+    let r = 18f64.sqrt() / std::f64::consts::PI;
+    std::f64::consts::FRAC_PI_2 * (r / lx).max(1.0) * (r / ly).max(1.0)
+}
+
+/// Largest accepted `surface.correlation_length`, in torus units; for an anisotropic surface,
+/// the largest accepted correlation length along either axis (see
+/// [`crate::scene::axis_correlation_lengths`]).
+///
+/// The tile is one unit wide, so its Fourier modes have integer wave numbers and the Gaussian
+/// spectrum exp(−π²ℓ²k²) along an axis of correlation length ℓ is sampled at k = 0, ±1, ±2, …
+/// up to the cut |k| ≤ √18/(πℓ) ≈ 1.35/ℓ. At ℓ = 0.5 that leaves |k| ≤ 2; beyond 0.675 only
+/// |k| = 1 carries the axis's slope, and beyond 1.35 nothing does (its α could not be made
+/// nonzero). How far the lattice sum of the slope variance, Σ k² e^{−π²ℓ²k²}, is from the
+/// continuous spectrum's integral is 2 e^{−1/ℓ²}(2/ℓ² − 1) by Poisson summation: 0.06 % at
+/// ℓ = 0.3, 4 % at 0.4, 26 % at 0.5, 57 % at 0.6. Up to 0.5 the realised spectrum is tilted to
+/// the requested αx/αy (see `surface`), so α is exact; 0.5 is the limit the isotropic surface
+/// always had, and it now holds for each axis.
+pub const MAX_CORRELATION_LENGTH: f64 = 0.5;
+
+/// The correlation lengths along x and y of a request (αx, αy, ℓ): ℓx = ℓ√(αy/αx) and
+/// ℓy = ℓ√(αx/αy), so that √(ℓx ℓy) = ℓ and one height variance gives both slopes.
+pub fn axis_lengths(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> (f64, f64) {
+    (
+        correlation_length * (alpha_y / alpha_x).sqrt(),
+        correlation_length * (alpha_x / alpha_y).sqrt(),
+    )
+}
+
+/// How sample points are laid on the unit torus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Pattern {
+    /// Independent uniform points.
+    Uniform,
+    /// One uniform point per cell of a near-square stratification with exactly `points` cells.
+    Jittered,
+}
+
+/// The random surface.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SurfaceSpec {
+    /// Beckmann α along x: √2 × RMS slope ∂h/∂x.
+    pub alpha_x: f64,
+    /// Beckmann α along y.
+    pub alpha_y: f64,
+    /// Correlation length of the Gaussian autocorrelation exp(−r²/ℓ²), torus units.
+    /// For anisotropic surfaces this is the geometric mean √(ℓx ℓy).
+    pub correlation_length: f64,
+    /// Number of sample points (vertices before duplicates are merged).
+    pub points: usize,
+    /// How the sample points are laid out.
+    pub pattern: Pattern,
+    /// Independent tiles of these statistics simulated and averaged (an ensemble); 1 is a
+    /// single tile, whose error bars hold ray noise only.
+    pub realizations: usize,
+}
+
+
 use crate::rng;
-use crate::scene::{SurfaceSpec, axis_lengths};
+use serde::Serialize;
 use crate::{Error, Result};
 use rand::RngExt;
 use rayon::prelude::*;
@@ -119,9 +181,9 @@ impl Heightfield {
     ///
     /// Fails with [`Error::InvalidField`] (naming `surface.correlation_length`) when one axis has
     /// no Fourier mode within the spectral cut, so that its slope cannot be made nonzero: a
-    /// correlation length along an axis (see [`crate::scene::axis_lengths`]) of more than √18/π ≈ 1.35 tile
+    /// correlation length along an axis (see [`axis_lengths`]) of more than √18/π ≈ 1.35 tile
     /// widths. Scene validation rejects far less than that (each axis at most
-    /// [`crate::scene::MAX_CORRELATION_LENGTH`]), so this only guards specs built in code.
+    /// [`MAX_CORRELATION_LENGTH`]), so this only guards specs built in code.
     pub fn gaussian(spec: &SurfaceSpec, seed: u64) -> Result<Self> {
         let (ax, ay) = (spec.alpha_x, spec.alpha_y);
         let l = spec.correlation_length;
@@ -166,7 +228,7 @@ impl Heightfield {
                      alpha_y = {ay} the correlation length along {axis} is {lmax:.4} torus \
                      units, longer than the tile can hold (scenes accept at most {} along \
                      each axis)",
-                    crate::scene::MAX_CORRELATION_LENGTH
+                    MAX_CORRELATION_LENGTH
                 ),
             )
         })?;

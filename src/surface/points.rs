@@ -4,7 +4,7 @@
 //! periodic copies the mesh and the tracer use) are exact in f64.
 
 use crate::rng;
-use crate::scene::Pattern;
+use super::Pattern;
 use rand::RngExt;
 
 /// Quantisation step of point coordinates: 2⁻²⁶ ≈ 1.5e-8 torus units.

@@ -61,6 +61,15 @@ pub fn phi_approx(x: f64, y: f64) -> f64 {
     }
 }
 
+/// Resolution of the outgoing-direction table: uniform bins in θo ∈ [0°, 90°] and φo ∈ [0°, 360°).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct TableSpec {
+    /// Bins in θo over [0°, 90°].
+    pub theta_bins: usize,
+    /// Bins in φo over [0°, 360°).
+    pub phi_bins: usize,
+}
+
 /// Uniform bins in θo ∈ [0, π/2] (rows) and φo ∈ [0, 2π) (columns).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Binning {
