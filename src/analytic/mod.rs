@@ -21,6 +21,8 @@
 //! - [`measured`] — a microfacet model whose D is a histogram of a facet list and whose Λ is
 //!   Smith's integral over the same facets ([`facet_sums`], [`lambda_table`]).
 //! - [`quadrature`] — Gauss-Legendre and adaptive Gauss-Kronrod rules.
+//! - [`tabulated`] — a simulated table as a BRDF at any pair of directions ([`TableBrdf`],
+//!   interpolated between bins and incident directions: a measured BxDF).
 //!
 //! A model is compared with a gonioreflectometer table through its *bin average*
 //! ([`bin_average`]), never its value at a bin centre.
@@ -35,6 +37,7 @@ pub mod ndf;
 pub mod phong;
 pub mod quadrature;
 pub mod smith;
+pub mod tabulated;
 #[cfg(test)]
 mod test_support;
 
@@ -48,6 +51,7 @@ pub use lambert::Lambert;
 pub use measured::{HistogramSpec, MeasuredBrdf, MeasuredNdf, ThetaSpacing};
 pub use microfacet::{Distribution, MicrofacetBrdf, Reflectance};
 pub use ndf::{Ndf, NdfKind};
+pub use tabulated::TableBrdf;
 pub use phong::{Phong, PhongNormalization};
 pub use smith::G2Form;
 

@@ -10,7 +10,6 @@
 //! - `sweep.rs` → sweep.png: lobes across α and the fitted Phong exponent and fit errors
 //!   against α (data supplied by the caller).
 //! - `slice.rs`: slices of a table and curves of analytic BRDFs along them.
-//! - `table_brdf.rs`: [`TableBrdf`], the table as a BRDF at arbitrary directions.
 //!
 //! Every renderer is a function of in-memory data (a [`RunTable`], slices, curves) to one PNG
 //! file, so the pictures come out the same from a fresh run ([`plot_run`]) and from a run
@@ -25,33 +24,18 @@ pub mod slice;
 pub mod smith;
 pub mod spheres;
 pub mod sweep;
-pub mod table_brdf;
 
 pub use hemisphere::{HemisphereOptions, render_hemisphere};
 pub use lobes::{LobeOptions, LobePanel, LobeRow, lobe_rows, render_lobes};
 pub use slice::{Curve, Slice, SlicePoint};
 pub use spheres::{Light, SphereLights, render_spheres, shade_sphere};
 pub use sweep::{FitErrors, SweepData, SweepLobe, render_sweep};
-pub use table_brdf::TableBrdf;
+pub use crate::analytic::{Brdf, TableBrdf};
 
 use crate::report::RunReport;
 use crate::report::RunTable;
 use crate::{Error, Result};
-use glam::DVec3;
 use std::path::{Path, PathBuf};
-
-/// A BRDF f(wi, wo) in 1/sr, directions in the local frame (+z the macro normal), pointing
-/// away from the surface, in the house argument order (wi toward the light, wo toward the
-/// viewer). Any `Fn(DVec3, DVec3) -> f64` is one.
-pub trait Brdf {
-    fn eval(&self, wi: DVec3, wo: DVec3) -> f64;
-}
-
-impl<F: Fn(DVec3, DVec3) -> f64> Brdf for F {
-    fn eval(&self, wi: DVec3, wo: DVec3) -> f64 {
-        self(wi, wo)
-    }
-}
 
 /// A BRDF with a name for legends and row labels (a fitted Lambert, Phong, Beckmann…).
 pub struct NamedBrdf {

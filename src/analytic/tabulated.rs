@@ -304,7 +304,7 @@ fn bilinear(b: Binning, wo: DVec3, at: impl Fn(usize, usize) -> f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::slice::direction;
+    use crate::geometry::direction_deg as direction;
     use crate::plot::testing::{synthetic_anisotropic, synthetic_table};
 
     #[test]
