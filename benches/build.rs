@@ -5,8 +5,8 @@
 //! cargo bench --bench build -- [POINTS] [REPEATS] [THREADS]
 //! (defaults: 1 000 000 points, 3 repeats, all cores; α = 0.3, ℓ = 0.05, jittered)
 
-use microsurf::pipeline::build_surface;
 use microsurf::scene::{Pattern, SurfaceSpec};
+use microsurf::tile::build_surface;
 use microsurf::trace::Grid;
 use std::time::Instant;
 

@@ -7,9 +7,9 @@
 //! (defaults: 1 000 000 points, 400 000 rays, 5 repeats, all cores; α = 0.3, θi = 45°)
 
 use microsurf::gonio::Gonio;
-use microsurf::pipeline::build_surface;
 use microsurf::scene::{Effects, Fresnel, Incident, Pattern, SurfaceSpec};
 use microsurf::table::Binning;
+use microsurf::tile::build_surface;
 use microsurf::trace::Grid;
 use std::time::Instant;
 

@@ -18,10 +18,10 @@
 
 use glam::DVec3;
 use microsurf::gonio::{Gonio, direction};
-use microsurf::pipeline::build_surface;
 use microsurf::rng;
 use microsurf::scene::{Effects, Fresnel, Incident, Pattern, SurfaceSpec};
 use microsurf::table::Binning;
+use microsurf::tile::build_surface;
 use microsurf::trace::{FacetRef, Grid, LIFT, Outcome};
 use rand::RngExt;
 use rayon::prelude::*;

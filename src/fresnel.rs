@@ -33,7 +33,6 @@ pub enum Fresnel {
     },
 }
 
-
 /// A minimal complex number for the conductor formulas.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct C {

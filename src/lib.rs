@@ -10,26 +10,26 @@
 #![forbid(unsafe_code)]
 #![deny(rustdoc::broken_intra_doc_links)]
 
-pub mod accuracy;
 pub mod analytic;
-pub mod check;
 pub mod compare;
 pub mod error;
+#[cfg(test)]
+pub(crate) mod fixtures;
 pub mod fresnel;
 pub mod geometry;
 pub mod gonio;
 pub mod io;
 pub mod mesh;
 pub mod numeric;
-pub mod pipeline;
 pub mod plot;
 pub mod report;
 pub mod rng;
+pub mod run;
 pub mod scene;
-pub mod smith;
 pub mod stats;
 pub mod surface;
 pub mod table;
+pub mod tile;
 pub mod trace;
 
 pub use error::{Error, Result};

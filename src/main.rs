@@ -5,10 +5,10 @@ use clap::{Parser, Subcommand};
 use glam::DVec3;
 use microsurf::compare::{self, CompareOptions};
 use microsurf::io::atomic::{DirKind, Staging};
-use microsurf::pipeline::{self, RunOptions};
 use microsurf::plot;
 use microsurf::report::RunReport;
 use microsurf::report::RunTable;
+use microsurf::run::pipeline::{self, RunOptions};
 use microsurf::scene::Scene;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -267,9 +267,10 @@ fn real_main() -> Result<bool> {
     let cli = Cli::parse();
     if let Some(Command::Check { scene }) = &cli.command {
         let s = Scene::load(scene).with_context(|| format!("loading scene {}", scene.display()))?;
-        let lines = microsurf::check::run_battery(&s, microsurf::check::Sizes::default())?;
-        print!("{}", microsurf::check::format_lines(&lines));
-        return Ok(microsurf::check::all_pass(&lines));
+        let lines =
+            microsurf::run::check::run_battery(&s, microsurf::run::check::Sizes::default())?;
+        print!("{}", microsurf::run::check::format_lines(&lines));
+        return Ok(microsurf::run::check::all_pass(&lines));
     }
     real_main_run(cli).map(|()| true)
 }
@@ -338,10 +339,10 @@ fn real_main_run(cli: Cli) -> Result<()> {
             threads,
             no_plots,
         }) => {
-            let alphas = compare::sweep::parse_alphas(&alphas)?;
+            let alphas = microsurf::run::sweep::parse_alphas(&alphas)?;
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
-            let opts = compare::sweep::SweepOptions {
+            let opts = microsurf::run::sweep::SweepOptions {
                 alphas,
                 rays,
                 threads: threads.map(usize::from),
@@ -371,8 +372,8 @@ fn real_main_run(cli: Cli) -> Result<()> {
             force,
             threads,
         }) => {
-            let alphas = compare::sweep::parse_alphas(&alphas)?;
-            let theta_i = microsurf::smith::parse_theta_i(&theta_i)?;
+            let alphas = microsurf::run::sweep::parse_alphas(&alphas)?;
+            let theta_i = microsurf::run::smith::parse_theta_i(&theta_i)?;
             let mut s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
             if let Some(r) = rays {
@@ -415,7 +416,7 @@ fn run(
         let mut written = vec!["compare.csv", "compare.json"];
         if let Some(lights) = lights {
             let opts = plot::PlotOptions {
-                models: compare::sweep::overlays(&c, &table, 0),
+                models: microsurf::run::sweep::overlays(&c, &table, 0),
                 lights,
                 ..Default::default()
             };
@@ -467,7 +468,7 @@ fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
         None
     } else {
         Some(
-            compare::rebuild_mesh(&table)
+            pipeline::rebuild_mesh(&table)
                 .with_context(|| format!("rebuilding the mesh of {}", run_dir.display()))?,
         )
     };
@@ -485,14 +486,14 @@ fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
     Ok(())
 }
 
-fn sweep(scene: &Scene, out: &Path, opts: &compare::sweep::SweepOptions) -> Result<()> {
+fn sweep(scene: &Scene, out: &Path, opts: &microsurf::run::sweep::SweepOptions) -> Result<()> {
     let rows = in_pool(opts.threads, || {
-        Ok(compare::sweep::run_sweep(scene, out, opts)?)
+        Ok(microsurf::run::sweep::run_sweep(scene, out, opts)?)
     })?;
     for r in &rows {
         warn_cannot_compare(&r.comparison, &r.dir);
     }
-    print!("{}", compare::sweep::sweep_csv_text(scene, &rows));
+    print!("{}", microsurf::run::sweep::sweep_csv_text(scene, &rows));
     println!(
         "wrote {} run directories, {}{}",
         rows.len(),
@@ -512,19 +513,24 @@ fn accuracy(
     pipeline::check_memory(scene)?;
     let stage = Staging::create(out, DirKind::Accuracy, force)?;
     let rows = in_pool(threads, || {
-        Ok(microsurf::accuracy::study(
+        Ok(microsurf::run::accuracy::study(
             scene,
             7,
             if points { 5 } else { 0 },
         )?)
     })?;
     stage.write_file("accuracy.csv", |w| {
-        microsurf::accuracy::write_csv(&rows, w)
+        microsurf::run::accuracy::write_csv(&rows, w)
             .map_err(|e| microsurf::Error::io("writing", "accuracy.csv", e))
     })?;
+    let points: Vec<_> = rows
+        .iter()
+        .filter(|r| r.study == "rays")
+        .map(|r| r.point())
+        .collect();
     microsurf::plot::accuracy::render_accuracy(
         &format!("{} rays per direction", scene.beam.rays),
-        &rows,
+        &points,
         &stage.path().join("accuracy.png"),
     )?;
     stage.commit()?;
@@ -570,7 +576,7 @@ fn smith(
     force: bool,
     threads: Option<usize>,
 ) -> Result<()> {
-    microsurf::smith::validate(scene, alphas, theta_i)?;
+    microsurf::run::smith::validate(scene, alphas, theta_i)?;
     if scene.surface.realizations < 2 {
         eprintln!(
             "warning: surface.realizations = 1: the error bars hold ray noise only, not the \
@@ -586,12 +592,16 @@ fn smith(
     };
     let t0 = std::time::Instant::now();
     let rows = in_pool(threads, || {
-        Ok(microsurf::smith::study_with(scene, alphas, theta_i, &opts)?)
+        Ok(microsurf::run::smith::study_with(
+            scene, alphas, theta_i, &opts,
+        )?)
     })?;
     let wall_s = t0.elapsed().as_secs_f64();
-    stage.write_file("smith.csv", |w| microsurf::smith::write_csv(&rows, w))?;
-    stage.write_file("smith.json", |w| microsurf::smith::write_json(&rows, w))?;
-    let (correlated, separable) = microsurf::smith::gap_series(&rows);
+    stage.write_file("smith.csv", |w| microsurf::run::smith::write_csv(&rows, w))?;
+    stage.write_file("smith.json", |w| {
+        microsurf::run::smith::write_json(&rows, w)
+    })?;
+    let (correlated, separable) = microsurf::run::smith::gap_series(&rows);
     plot::smith::render_smith(
         &format!(
             "{} points, {} realizations, {} rays per direction",
@@ -712,8 +722,8 @@ fn print_summary(r: &RunReport, out: &Path) {
         tm.rays_per_s / 1e6,
         tm.segments_per_s / 1e6
     );
-    let err = microsurf::accuracy::lobe_rel_stderr(&r.incidents);
-    let t = |target: f64| microsurf::accuracy::time_for_error(err, tm.trace_s, target);
+    let err = microsurf::run::accuracy::lobe_rel_stderr(&r.incidents);
+    let t = |target: f64| microsurf::run::accuracy::time_for_error(err, tm.trace_s, target);
     if err.is_finite() {
         println!(
             "accuracy: lobe standard error {:.3} % (energy-weighted); 1 % would take {:.1} s and 0.1 % {:.0} s of tracing",

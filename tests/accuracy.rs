@@ -3,7 +3,7 @@
 
 mod common;
 
-use microsurf::accuracy::study;
+use microsurf::run::accuracy::study;
 
 #[test]
 fn error_falls_as_one_over_root_n_and_matches_the_exact_reference() {

@@ -5,7 +5,7 @@
 
 mod common;
 
-use microsurf::check::{self, Context, Line, Sizes, Status};
+use microsurf::run::check::{self, Context, Line, Sizes, Status};
 use microsurf::scene::Scene;
 use std::process::Command;
 

@@ -3,7 +3,7 @@
 mod common;
 
 use microsurf::io::csv::write_table_csv;
-use microsurf::pipeline::{RunOptions, run};
+use microsurf::run::pipeline::{RunOptions, run};
 use microsurf::scene::Fresnel;
 
 #[test]

@@ -5,11 +5,12 @@
 mod common;
 
 use common::microsurf;
-use microsurf::pipeline::{RunOptions, build_surface, realization_rays, run};
 use microsurf::report::{IncidentTable, RunTable};
 use microsurf::rng::realization_seed;
+use microsurf::run::pipeline::{RunOptions, realization_rays, run};
 use microsurf::scene::Scene;
 use microsurf::stats::{Estimates, WeightedOptions, chi2_difference};
+use microsurf::tile::build_surface;
 
 /// α = 0.3, 16 384 points (ℓ = 0.05), one bounce, θi = 0° and 30°, 18 × 24 bins.
 fn single_scattering(seed: u64, realizations: usize, rays: u64) -> Scene {
@@ -264,7 +265,7 @@ fn too_few_rays_for_the_realizations_is_refused_before_any_work() {
 /// splits can give.
 #[test]
 fn isotropy_phi_0_vs_90_is_asserted_for_ensembles_and_detects_anisotropy() {
-    use microsurf::check::{Context, Sizes, isotropy};
+    use microsurf::run::check::{Context, Sizes, isotropy};
     let make = |ax: f64, ay: f64| {
         let mut spec = common::spec(ax, 4096);
         spec.alpha_y = ay;

@@ -3,9 +3,10 @@
 mod common;
 
 use microsurf::gonio::direction;
-use microsurf::pipeline::{RunOptions, build_surface, run};
+use microsurf::run::pipeline::{RunOptions, run};
 use microsurf::scene::Incident;
 use microsurf::table::Binning;
+use microsurf::tile::build_surface;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 fn opts() -> RunOptions {

@@ -8,13 +8,13 @@ use common::microsurf;
 
 use glam::DVec3;
 use microsurf::io::read::read_run_dir;
-use microsurf::pipeline::{RunOptions, run};
 use microsurf::plot::hemisphere::{disk_geometry, hemisphere_size};
 use microsurf::plot::lobes::lobes_size;
 use microsurf::plot::spheres::spheres_size;
 use microsurf::plot::{self, Light, NamedBrdf, PlotOptions, SphereLights, TableBrdf};
 use microsurf::report::RunReport;
 use microsurf::report::RunTable;
+use microsurf::run::pipeline::{RunOptions, run};
 use std::path::Path;
 
 /// A small run: `points` jittered points at α = `alpha`, up to 8 bounces, θi in `thetas`.

@@ -12,9 +12,9 @@ mod common;
 
 use common::microsurf;
 use microsurf::Error;
-use microsurf::pipeline::build_surface;
 use microsurf::scene::{MAX_CORRELATION_LENGTH, Pattern, Scene, SurfaceSpec};
 use microsurf::surface::Heightfield;
+use microsurf::tile::build_surface;
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, RngSeed};
 

@@ -13,7 +13,7 @@ use common::microsurf;
 use glam::DVec3;
 use microsurf::gonio::direction;
 use microsurf::mesh::{Mesh, triangulate};
-use microsurf::pipeline::{RunOptions, run};
+use microsurf::run::pipeline::{RunOptions, run};
 use microsurf::scene::{Incident, MAX_THETA_I_DEG, Scene};
 use microsurf::surface::{Heightfield, points};
 use microsurf::trace::grid::UNCAPPED_DESCENT;

@@ -8,7 +8,7 @@ mod common;
 use common::microsurf;
 use microsurf::io::read::read_run_dir;
 use microsurf::io::write_run_dir;
-use microsurf::pipeline::{RunOptions, run};
+use microsurf::run::pipeline::{RunOptions, run};
 use microsurf::scene::Scene;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -202,7 +202,7 @@ fn compare_checks_memory_before_rebuilding_the_mesh() {
     let run_dir = out.to_str().unwrap();
     let run = Command::new(env!("CARGO_BIN_EXE_microsurf"))
         .args(["compare", run_dir])
-        .env(microsurf::pipeline::MEMORY_LIMIT_VAR, "256")
+        .env(microsurf::tile::MEMORY_LIMIT_VAR, "256")
         .current_dir(tmp.path())
         .output()
         .unwrap();
@@ -216,7 +216,7 @@ fn compare_checks_memory_before_rebuilding_the_mesh() {
     // Without the mesh nothing is built, and the comparison runs.
     let run = Command::new(env!("CARGO_BIN_EXE_microsurf"))
         .args(["compare", run_dir, "--no-mesh"])
-        .env(microsurf::pipeline::MEMORY_LIMIT_VAR, "256")
+        .env(microsurf::tile::MEMORY_LIMIT_VAR, "256")
         .current_dir(tmp.path())
         .output()
         .unwrap();
@@ -256,7 +256,7 @@ fn sweep_rays_obey_the_scene_limits_before_anything_runs() {
         (twenty, microsurf::scene::MAX_TOTAL_RAYS / 20),
     ] {
         let scene = Scene::from_toml_str(&text, "tiny").unwrap();
-        let opts = |rays| microsurf::compare::sweep::SweepOptions {
+        let opts = |rays| microsurf::run::sweep::SweepOptions {
             alphas: vec![0.3],
             rays: Some(rays),
             threads: None,
@@ -264,8 +264,8 @@ fn sweep_rays_obey_the_scene_limits_before_anything_runs() {
             plots: false,
             force: false,
         };
-        microsurf::compare::sweep::validate_sweep(&scene, &opts(limit)).unwrap();
-        let e = microsurf::compare::sweep::validate_sweep(&scene, &opts(limit + 1))
+        microsurf::run::sweep::validate_sweep(&scene, &opts(limit)).unwrap();
+        let e = microsurf::run::sweep::validate_sweep(&scene, &opts(limit + 1))
             .unwrap_err()
             .to_string();
         assert!(e.starts_with(&format!("--rays = {}", limit + 1)), "{e}");
@@ -285,7 +285,7 @@ fn sweep_rays_obey_the_scene_limits_before_anything_runs() {
 
 #[test]
 fn every_accepted_alpha_names_a_short_directory() {
-    use microsurf::compare::sweep::{alpha_dir_name, parse_alphas};
+    use microsurf::run::sweep::{alpha_dir_name, parse_alphas};
     let dir = tempfile::tempdir().unwrap();
     let alphas =
         parse_alphas("1e-300,5e-324,2.2250738585072014e-308,0.1,0.30000000000000004,5").unwrap();

@@ -3,7 +3,7 @@
 
 mod common;
 
-use microsurf::smith::{SmithRow, study};
+use microsurf::run::smith::{SmithRow, study};
 use std::path::Path;
 
 /// Seed 7, α = 0.3, ℓ = 0.05, 16 384 jittered points, R = 32 tiles, 18 × 24 bins.
@@ -96,7 +96,7 @@ fn cli_writes_one_row_per_alpha_and_angle_and_refuses_bad_alphas() {
     );
     let csv = std::fs::read_to_string(dir.join("smith.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines[0], microsurf::smith::CSV_HEADER);
+    assert_eq!(lines[0], microsurf::run::smith::CSV_HEADER);
     assert_eq!(lines.len(), 1 + 2 * 3);
     let keys: Vec<(String, String)> = lines[1..]
         .iter()
@@ -185,7 +185,7 @@ fn gap_series_group_rows_by_alpha_in_order() {
         row(0.5, 60.0, 0.02),
         row(0.1, 0.0, 0.03),
     ];
-    let (c, s) = microsurf::smith::gap_series(&rows);
+    let (c, s) = microsurf::run::smith::gap_series(&rows);
     assert_eq!(c.len(), 2);
     assert_eq!(c[0].theta, [0.0, 60.0]);
     assert_eq!(c[0].gap, [0.01, 0.02]);

@@ -16,8 +16,8 @@
 use super::Brdf;
 use super::ndf::Ndf;
 use super::smith::{G2Form, g1_from_lambda};
-use crate::fresnel::{conductor, schlick};
 use crate::fresnel::Fresnel;
+use crate::fresnel::{conductor, schlick};
 use glam::DVec3;
 
 /// A microfacet normal distribution together with its Smith Λ: what the microfacet model needs.

@@ -51,9 +51,9 @@ pub use lambert::Lambert;
 pub use measured::{HistogramSpec, MeasuredBrdf, MeasuredNdf, ThetaSpacing};
 pub use microfacet::{Distribution, MicrofacetBrdf, Reflectance};
 pub use ndf::{Ndf, NdfKind};
-pub use tabulated::TableBrdf;
 pub use phong::{Phong, PhongNormalization};
 pub use smith::G2Form;
+pub use tabulated::TableBrdf;
 
 use crate::table::Binning;
 use glam::DVec3;

@@ -304,8 +304,8 @@ fn bilinear(b: Binning, wo: DVec3, at: impl Fn(usize, usize) -> f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fixtures::tables::{synthetic_anisotropic, synthetic_table};
     use crate::geometry::direction_deg as direction;
-    use crate::plot::testing::{synthetic_anisotropic, synthetic_table};
 
     #[test]
     fn at_a_bin_centre_it_returns_the_bin() {

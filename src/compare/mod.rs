@@ -18,7 +18,7 @@
 //! | `measured-ndf` | the mesh's own facet histogram and Smith Λ, height-correlated | 0 |
 //!
 //! `measured-ndf` needs the mesh ([`compare_run`]'s `mesh`); for a run read from disk
-//! [`rebuild_mesh`] re-synthesises it from the scene (deterministic in the seed).
+//! `run::pipeline::rebuild_mesh` re-synthesises it from the scene (deterministic in the seed).
 //!
 //! Fits: every model's parameters minimise a symmetric χ² on bin *energies* (f Ω⊥) over every
 //! bin of the scope's directions, empty bins included, with no ray threshold ([`fit`]): bounded
@@ -55,7 +55,6 @@
 
 pub mod bins;
 pub mod fit;
-pub mod sweep;
 pub mod write;
 
 pub use bins::{BinSet, FitSet};
@@ -376,18 +375,6 @@ impl Comparison {
 /// of one tile, whose mesh it is. An ensemble's table is the mean over many tiles.
 pub fn uses_mesh(table: &RunTable) -> bool {
     table.ensemble.realizations == 1
-}
-
-/// Re-synthesises a run's mesh from its scene (deterministic in the seed), after the memory
-/// check every surface build makes ([`crate::pipeline::check_surface_memory`]): a run.json
-/// whose `scene.surface.points` cannot be built here is an [`Error::TooLarge`], not an
-/// allocation failure.
-pub fn rebuild_mesh(table: &RunTable) -> Result<Mesh> {
-    Ok(
-        crate::pipeline::build_surface(&table.scene.surface, table.scene.seed)?
-            .0
-            .mesh,
-    )
 }
 
 /// The measured-NDF microfacet model of a mesh: facet normals and true areas, 90 uniform θm

@@ -6,8 +6,8 @@
 //! the simulation of that configuration must agree with it up to sampling noise.
 
 use super::path::facet_reflectance;
-use crate::mesh::Mesh;
 use crate::fresnel::Fresnel;
+use crate::mesh::Mesh;
 use crate::table::Binning;
 use glam::DVec3;
 

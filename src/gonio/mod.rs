@@ -14,19 +14,18 @@ pub mod alias;
 pub mod exact;
 pub mod path;
 
-use crate::mesh::Mesh;
-use crate::report::IncidentResult;
-use crate::rng;
 use crate::fresnel::Fresnel;
 use crate::geometry::Incident;
-use serde::Serialize;
-use crate::table::{Binning, Counters, Tally};
+use crate::mesh::Mesh;
+use crate::rng;
+use crate::table::{Binning, Counters, IncidentResult, Tally};
 use crate::trace::{FacetRef, Grid, Outcome};
 use alias::Alias;
 use glam::DVec3;
 use path::{End, MAX_CHANNELS, PathContext, PathState, PathStats};
 use rand::RngExt;
 use rayon::prelude::*;
+use serde::Serialize;
 
 /// Rays per work item. Fixed, so that the reduction order does not depend on threads.
 pub const CHUNK: u64 = 8192;
@@ -325,8 +324,8 @@ impl<'a> Gonio<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pipeline::build_surface;
     use crate::scene::{Pattern, SurfaceSpec};
+    use crate::tile::build_surface;
 
     /// The breadth-first waves give bit for bit the tally of tracing each path depth first
     /// with `bounce_loop`, in start order, with and without shadowing and with 3 channels.

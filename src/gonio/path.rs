@@ -1,7 +1,7 @@
 //! One light path: from the beam (or a lit facet) through its bounces to its end.
 
-use crate::fresnel;
 use super::Effects;
+use crate::fresnel;
 use crate::fresnel::Fresnel;
 use crate::table::Binning;
 use crate::trace::{FacetRef, Grid, LIFT, Outcome, floor_i64};

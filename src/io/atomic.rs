@@ -586,7 +586,7 @@ fn sync_dir(dir: &Path) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::fixtures::names;
+    use crate::fixtures::io::names;
     use std::io::Write;
 
     fn write(s: &Staging, name: &str, bytes: &[u8]) {

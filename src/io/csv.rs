@@ -114,7 +114,6 @@ fn field(s: &str) -> Cow<'_, str> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::fixtures;
     use std::f64::consts::PI;
 
     fn table(report: &RunReport) -> String {
@@ -125,7 +124,7 @@ mod tests {
 
     #[test]
     fn header_is_exact_and_there_is_a_row_per_incident_bin_and_channel() {
-        let text = table(&fixtures::report());
+        let text = table(&crate::fixtures::io::report());
         let mut lines = text.lines();
         assert_eq!(
             lines.next(),
@@ -141,7 +140,7 @@ mod tests {
 
     #[test]
     fn rows_are_theta_major_then_phi_then_channel() {
-        let text = table(&fixtures::report());
+        let text = table(&crate::fixtures::io::report());
         let rows: Vec<Vec<&str>> = text
             .lines()
             .skip(1)
@@ -156,7 +155,7 @@ mod tests {
 
     #[test]
     fn brdf_is_flux_fraction_over_projected_solid_angle() {
-        let report = fixtures::report();
+        let report = crate::fixtures::io::report();
         let text = table(&report);
         // Second incident, bin (1, 2) = index 6: θo in [45°, 90°], φo in [180°, 270°], channel g.
         let row: Vec<&str> = text
@@ -221,7 +220,7 @@ mod tests {
 
     #[test]
     fn a_non_finite_bin_is_refused() {
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.incidents[0].tally.sum_w2[3] = f64::INFINITY;
         let err = write_table_csv(&report, &mut Vec::new()).unwrap_err();
         assert!(
@@ -232,7 +231,7 @@ mod tests {
 
     #[test]
     fn a_channel_count_mismatch_is_refused() {
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.scene.material.channels.push("b".into());
         assert!(matches!(
             write_table_csv(&report, &mut Vec::new()),

@@ -163,7 +163,6 @@ fn encode(message: String) -> Error {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::fixtures;
     use std::io::Cursor;
 
     fn read_back(report: &RunReport) -> Image<Layers<AnyChannels<FlatSamples>>> {
@@ -182,7 +181,7 @@ mod tests {
 
     #[test]
     fn layers_and_channels_are_named_and_sized_as_the_table() {
-        let image = read_back(&fixtures::report());
+        let image = read_back(&crate::fixtures::io::report());
         let names: Vec<String> = image
             .layer_data
             .iter()
@@ -206,7 +205,7 @@ mod tests {
 
     #[test]
     fn pixels_hold_the_bin_values() {
-        let report = fixtures::report();
+        let report = crate::fixtures::io::report();
         let image = read_back(&report);
         let layer = &image.layer_data[1];
         let t = &report.incidents[1].tally;
@@ -238,7 +237,7 @@ mod tests {
 
     #[test]
     fn non_finite_values_and_empty_tables_are_refused() {
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.incidents[0].tally.sum_w[0] = f64::NAN;
         let err = write_table_exr(&report, &mut Cursor::new(Vec::new())).unwrap_err();
         assert!(

@@ -175,7 +175,6 @@ fn find_null(v: &Value, path: &mut String) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::fixtures;
 
     fn keys(v: &Value) -> Vec<&str> {
         let mut k: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
@@ -197,7 +196,7 @@ mod tests {
 
     #[test]
     fn top_level_and_incident_keys_are_exact() {
-        let v = written(&fixtures::report());
+        let v = written(&crate::fixtures::io::report());
         assert_eq!(
             keys(&v),
             [
@@ -247,7 +246,7 @@ mod tests {
 
     #[test]
     fn counters_are_integers_that_add_up() {
-        let v = written(&fixtures::report());
+        let v = written(&crate::fixtures::io::report());
         assert_eq!(v["seed"].as_u64(), Some(42));
         assert_eq!(v["version"], "0.1.0");
         for inc in v["incident"].as_array().unwrap() {
@@ -268,7 +267,7 @@ mod tests {
 
     #[test]
     fn albedos_match_the_tally() {
-        let report = fixtures::report();
+        let report = crate::fixtures::io::report();
         let v = written(&report);
         let t = &report.incidents[0].tally;
         let albedo: Vec<f64> = serde_json::from_value(v["incident"][0]["albedo"].clone()).unwrap();
@@ -290,7 +289,7 @@ mod tests {
 
     #[test]
     fn large_seeds_are_exact() {
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.scene.seed = u64::MAX - 1;
         let v = written(&report);
         assert_eq!(v["seed"].as_u64(), Some(u64::MAX - 1));
@@ -299,19 +298,19 @@ mod tests {
 
     #[test]
     fn non_finite_numbers_are_refused_by_name() {
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.surface.alpha_measured = f64::INFINITY;
         let err = write_run_json(&report, None, &mut Vec::new())
             .unwrap_err()
             .to_string();
         assert!(err.contains("surface.alpha_measured"), "{err}");
 
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.incidents[1].tally.albedo_w[1] = f64::NAN;
         let err = run_json_value(&report).unwrap_err().to_string();
         assert!(err.contains("incident[1].albedo"), "{err}");
 
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.scene.beam.incident[0].phi_i_deg = f64::NAN;
         assert!(matches!(run_json_value(&report), Err(Error::Encode { .. })));
     }

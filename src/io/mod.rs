@@ -101,135 +101,10 @@ pub(crate) fn check_channels(report: &RunReport, what: &str) -> Result<()> {
     Ok(())
 }
 
-/// Small hand-built reports and meshes shared by the tests of this module.
-#[cfg(test)]
-pub(crate) mod fixtures {
-    /// The sorted names of `dir`'s entries.
-    pub fn names(dir: &std::path::Path) -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        v.sort();
-        v
-    }
-
-    use crate::mesh::Mesh;
-    use crate::report::{EnsembleReport, IncidentResult, RunReport, SurfaceReport, Timing};
-    use crate::scene::*;
-    use crate::table::{Binning, Tally};
-    use glam::DVec3;
-
-    /// Two incident directions, a 2 × 4 binning (θo edges 0°, 45°, 90°), channels "r" and "g",
-    /// 100 launched paths each.
-    pub fn report() -> RunReport {
-        let incident = vec![
-            Incident {
-                theta_i_deg: 30.0,
-                phi_i_deg: 0.0,
-            },
-            Incident {
-                theta_i_deg: 60.0,
-                phi_i_deg: 90.0,
-            },
-        ];
-        let scene = Scene {
-            seed: 42,
-            surface: SurfaceSpec {
-                alpha_x: 0.3,
-                alpha_y: 0.3,
-                correlation_length: 0.05,
-                points: 1000,
-                pattern: Pattern::Jittered,
-                realizations: 1,
-            },
-            effects: Effects {
-                shadowing: true,
-                masking: true,
-                max_bounces: 3,
-            },
-            material: Material {
-                channels: vec!["r".into(), "g".into()],
-                fresnel: Fresnel::Schlick { f0: vec![0.9, 0.5] },
-            },
-            beam: Beam {
-                rays: 100,
-                incident: incident.clone(),
-            },
-            table: TableSpec {
-                theta_bins: 2,
-                phi_bins: 4,
-            },
-        };
-        let incidents: Vec<IncidentResult> = incident
-            .iter()
-            .enumerate()
-            .map(|(i, &inc)| {
-                let mut tally = Tally::new(Binning::new(2, 4), 2, 3);
-                tally.counters.launched = 100;
-                for k in 0..60u32 {
-                    let bin = (k as usize * 3 + i) % 8;
-                    tally.add_escaped(bin, 1 + k % 3, &[0.9 - 0.001 * k as f64, 0.5]);
-                }
-                tally.counters.terminated = 40;
-                tally.edge_skips = 3;
-                IncidentResult::single(inc, tally, 250 + i as u64)
-            })
-            .collect();
-        let surface = SurfaceReport {
-            alpha_requested: 0.3,
-            alpha_measured: 0.29,
-            alpha_x_requested: 0.3,
-            alpha_y_requested: 0.3,
-            alpha_x_measured: 0.28,
-            alpha_y_measured: 0.3,
-            alpha_field: 0.295,
-            points: 998,
-            points_requested: 1000,
-            duplicates_merged: 2,
-            triangles: 1996,
-            modes: 64,
-            points_per_correlation_length: 1.58,
-            height_min: -0.1,
-            height_max: 0.12,
-            height_rms: 0.03,
-        };
-        let albedo: Vec<Vec<f64>> = incidents.iter().map(IncidentResult::albedo).collect();
-        RunReport {
-            version: "0.1.0".into(),
-            ensemble: EnsembleReport::one_tile(
-                scene.seed,
-                scene.beam.rays,
-                surface.clone(),
-                albedo,
-            ),
-            scene,
-            surface,
-            timing: Timing {
-                trace_s: 0.5,
-                total_s: 1.0,
-                rays_per_s: 400.0,
-                threads: 2,
-                ..Timing::default()
-            },
-            incidents,
-        }
-    }
-
-    /// A one-vertex torus: two triangles covering the unit square, both crossing the border.
-    pub fn one_vertex_torus() -> Mesh {
-        Mesh {
-            vertices: vec![DVec3::new(0.25, 0.25, 0.0)],
-            triangles: vec![[0, 0, 0], [0, 0, 0]],
-            shifts: vec![[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]]],
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::fixtures::names;
+    use crate::fixtures::io::names;
     use std::fs;
     use std::path::PathBuf;
 
@@ -242,8 +117,13 @@ mod tests {
     #[test]
     fn writes_every_file_and_the_mesh_only_when_given() {
         let (tmp, out) = setup();
-        let report = fixtures::report();
-        write_run_dir(&report, Some(&fixtures::one_vertex_torus()), &out).unwrap();
+        let report = crate::fixtures::io::report();
+        write_run_dir(
+            &report,
+            Some(&crate::fixtures::io::one_vertex_torus()),
+            &out,
+        )
+        .unwrap();
         assert_eq!(
             names(&out),
             [
@@ -266,7 +146,7 @@ mod tests {
     fn creates_a_missing_parent() {
         let (tmp, _) = setup();
         let out = tmp.path().join("a").join("b").join("run");
-        write_run_dir(&fixtures::report(), None, &out).unwrap();
+        write_run_dir(&crate::fixtures::io::report(), None, &out).unwrap();
         assert!(out.join("run.json").is_file());
     }
 
@@ -274,10 +154,10 @@ mod tests {
     fn replaces_a_previous_run_directory_and_an_empty_one() {
         let (tmp, out) = setup();
         fs::create_dir(&out).unwrap();
-        write_run_dir(&fixtures::report(), None, &out).unwrap();
+        write_run_dir(&crate::fixtures::io::report(), None, &out).unwrap();
         // A file the older run wrote and the new one does not is gone with it.
         fs::write(out.join("lobes.png"), "from an older run").unwrap();
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.scene.seed = 7;
         write_run_dir(&report, None, &out).unwrap();
         assert_eq!(
@@ -297,7 +177,7 @@ mod tests {
         let (tmp, out) = setup();
         fs::create_dir(&out).unwrap();
         fs::write(out.join("thesis.tex"), "precious").unwrap();
-        let err = write_run_dir(&fixtures::report(), None, &out).unwrap_err();
+        let err = write_run_dir(&crate::fixtures::io::report(), None, &out).unwrap_err();
         assert!(
             matches!(&err, Error::OutputDir { path, .. } if path == &out),
             "{err}"
@@ -320,7 +200,7 @@ mod tests {
         let (tmp, out) = setup();
         fs::write(&out, "not a directory").unwrap();
         assert!(matches!(
-            write_run_dir(&fixtures::report(), None, &out),
+            write_run_dir(&crate::fixtures::io::report(), None, &out),
             Err(Error::OutputDir { .. })
         ));
         assert_eq!(fs::read_to_string(&out).unwrap(), "not a directory");
@@ -330,7 +210,7 @@ mod tests {
     #[test]
     fn a_failed_write_leaves_no_temporary_directory() {
         let (tmp, out) = setup();
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.timing.trace_s = f64::NAN;
         let err = write_run_dir(&report, None, &out).unwrap_err();
         assert!(matches!(err, Error::Encode { .. }), "{err}");
@@ -340,10 +220,10 @@ mod tests {
     #[test]
     fn a_failure_after_some_files_keeps_the_previous_run() {
         let (tmp, out) = setup();
-        write_run_dir(&fixtures::report(), None, &out).unwrap();
+        write_run_dir(&crate::fixtures::io::report(), None, &out).unwrap();
         let before = fs::read(out.join("run.json")).unwrap();
         // run.json is fine (albedo sums are separate) but the table has a NaN bin.
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.scene.seed = 9;
         report.incidents[1].tally.sum_w[5] = f64::NAN;
         let err = write_run_dir(&report, None, &out).unwrap_err();

@@ -115,7 +115,6 @@ fn encode(message: String) -> Error {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::fixtures;
 
     /// A parsed PLY: header lines, vertices, faces.
     fn parse(bytes: &[u8]) -> (Vec<String>, Vec<DVec3>, Vec<[usize; 3]>) {
@@ -169,7 +168,7 @@ mod tests {
 
     #[test]
     fn one_vertex_torus_unfolds_into_a_unit_square() {
-        let mesh = fixtures::one_vertex_torus();
+        let mesh = crate::fixtures::io::one_vertex_torus();
         let (header, vertices, faces) = parse(&write(&mesh));
         assert_eq!(header[..2], ["ply", "format binary_little_endian 1.0"]);
         assert!(header.contains(&"obj_info torus_vertices 1".to_string()));
@@ -191,7 +190,7 @@ mod tests {
 
     #[test]
     fn faces_reproduce_the_mesh_corners_exactly() {
-        let mut mesh = fixtures::one_vertex_torus();
+        let mut mesh = crate::fixtures::io::one_vertex_torus();
         mesh.vertices[0].z = 0.125;
         let (_, vertices, faces) = parse(&write(&mesh));
         assert_eq!(&vertices[..1], &mesh.vertices[..]);
@@ -202,16 +201,16 @@ mod tests {
 
     #[test]
     fn malformed_meshes_are_refused() {
-        let mut mesh = fixtures::one_vertex_torus();
+        let mut mesh = crate::fixtures::io::one_vertex_torus();
         mesh.triangles[1][2] = 5;
         assert!(matches!(
             write_surface_ply(&mesh, &mut Vec::new()),
             Err(Error::Encode { .. })
         ));
-        let mut mesh = fixtures::one_vertex_torus();
+        let mut mesh = crate::fixtures::io::one_vertex_torus();
         mesh.shifts.pop();
         assert!(write_surface_ply(&mesh, &mut Vec::new()).is_err());
-        let mut mesh = fixtures::one_vertex_torus();
+        let mut mesh = crate::fixtures::io::one_vertex_torus();
         mesh.vertices[0].z = f64::NAN;
         assert!(write_surface_ply(&mesh, &mut Vec::new()).is_err());
     }

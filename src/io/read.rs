@@ -544,7 +544,7 @@ fn check_ensemble(
     for (r, m) in e.members.iter().enumerate() {
         let at = format!("ensemble.members[{r}]");
         let seed = crate::rng::realization_seed(scene.seed, r);
-        let rays = crate::pipeline::realization_rays(scene.beam.rays, want, r);
+        let rays = crate::report::realization_rays(scene.beam.rays, want, r);
         if m.index != r || m.seed != seed || m.rays != rays {
             return Err(bad(
                 path,
@@ -964,14 +964,14 @@ fn split_csv(line: &str) -> std::result::Result<Vec<String>, &'static str> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::{fixtures, write_run_dir};
+    use crate::io::write_run_dir;
     use std::fs;
     use std::path::PathBuf;
 
     fn written() -> (tempfile::TempDir, PathBuf) {
         let tmp = tempfile::tempdir().unwrap();
         let out = tmp.path().join("run");
-        write_run_dir(&fixtures::report(), None, &out).unwrap();
+        write_run_dir(&crate::fixtures::io::report(), None, &out).unwrap();
         (tmp, out)
     }
 
@@ -982,7 +982,7 @@ mod tests {
     #[test]
     fn a_written_run_reads_back_as_its_table() {
         let (_tmp, out) = written();
-        let report = fixtures::report();
+        let report = crate::fixtures::io::report();
         let t = read_run_dir(&out).unwrap();
         assert_eq!(t, RunTable::from_report(&report));
     }
@@ -991,7 +991,7 @@ mod tests {
     fn a_large_seed_reads_back() {
         let tmp = tempfile::tempdir().unwrap();
         let out = tmp.path().join("run");
-        let mut report = fixtures::report();
+        let mut report = crate::fixtures::io::report();
         report.scene.seed = u64::MAX;
         report.ensemble.members[0].seed = u64::MAX;
         write_run_dir(&report, None, &out).unwrap();

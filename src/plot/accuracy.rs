@@ -3,19 +3,30 @@
 
 use super::axes::{Axes, AxesSpec, Mark};
 use super::canvas::{self, palette, tick_label};
-use crate::accuracy::AccuracyRow;
 use crate::error::Result;
 use plotters::prelude::*;
 use std::path::Path;
 
-/// Renders the ray-count study of `rows` (rows with study "rays") to `path`.
-pub fn render_accuracy(title: &str, rows: &[AccuracyRow], path: &Path) -> Result<()> {
-    let rays: Vec<&AccuracyRow> = rows
-        .iter()
-        .filter(|r| r.study == "rays" && r.trace_s > 0.0)
-        .collect();
+/// One run of a ray-count study, as the figure draws it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AccuracyPoint {
+    /// Rays per incident direction.
+    pub rays: u64,
+    /// Tracing time, seconds (runs with 0 are not drawn).
+    pub trace_s: f64,
+    /// The lobe's relative standard error.
+    pub rel_stderr: f64,
+    /// Error against the reference, if this run is not the reference.
+    pub ref_error: Option<f64>,
+    /// What the reference is ("exact" or "largest"), for the legend.
+    pub reference: &'static str,
+}
+
+/// Renders a ray-count study (`rows`, one per ray count) to `path`.
+pub fn render_accuracy(title: &str, rows: &[AccuracyPoint], path: &Path) -> Result<()> {
+    let rays: Vec<&AccuracyPoint> = rows.iter().filter(|r| r.trace_s > 0.0).collect();
     canvas::render_png(path, (900, 620), |root| {
-        let lx = |r: &AccuracyRow| (r.rays as f64).log10();
+        let lx = |r: &AccuracyPoint| (r.rays as f64).log10();
         let ly = |v: f64| v.max(1e-12).log10();
         let xs: Vec<f64> = rays.iter().map(|r| lx(r)).collect();
         let ys: Vec<f64> = rays

@@ -227,7 +227,7 @@ fn draw_panel(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::testing::synthetic_table;
+    use crate::fixtures::tables::synthetic_table;
 
     #[test]
     fn the_largest_disk_value_is_at_the_mirror_direction() {

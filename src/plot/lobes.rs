@@ -21,8 +21,8 @@ use super::canvas::{
 };
 use super::slice::{self, Curve, Slice};
 use crate::Result;
-use crate::report::RunTable;
 use crate::geometry::Incident;
+use crate::report::RunTable;
 use plotters::prelude::*;
 use std::path::Path;
 

@@ -25,12 +25,12 @@ pub mod smith;
 pub mod spheres;
 pub mod sweep;
 
+pub use crate::analytic::{Brdf, TableBrdf};
 pub use hemisphere::{HemisphereOptions, render_hemisphere};
 pub use lobes::{LobeOptions, LobePanel, LobeRow, lobe_rows, render_lobes};
 pub use slice::{Curve, Slice, SlicePoint};
 pub use spheres::{Light, SphereLights, render_spheres, shade_sphere};
 pub use sweep::{FitErrors, SweepData, SweepLobe, render_sweep};
-pub use crate::analytic::{Brdf, TableBrdf};
 
 use crate::report::RunReport;
 use crate::report::RunTable;
@@ -173,139 +173,4 @@ fn title(t: &RunTable, channel: usize) -> String {
         t.channels()[channel],
         t.scene.seed
     )
-}
-
-/// Hand-built tables for the tests of this module.
-#[cfg(test)]
-pub(crate) mod testing {
-    use crate::report::SurfaceReport;
-    use crate::report::{IncidentTable, RunTable};
-    use crate::scene::*;
-    use crate::table::{Binning, Counters};
-    use glam::DVec3;
-
-    /// A Beckmann-like lobe: D(h) / (4 cos θi cos θo) with slope parameters `ax`, `ay`, plus
-    /// a diffuse floor of 0.02 / sr.
-    pub fn lobe(ax: f64, ay: f64, wi: DVec3, wo: DVec3) -> f64 {
-        let h = (wi + wo).normalize();
-        let c2 = h.z * h.z;
-        let e = (h.x * h.x / (ax * ax) + h.y * h.y / (ay * ay)) / c2;
-        let d = (-e).exp() / (std::f64::consts::PI * ax * ay * c2 * c2);
-        d / (4.0 * wi.z * wo.z.max(1e-3)) + 0.02
-    }
-
-    /// An isotropic run table whose bins hold [`lobe`] evaluated at the bin centres, for the
-    /// incident directions `(θi°, φi°)` and `(theta_bins, phi_bins)`. One channel, "r".
-    pub fn synthetic_table(alpha: f64, incident: &[(f64, f64)], bins: (usize, usize)) -> RunTable {
-        synthetic_anisotropic(alpha, alpha, incident, bins)
-    }
-
-    /// [`synthetic_table`] with αx = `ax`, αy = `ay`.
-    pub fn synthetic_anisotropic(
-        ax: f64,
-        ay: f64,
-        incident: &[(f64, f64)],
-        bins: (usize, usize),
-    ) -> RunTable {
-        let alpha = ((ax * ax + ay * ay) / 2.0).sqrt();
-        let binning = Binning::new(bins.0, bins.1);
-        let incidents: Vec<Incident> = incident
-            .iter()
-            .map(|&(t, p)| Incident {
-                theta_i_deg: t,
-                phi_i_deg: p,
-            })
-            .collect();
-        let tables: Vec<IncidentTable> = incidents
-            .iter()
-            .map(|&inc| {
-                let wi = super::slice::direction(inc.theta_i_deg, inc.phi_i_deg);
-                let mut brdf = Vec::with_capacity(binning.len());
-                for ti in 0..bins.0 {
-                    for pi in 0..bins.1 {
-                        let t = (ti as f64 + 0.5) * 90.0 / bins.0 as f64;
-                        let p = (pi as f64 + 0.5) * 360.0 / bins.1 as f64;
-                        brdf.push(lobe(ax, ay, wi, super::slice::direction(t, p)));
-                    }
-                }
-                let n = brdf.len();
-                IncidentTable {
-                    incident: inc,
-                    counters: Counters {
-                        launched: 1000,
-                        escaped: 1000,
-                        ..Counters::default()
-                    },
-                    albedo: vec![1.0],
-                    albedo_stderr: vec![0.0],
-                    albedo_stderr_ray: vec![0.0],
-                    albedo_by_bounce: vec![1.0],
-                    stderr_ray: brdf.iter().map(|f| 0.05 * f).collect(),
-                    stderr: brdf.iter().map(|f| 0.05 * f).collect(),
-                    brdf,
-                    rays: vec![10; n],
-                }
-            })
-            .collect();
-        let surface = SurfaceReport {
-            alpha_requested: alpha,
-            alpha_measured: alpha,
-            alpha_x_requested: ax,
-            alpha_y_requested: ay,
-            alpha_x_measured: ax,
-            alpha_y_measured: ay,
-            alpha_field: alpha,
-            points: 1024,
-            points_requested: 1024,
-            duplicates_merged: 0,
-            triangles: 2048,
-            modes: 10,
-            points_per_correlation_length: 1.6,
-            height_min: -0.1,
-            height_max: 0.1,
-            height_rms: 0.03,
-        };
-        RunTable {
-            version: "test".into(),
-            scene: Scene {
-                seed: 1,
-                surface: SurfaceSpec {
-                    alpha_x: ax,
-                    alpha_y: ay,
-                    correlation_length: 0.05,
-                    points: 1024,
-                    pattern: Pattern::Jittered,
-                    realizations: 1,
-                },
-                effects: Effects {
-                    shadowing: true,
-                    masking: true,
-                    max_bounces: 8,
-                },
-                material: Material {
-                    channels: vec!["r".into()],
-                    fresnel: Fresnel::None {
-                        reflectance: vec![1.0],
-                    },
-                },
-                beam: Beam {
-                    rays: 1000,
-                    incident: incidents,
-                },
-                table: TableSpec {
-                    theta_bins: bins.0,
-                    phi_bins: bins.1,
-                },
-            },
-            surface: surface.clone(),
-            ensemble: crate::report::EnsembleReport::one_tile(
-                1,
-                1000,
-                surface.clone(),
-                vec![vec![1.0]; tables.len()],
-            ),
-            binning,
-            incidents: tables,
-        }
-    }
 }

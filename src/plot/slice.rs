@@ -12,8 +12,8 @@
 //! symmetric; its standard error is then √(s₁² + s₂²)/2 and its ray count the sum.
 
 use super::Brdf;
-use crate::report::IncidentTable;
 use crate::geometry::Incident;
+use crate::report::IncidentTable;
 use crate::table::Binning;
 
 /// One table bin on a slice.

@@ -2,7 +2,7 @@
 //! against the incident angle, one line per α with ±2σ error bars; the height-correlated model
 //! in the left panel, the separable model in the right one, each with the zero line dashed.
 //!
-//! The input is plain series (the study that computes them lives in `crate::smith`).
+//! The input is plain series (the study that computes them lives in `crate::run::smith`).
 
 use super::axes::{Axes, AxesSpec, Mark};
 use super::canvas::{self, Area, DrawResult, font, palette, text_centred, tick_label};

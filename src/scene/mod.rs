@@ -45,10 +45,6 @@ pub const MAX_SCENE_BYTES: u64 = 32 << 20;
 /// The default scene's TOML text (examples/scenes/default.toml), embedded in the library.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../../examples/scenes/default.toml");
 
-
-
-
-
 /// Facet material: channel names and Fresnel model.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Material {
@@ -59,7 +55,6 @@ pub struct Material {
     pub fresnel: Fresnel,
 }
 
-
 /// The parallel beam: rays per incident direction and the list of incident directions.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Beam {
@@ -68,7 +63,6 @@ pub struct Beam {
     /// Distinct incident directions, in the order they are traced and reported.
     pub incident: Vec<Incident>,
 }
-
 
 /// A validated scene.
 #[derive(Debug, Clone, PartialEq, Serialize)]

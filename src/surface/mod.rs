@@ -82,12 +82,11 @@ pub struct SurfaceSpec {
     pub realizations: usize,
 }
 
-
 use crate::rng;
-use serde::Serialize;
 use crate::{Error, Result};
 use rand::RngExt;
 use rayon::prelude::*;
+use serde::Serialize;
 use std::f64::consts::PI;
 
 /// Spectral cut: modes with π²(ℓx²kx² + ℓy²ky²) above this are dropped.

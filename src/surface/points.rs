@@ -3,8 +3,8 @@
 //! Positions are quantised to multiples of 2⁻²⁶ so that integer translations of them (the
 //! periodic copies the mesh and the tracer use) are exact in f64.
 
-use crate::rng;
 use super::Pattern;
+use crate::rng;
 use rand::RngExt;
 
 /// Quantisation step of point coordinates: 2⁻²⁶ ≈ 1.5e-8 torus units.

@@ -6,7 +6,9 @@
 //! standard error comes from the per-path weights (Σw, Σw²), so it stays right when weights vary.
 
 mod ensemble;
+mod result;
 pub use ensemble::Ensemble;
+pub use result::IncidentResult;
 
 use glam::DVec3;
 use serde::Serialize;

@@ -3,8 +3,8 @@
 use glam::DVec3;
 use microsurf::gonio::direction;
 use microsurf::mesh::Mesh;
-use microsurf::pipeline::{RunOptions, run};
 use microsurf::report::RunReport;
+use microsurf::run::pipeline::{RunOptions, run};
 use microsurf::scene::{Fresnel, Scene, conductor_preset};
 use microsurf::table::Tally;
 use proptest::test_runner::{Config as ProptestConfig, RngSeed};

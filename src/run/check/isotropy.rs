@@ -218,11 +218,11 @@ pub fn ensemble_tests(ctx: &Context) -> Result<Vec<(f64, Option<PermutationTest>
         (0..r)
             .map(|k| {
                 let inc: Vec<(f64, f64)> = THETA_I.iter().map(|&t| (t, phi)).collect();
-                let n = crate::pipeline::realization_rays(rays, r, k);
+                let n = crate::run::pipeline::realization_rays(rays, r, k);
                 let mut s = ctx.check_scene(effects(ctx), &inc, n, BINS);
                 s.seed = crate::rng::realization_seed(seed, k);
                 s.surface.realizations = 1;
-                Ok(crate::pipeline::simulate(&s, false)?.0.incidents)
+                Ok(crate::run::pipeline::simulate(&s, false)?.0.incidents)
             })
             .collect()
     };
@@ -389,7 +389,7 @@ mod tests {
             pattern: Pattern::Jittered,
             realizations: 1,
         };
-        let (s, _, _) = crate::pipeline::build_surface(&spec, 5).unwrap();
+        let (s, _, _) = crate::tile::build_surface(&spec, 5).unwrap();
         let m = &s.mesh;
         let r = rotate_quarter(m);
         let mut area = 0.0;

@@ -1,15 +1,13 @@
-//! The whole job: scene → heightfield → mesh → grid → beams → report.
+//! The whole job: scene → realizations (each a tile: heightfield → mesh → grid) → beams →
+//! report.
 
 use crate::error::{Error, Result};
 use crate::gonio::Gonio;
 use crate::mesh::Mesh;
-use crate::report::{
-    EnsembleReport, IncidentResult, RealizationReport, RunReport, SurfaceReport, Timing,
-};
-use crate::scene::{Scene, SurfaceSpec};
-use crate::surface::Heightfield;
-use crate::surface::points;
+use crate::report::{EnsembleReport, IncidentResult, RealizationReport, RunReport, Timing};
+use crate::scene::Scene;
 use crate::table::Binning;
+use crate::tile::{BYTES_PER_POINT, Surface, available_memory, build_surface};
 use crate::trace::Grid;
 use std::time::Instant;
 
@@ -20,98 +18,6 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// Draw a progress bar on stderr (only drawn when stderr is a terminal).
     pub progress: bool,
-}
-
-/// A built surface: the continuous field, its mesh and the statistics of both.
-pub struct Surface {
-    pub field: Heightfield,
-    pub mesh: Mesh,
-    pub report: SurfaceReport,
-}
-
-/// √((αx² + αy²)/2) without underflow or overflow: the squares of α = 1e-300 underflow to 0
-/// and of α = 1e300 overflow, so it is computed as hypot(αx, αy)/√2 (hypot scales internally),
-/// and is exactly α when αx = αy = α.
-pub fn rms_alpha(alpha_x: f64, alpha_y: f64) -> f64 {
-    if alpha_x == alpha_y {
-        return alpha_x;
-    }
-    alpha_x.hypot(alpha_y) * std::f64::consts::FRAC_1_SQRT_2
-}
-
-/// Synthesises and triangulates the surface of `spec`, after checking that it fits in memory
-/// ([`check_surface_memory`]): every command that builds a surface (run, compare's measured-NDF
-/// mesh, sweep, accuracy, check) goes through here.
-pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64)> {
-    check_surface_memory(spec)?;
-    let t0 = Instant::now();
-    let field = Heightfield::gaussian(spec, seed)?;
-    let pts = points::generate(spec.pattern, spec.points, seed);
-    let t1 = Instant::now();
-    let (distinct, duplicates_merged) = crate::mesh::periodic::distinct_points(&pts)?;
-    // spade triangulates on one thread while the heights take the others.
-    let (tri, heights) = rayon::join(
-        || crate::mesh::periodic::triangulate_distinct(&distinct, duplicates_merged),
-        || field.heights(&distinct),
-    );
-    let tri = tri?;
-    let t2 = Instant::now();
-    let mesh = Mesh::from_triangulation(tri, &heights);
-    let t3 = Instant::now();
-    let s = mesh.slope_stats();
-    let (hmin, hmax) = mesh.height_range();
-    let n = heights.len() as f64;
-    let mean = heights.iter().sum::<f64>() / n;
-    // Scaled by a power of two where the squares would underflow (α ≲ 1e-150); exact otherwise.
-    let m =
-        crate::numeric::pow2_scale(heights.iter().fold(0.0_f64, |a, h| a.max((h - mean).abs())));
-    let rms = (heights
-        .iter()
-        .map(|h| ((h - mean) * m).powi(2))
-        .sum::<f64>()
-        / n)
-        .sqrt()
-        / m;
-    let report = SurfaceReport {
-        alpha_requested: rms_alpha(spec.alpha_x, spec.alpha_y),
-        alpha_measured: s.alpha,
-        alpha_x_requested: spec.alpha_x,
-        alpha_y_requested: spec.alpha_y,
-        alpha_x_measured: s.alpha_x,
-        alpha_y_measured: s.alpha_y,
-        alpha_field: rms_alpha(field.alpha_x(), field.alpha_y()),
-        points: mesh.vertices.len(),
-        points_requested: spec.points,
-        duplicates_merged,
-        triangles: mesh.triangles.len(),
-        modes: field.modes(),
-        points_per_correlation_length: (spec.points as f64).sqrt() * spec.correlation_length,
-        height_min: hmin,
-        height_max: hmax,
-        height_rms: rms,
-    };
-    // Heights are computed during the triangulation: surface_s is the spectrum and points,
-    // mesh_s the triangulation and heights together.
-    let surface_s = (t1 - t0).as_secs_f64() + (t3 - t2).as_secs_f64();
-    let mesh_s = (t2 - t1).as_secs_f64();
-    Ok((
-        Surface {
-            field,
-            mesh,
-            report,
-        },
-        surface_s,
-        mesh_s,
-    ))
-}
-
-/// Bytes per sample point while a surface is built and traced: spade's DCEL with its ghost
-/// copies, the mesh, and the grid.
-const BYTES_PER_POINT: u64 = 600;
-
-/// Rough peak memory of building the surface of `spec` (triangulation, mesh and grid), bytes.
-pub fn estimate_surface_memory(spec: &SurfaceSpec) -> u64 {
-    spec.points as u64 * BYTES_PER_POINT
 }
 
 /// Bytes per vertex of a finished mesh (vertices, two triangles with their shifts): an
@@ -140,55 +46,6 @@ pub fn estimate_memory(scene: &Scene) -> u64 {
         + (2 * tally + ensemble) * scene.beam.incident.len() as u64
         + tally
         + chunk_batch
-}
-
-/// The environment variable that lowers the memory a command may plan for, in MiB.
-pub const MEMORY_LIMIT_VAR: &str = "MICROSURF_MEMORY_LIMIT_MIB";
-
-/// Memory a command may use, bytes: Linux MemAvailable (8 GiB where that cannot be read),
-/// lowered to [`MEMORY_LIMIT_VAR`] MiB when that is set (a positive integer; anything else is an
-/// [`Error::InvalidField`] naming the variable).
-pub fn available_memory() -> Result<u64> {
-    let avail = std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("MemAvailable:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
-        })
-        .map(|kib| kib.saturating_mul(1024))
-        .unwrap_or(8 << 30);
-    match std::env::var(MEMORY_LIMIT_VAR) {
-        Err(std::env::VarError::NotPresent) => Ok(avail),
-        Ok(v) => match v.trim().parse::<u64>() {
-            Ok(mib) if mib > 0 => Ok(avail.min(mib.saturating_mul(1 << 20))),
-            _ => Err(Error::field(
-                MEMORY_LIMIT_VAR,
-                format!("{v:?}"),
-                "a positive whole number of MiB, or unset",
-            )),
-        },
-        Err(std::env::VarError::NotUnicode(v)) => Err(Error::field(
-            MEMORY_LIMIT_VAR,
-            format!("{v:?}"),
-            "a positive whole number of MiB, or unset",
-        )),
-    }
-}
-
-/// Fails with [`Error::TooLarge`] when building the surface of `spec` would not fit in memory.
-pub fn check_surface_memory(spec: &SurfaceSpec) -> Result<()> {
-    let need = estimate_surface_memory(spec);
-    let avail = available_memory()?;
-    if need > avail {
-        return Err(Error::TooLarge {
-            needed_mib: need >> 20,
-            available_mib: avail >> 20,
-            what: format!("a surface of {} points", spec.points),
-            hint: "surface.points".into(),
-        });
-    }
-    Ok(())
 }
 
 /// Fails with [`Error::TooLarge`] when the run would not fit in memory.
@@ -349,11 +206,16 @@ struct Built {
     accel_s: f64,
 }
 
-/// Rays per incident direction of realization `r`: `rays` split evenly over `realizations`,
-/// the first `rays % realizations` realizations taking one more.
-pub fn realization_rays(rays: u64, realizations: usize, r: usize) -> u64 {
-    let n = realizations as u64;
-    rays / n + u64::from((r as u64) < rays % n)
+pub use crate::report::realization_rays;
+
+/// Re-synthesises a run's mesh from its scene (deterministic in the seed), after the memory
+/// check every surface build makes ([`crate::tile::check_surface_memory`]): a run.json
+/// whose `scene.surface.points` cannot be built here is an [`Error::TooLarge`], not an
+/// allocation failure.
+pub fn rebuild_mesh(table: &crate::report::RunTable) -> Result<Mesh> {
+    Ok(build_surface(&table.scene.surface, table.scene.seed)?
+        .0
+        .mesh)
 }
 
 fn progress_bar(total: u64) -> indicatif::ProgressBar {
@@ -416,21 +278,4 @@ pub fn trace_with(
         incidents.push(gonio.run_incident(k, *inc, rays, &|done| progress(before + done)));
     }
     (incidents, t_trace.elapsed().as_secs_f64())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::rms_alpha;
-
-    #[test]
-    fn rms_alpha_neither_underflows_nor_overflows() {
-        // The squares of 1e-300 underflow to 0 (the old formula recorded alpha_requested 0).
-        assert_eq!(rms_alpha(1e-300, 1e-300), 1e-300);
-        let want = 5f64.sqrt() * 1e-300;
-        assert!((rms_alpha(1e-300, 3e-300) - want).abs() <= 4.0 * f64::EPSILON * want);
-        assert_eq!(rms_alpha(1e300, 1e300), 1e300);
-        let (ax, ay) = (0.1f64, 0.4f64);
-        let plain = ((ax * ax + ay * ay) / 2.0).sqrt();
-        assert!((rms_alpha(ax, ay) - plain).abs() <= 2.0 * f64::EPSILON * plain);
-    }
 }

@@ -36,9 +36,9 @@ pub mod reciprocity;
 pub mod single;
 
 use crate::error::Result;
-use crate::pipeline::{Surface, build_surface};
 use crate::report::IncidentResult;
 use crate::scene::{Beam, Effects, Fresnel, Incident, Material, Scene, TableSpec};
+use crate::tile::{Surface, build_surface};
 use crate::trace::Grid;
 use std::fmt;
 
@@ -250,7 +250,7 @@ impl<'a> Context<'a> {
     ) -> Vec<IncidentResult> {
         let mut scene = self.check_scene(effects, incident, rays, bins);
         scene.seed = seed;
-        crate::pipeline::trace(&scene, mesh, grid, rays, false).0
+        crate::run::pipeline::trace(&scene, mesh, grid, rays, false).0
     }
 
     fn check_scene(
@@ -290,7 +290,7 @@ impl<'a> Context<'a> {
 
 /// Runs the whole battery on the scene's surface, in the order of the module list.
 pub fn run_battery(scene: &Scene, sizes: Sizes) -> Result<Vec<Line>> {
-    crate::pipeline::check_memory(scene)?;
+    crate::run::pipeline::check_memory(scene)?;
     let ctx = Context::new(scene, sizes)?;
     let mut lines = ndf::check(&ctx)?;
     lines.extend(oracle::check(&ctx)?);

@@ -24,8 +24,8 @@
 use super::{Context, Line, fmt_p};
 use crate::error::Result;
 use crate::mesh::Mesh;
-use crate::pipeline::build_surface;
 use crate::stats::{PearsonOptions, pearson_with};
+use crate::tile::build_surface;
 use std::f64::consts::{FRAC_PI_2, TAU};
 
 /// θm bins of the histogram.

@@ -6,11 +6,11 @@
 //! staged and installed at once ([`crate::io::atomic`]), so an existing directory is checked
 //! before the first α runs and an interrupted sweep leaves nothing half-written.
 
-use super::{CompareOptions, Comparison, ModelKind, compare_run, write_comparison};
+use crate::compare::{CompareOptions, Comparison, ModelKind, compare_run, write_comparison};
 use crate::io::atomic::{DirKind, Staging};
-use crate::pipeline;
 use crate::plot::{self, LobeOptions, NamedBrdf, SweepData, SweepLobe};
 use crate::report::RunTable;
+use crate::run::pipeline;
 use crate::scene::Scene;
 use crate::{Error, Result};
 use std::fmt::Write as _;

@@ -13,10 +13,11 @@
 
 use crate::error::Result;
 use crate::gonio::{direction, exact};
-use crate::pipeline::{build_surface, trace};
 use crate::report::IncidentResult;
+use crate::run::pipeline::trace;
 use crate::scene::Scene;
 use crate::table::Binning;
+use crate::tile::build_surface;
 use crate::trace::Grid;
 use std::io::Write;
 use std::time::Instant;
@@ -93,6 +94,19 @@ pub struct AccuracyRow {
     pub alpha_measured: f64,
     /// What the reference is: "exact" (the mesh's NDF-only prediction) or "largest".
     pub reference: &'static str,
+}
+
+impl AccuracyRow {
+    /// The row as the accuracy figure draws it ([`crate::plot::accuracy::render_accuracy`]).
+    pub fn point(&self) -> crate::plot::accuracy::AccuracyPoint {
+        crate::plot::accuracy::AccuracyPoint {
+            rays: self.rays,
+            trace_s: self.trace_s,
+            rel_stderr: self.rel_stderr,
+            ref_error: self.ref_error,
+            reference: self.reference,
+        }
+    }
 }
 
 /// Runs `scene` at `levels` ray counts rays/2^(levels−1), …, rays/2, rays on one surface, and

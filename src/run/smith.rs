@@ -8,7 +8,7 @@
 //! (α, θi) table is compared with the Torrance–Sparrow model with Beckmann D at the ensemble's
 //! *measured* (αx, αy) and the height-correlated and the separable Smith G2, through bin
 //! averages ([`bin_averages`], 24 × 24 nodes per bin), as check 4
-//! ([`crate::check::single`]) does for one tile on 6 × 6 nodes:
+//! ([`crate::run::check::single`]) does for one tile on 6 × 6 nodes:
 //!
 //! - the albedo gap: simulated albedo − the model's albedo summed over the same bins
 //!   (Σ f̄_b Ω⊥_b), and the gap over the simulated albedo's standard error;
@@ -28,11 +28,11 @@
 //! p ≥ [`P_PASS`], `gap` when it does not, and `untested` when no bin could enter the test.
 
 use crate::analytic::{G2Form, MicrofacetBrdf, Ndf, bin_averages};
-use crate::compare::sweep::{SweepOptions, validate_sweep};
 use crate::gonio::direction;
-use crate::pipeline::{self, RunOptions};
 use crate::plot::smith::GapSeries;
 use crate::report::{IncidentTable, RunTable};
+use crate::run::pipeline::{self, RunOptions};
+use crate::run::sweep::{SweepOptions, validate_sweep};
 use crate::scene::{Effects, Fresnel, Incident, MAX_THETA_I_DEG, Scene};
 use crate::stats::{DEFAULT_MIN_RAYS, Estimates, WeightedOptions, chi2_vs_prediction_with_dof};
 use crate::{Error, Result};
