@@ -11,6 +11,7 @@
 //! - `presets.rs`: named conductors.
 
 mod field;
+pub mod fields;
 mod incident;
 mod presets;
 mod raw;
