@@ -89,7 +89,8 @@ pub const FIELDS: &[FieldDoc] = &[
         "`1`",
         "1 to 1 024; realizations × points ≤ 5·10⁷ and realizations × points × Fourier modes \
          ≤ 5·10¹⁰; `beam.rays` ≥ realizations",
-        "Independent tiles of these statistics simulated and averaged (an ensemble); 1 is one \
+        "Independent tiles of these statistics simulated and averaged \
+         ([Ensembles](../ARCHITECTURE.md#ensembles-error-bars-that-include-the-tile)); 1 is one \
          tile, whose error bars hold ray noise only. The default scene file sets 16.",
     ),
     field(
