@@ -8,7 +8,7 @@ use microsurf::io::atomic::{DirKind, Staging};
 use microsurf::plot;
 use microsurf::report::RunReport;
 use microsurf::report::RunTable;
-use microsurf::run::pipeline::{self, RunOptions};
+use microsurf::run::pipeline;
 use microsurf::scene::Scene;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -399,11 +399,15 @@ fn run(
     lights: Option<plot::spheres::SphereLights>,
 ) -> Result<()> {
     let stage = Staging::create(out, DirKind::Run, force)?;
-    let opts = RunOptions {
-        threads,
-        progress: std::io::stderr().is_terminal(),
-    };
-    let (report, mesh) = pipeline::run(scene, &opts)?;
+    let bar = progress_bar();
+    let (report, mesh) = in_pool(threads, || {
+        Ok(pipeline::simulate(scene, &|done, total| {
+            show_progress(&bar, done, total)
+        })?)
+    })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
     microsurf::io::write_run_files(&report, ply.then_some(&mesh), &stage, "")?;
     let table = RunTable::from_report(&report);
     // The table is the run's result: if the comparison or the pictures fail, the directory is
@@ -443,6 +447,32 @@ fn warn_cannot_compare(c: &compare::Comparison, dir: &Path) {
             "warning: {} was not compared with the reference models: {why}",
             dir.display()
         );
+    }
+}
+
+/// A progress bar on stderr when stderr is a terminal (the command line draws it; the library
+/// only reports how far it has got).
+fn progress_bar() -> Option<indicatif::ProgressBar> {
+    std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} tracing [{bar:40}] {pos}/{len} rays {per_sec} eta {eta}",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
+        );
+        b
+    })
+}
+
+/// Moves `bar` to `done` of `total` rays.
+fn show_progress(bar: &Option<indicatif::ProgressBar>, done: u64, total: u64) {
+    if let Some(b) = bar {
+        if b.length() != Some(total) {
+            b.set_length(total);
+        }
+        b.set_position(done);
     }
 }
 
@@ -586,16 +616,19 @@ fn smith(
         );
     }
     let stage = Staging::create(out, DirKind::Smith, force)?;
-    let opts = RunOptions {
-        threads,
-        progress: std::io::stderr().is_terminal(),
-    };
+    let bar = progress_bar();
     let t0 = std::time::Instant::now();
     let rows = in_pool(threads, || {
         Ok(microsurf::run::smith::study_with(
-            scene, alphas, theta_i, &opts,
+            scene,
+            alphas,
+            theta_i,
+            &|done, total| show_progress(&bar, done, total),
         )?)
     })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
     let wall_s = t0.elapsed().as_secs_f64();
     stage.write_file("smith.csv", |w| microsurf::run::smith::write_csv(&rows, w))?;
     stage.write_file("smith.json", |w| {

@@ -6,16 +6,23 @@ use std::path::Path;
 
 /// Module → layer (0 = lowest), from the `layers` block of ARCHITECTURE.md.
 fn layers() -> BTreeMap<String, usize> {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("ARCHITECTURE.md"))
-        .unwrap();
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("ARCHITECTURE.md"))
+            .unwrap();
     let start = text.find("```layers\n").expect("a ```layers block") + "```layers\n".len();
     let end = start + text[start..].find("```").unwrap();
-    let lines: Vec<&str> = text[start..end].lines().filter(|l| !l.trim().is_empty()).collect();
+    let lines: Vec<&str> = text[start..end]
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .collect();
     let n = lines.len();
     let mut m = BTreeMap::new();
     for (k, line) in lines.iter().enumerate() {
         for name in line.split_whitespace() {
-            assert!(m.insert(name.to_string(), n - 1 - k).is_none(), "{name} listed twice");
+            assert!(
+                m.insert(name.to_string(), n - 1 - k).is_none(),
+                "{name} listed twice"
+            );
         }
     }
     m
@@ -23,7 +30,13 @@ fn layers() -> BTreeMap<String, usize> {
 
 /// The top-level module a source file belongs to (`src/run/check/mod.rs` → `run`).
 fn module_of(rel: &Path) -> String {
-    let first = rel.components().next().unwrap().as_os_str().to_string_lossy().into_owned();
+    let first = rel
+        .components()
+        .next()
+        .unwrap()
+        .as_os_str()
+        .to_string_lossy()
+        .into_owned();
     first.trim_end_matches(".rs").to_string()
 }
 
@@ -80,20 +93,33 @@ fn every_import_points_to_a_lower_layer() {
     let mut wrong = Vec::new();
     for (from, to, file, line) in &edges {
         let (Some(a), Some(b)) = (layer.get(from), layer.get(to)) else {
-            wrong.push(format!("{file}:{line}: {from} -> {to}: a module missing from the layers"));
+            wrong.push(format!(
+                "{file}:{line}: {from} -> {to}: a module missing from the layers"
+            ));
             continue;
         };
         if b >= a {
-            wrong.push(format!("{file}:{line}: {from} (layer {a}) imports {to} (layer {b})"));
+            wrong.push(format!(
+                "{file}:{line}: {from} (layer {a}) imports {to} (layer {b})"
+            ));
         }
     }
-    assert!(wrong.is_empty(), "imports against the layering:\n{}", wrong.join("\n"));
+    assert!(
+        wrong.is_empty(),
+        "imports against the layering:\n{}",
+        wrong.join("\n")
+    );
     // The rules the layering exists for.
     let has = |a: &str, b: &str| edges.iter().any(|(f, t, _, _)| f == a && t == b);
     assert!(!has("compare", "plot") && !has("compare", "run"));
     assert!(!has("plot", "run"));
-    for m in ["surface", "mesh", "trace", "gonio", "table", "fresnel", "geometry"] {
-        assert!(!has(m, "scene"), "{m} imports the scene it is configured by");
+    for m in [
+        "surface", "mesh", "trace", "gonio", "table", "fresnel", "geometry",
+    ] {
+        assert!(
+            !has(m, "scene"),
+            "{m} imports the scene it is configured by"
+        );
     }
 }
 
@@ -103,6 +129,14 @@ fn the_checker_sees_an_upward_import() {
     let layer = layers();
     assert!(layer["run"] > layer["compare"] && layer["scene"] > layer["surface"]);
     let edges = imports();
-    assert!(edges.iter().any(|(f, t, _, _)| f == "run" && t == "compare"));
-    assert!(edges.iter().any(|(f, t, _, _)| f == "scene" && t == "surface"));
+    assert!(
+        edges
+            .iter()
+            .any(|(f, t, _, _)| f == "run" && t == "compare")
+    );
+    assert!(
+        edges
+            .iter()
+            .any(|(f, t, _, _)| f == "scene" && t == "surface")
+    );
 }

@@ -26,7 +26,6 @@ fn one_two_and_four_threads_give_identical_tables() {
             &s,
             &RunOptions {
                 threads: Some(threads),
-                progress: false,
             },
         )
         .unwrap();

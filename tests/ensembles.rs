@@ -33,10 +33,7 @@ fn single_scattering(seed: u64, realizations: usize, rays: u64) -> Scene {
 }
 
 fn table(scene: &Scene, threads: Option<usize>) -> RunTable {
-    let opts = RunOptions {
-        threads,
-        progress: false,
-    };
+    let opts = RunOptions { threads };
     RunTable::from_report(&run(scene, &opts).unwrap().0)
 }
 
@@ -119,22 +116,8 @@ fn ensembles_of_different_seeds_agree_within_their_own_error_bars() {
 #[test]
 fn an_ensemble_does_not_depend_on_the_thread_count() {
     let s = single_scattering(3, 5, 20_003);
-    let one = run(
-        &s,
-        &RunOptions {
-            threads: Some(1),
-            progress: false,
-        },
-    )
-    .unwrap();
-    let two = run(
-        &s,
-        &RunOptions {
-            threads: Some(2),
-            progress: false,
-        },
-    )
-    .unwrap();
+    let one = run(&s, &RunOptions { threads: Some(1) }).unwrap();
+    let two = run(&s, &RunOptions { threads: Some(2) }).unwrap();
     assert_eq!(one.0.incidents, two.0.incidents);
     assert_eq!(one.0.ensemble, two.0.ensemble);
     // The rays are split evenly: 20 003 = 4 × 4 001 + 3 999.

@@ -10,10 +10,7 @@ use microsurf::tile::build_surface;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 fn opts() -> RunOptions {
-    RunOptions {
-        threads: None,
-        progress: false,
-    }
+    RunOptions { threads: None }
 }
 
 #[test]

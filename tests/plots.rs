@@ -26,10 +26,7 @@ fn small_run(alpha: f64, thetas: &[f64], rays: u64, bins: (usize, usize)) -> Run
         rays,
         bins,
     );
-    let opts = RunOptions {
-        threads: None,
-        progress: false,
-    };
+    let opts = RunOptions { threads: None };
     run(&scene, &opts).unwrap().0
 }
 

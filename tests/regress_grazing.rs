@@ -100,14 +100,7 @@ fn beams_at_and_just_below_the_limit_do_not_leak() {
             })
             .collect();
         let t0 = std::time::Instant::now();
-        let (report, _) = run(
-            &scene,
-            &RunOptions {
-                threads: Some(2),
-                progress: false,
-            },
-        )
-        .unwrap();
+        let (report, _) = run(&scene, &RunOptions { threads: Some(2) }).unwrap();
         let per_ray = t0.elapsed().as_secs_f64() / (rays as f64 * scene.beam.incident.len() as f64);
         for inc in &report.incidents {
             let c = inc.tally.counters;

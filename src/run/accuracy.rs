@@ -152,7 +152,7 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
     let mut runs = Vec::new();
     for rays in counts {
         let t = Instant::now();
-        let (res, trace_s) = trace(scene, &surface.mesh, &grid, rays, false);
+        let (res, trace_s) = trace(scene, &surface.mesh, &grid, rays);
         runs.push((rays, res, trace_s, t.elapsed().as_secs_f64()));
     }
     let largest = runs.last().map(|r| brdf_table(&r.1)).unwrap_or_default();
@@ -195,7 +195,7 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
             let t = Instant::now();
             let (surf, _, _) = build_surface(&s.surface, s.seed)?;
             let g = Grid::build(&surf.mesh);
-            let (res, trace_s) = trace(&s, &surf.mesh, &g, s.beam.rays, false);
+            let (res, trace_s) = trace(&s, &surf.mesh, &g, s.beam.rays);
             runs.push((surf.report, res, trace_s, t.elapsed().as_secs_f64()));
         }
         let largest = runs.last().map(|r| brdf_table(&r.1)).unwrap_or_default();

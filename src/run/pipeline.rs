@@ -16,9 +16,13 @@ use std::time::Instant;
 pub struct RunOptions {
     /// Worker threads; `None` uses every core. The result is the same for any value.
     pub threads: Option<usize>,
-    /// Draw a progress bar on stderr (only drawn when stderr is a terminal).
-    pub progress: bool,
 }
+
+/// Told the rays traced so far and the rays in all, as tracing goes (from any worker thread).
+pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
+
+/// A [`Progress`] that reports nothing.
+pub fn no_progress(_done: u64, _total: u64) {}
 
 /// Bytes per vertex of a finished mesh (vertices, two triangles with their shifts): an
 /// ensemble keeps its first realization's mesh for surface.ply while it builds the others.
@@ -70,7 +74,9 @@ pub fn check_memory(scene: &Scene) -> Result<()> {
     Ok(())
 }
 
-/// Runs `scene`. Returns the report and the mesh (for surface.ply).
+/// Runs `scene` on a thread pool of its own with `opts.threads` workers. Returns the report and
+/// the first realization's mesh (for surface.ply). A caller that already runs in a pool (the
+/// command line, a sweep, a check) uses [`simulate`] instead.
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<(RunReport, Mesh)> {
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = opts.threads {
@@ -78,34 +84,32 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<(RunReport, Mesh)> {
     }
     let pool = builder.build().map_err(|e| {
         Error::field(
-            "--threads",
+            "RunOptions::threads",
             opts.threads.unwrap_or(0),
-            format!("could not start threads: {e}"),
+            format!("a thread count the system can start ({e})"),
         )
     })?;
-    pool.install(|| simulate(scene, opts.progress))
+    pool.install(|| simulate(scene, &no_progress))
 }
 
-/// [`run`] on the current thread pool (a caller that already runs in one, such as a sweep or a
-/// check, does not nest another): checks memory, then builds and traces every realization.
-pub fn simulate(scene: &Scene, progress: bool) -> Result<(RunReport, Mesh)> {
+/// [`run`] on the current thread pool, telling `progress` how far tracing has got: checks
+/// memory, then builds and traces every realization.
+pub fn simulate(scene: &Scene, progress: Progress<'_>) -> Result<(RunReport, Mesh)> {
     check_memory(scene)?;
-    let threads = rayon::current_num_threads();
-    let opts = RunOptions {
-        threads: Some(threads),
-        progress,
-    };
-    run_in_pool(scene, &opts, threads)
+    run_in_pool(scene, progress, rayon::current_num_threads())
 }
 
-fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunReport, Mesh)> {
+fn run_in_pool(
+    scene: &Scene,
+    report_progress: Progress<'_>,
+    threads: usize,
+) -> Result<(RunReport, Mesh)> {
     let start = Instant::now();
     let spec = &scene.surface;
     let realizations = spec.realizations.max(1);
     crate::scene::check_realization_rays("beam.rays", scene.beam.rays, realizations)?;
     let directions = scene.beam.incident.len() as u64;
     let total = scene.beam.rays * directions;
-    let bar = opts.progress.then(|| progress_bar(total));
     let mut timing = Timing {
         threads,
         ..Timing::default()
@@ -138,11 +142,7 @@ fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunR
         timing.mesh_s += b.mesh_s;
         timing.accel_s += b.accel_s;
         let rays = realization_rays(scene.beam.rays, realizations, r);
-        let progress = |done: u64| {
-            if let Some(bar) = &bar {
-                bar.set_position(done_before + done);
-            }
-        };
+        let progress = |done: u64| report_progress(done_before + done, total);
         let trace_this = || trace_with(scene, b.seed, &b.surface.mesh, &b.grid, rays, &progress);
         let ((res, trace_s), built) = if r + 1 < realizations {
             let (traced, built) = rayon::join(trace_this, || build(r + 1));
@@ -171,9 +171,6 @@ fn run_in_pool(scene: &Scene, opts: &RunOptions, threads: usize) -> Result<(RunR
         if r == 0 {
             first_mesh = Some(b.surface.mesh);
         }
-    }
-    if let Some(b) = &bar {
-        b.finish_and_clear();
     }
     for (r, m) in members.iter_mut().enumerate() {
         m.albedo = incidents
@@ -218,37 +215,10 @@ pub fn rebuild_mesh(table: &crate::report::RunTable) -> Result<Mesh> {
         .mesh)
 }
 
-fn progress_bar(total: u64) -> indicatif::ProgressBar {
-    let b = indicatif::ProgressBar::new(total);
-    b.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} tracing [{bar:40}] {pos}/{len} rays {per_sec} eta {eta}",
-        )
-        .expect("static template")
-        .progress_chars("=> "),
-    );
-    b
-}
-
 /// Traces `rays` rays for every incident direction of `scene` against a built surface, with the
 /// scene's seed. Returns the results and the tracing wall time in seconds.
-pub fn trace(
-    scene: &Scene,
-    mesh: &Mesh,
-    grid: &Grid,
-    rays: u64,
-    progress: bool,
-) -> (Vec<IncidentResult>, f64) {
-    let bar = progress.then(|| progress_bar(rays * scene.beam.incident.len() as u64));
-    let out = trace_with(scene, scene.seed, mesh, grid, rays, &|done| {
-        if let Some(b) = &bar {
-            b.set_position(done);
-        }
-    });
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    out
+pub fn trace(scene: &Scene, mesh: &Mesh, grid: &Grid, rays: u64) -> (Vec<IncidentResult>, f64) {
+    trace_with(scene, scene.seed, mesh, grid, rays, &|_| {})
 }
 
 /// [`trace`] with the beam's streams drawn from `seed` (a realization's), calling `progress`

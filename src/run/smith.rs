@@ -31,7 +31,7 @@ use crate::analytic::{G2Form, MicrofacetBrdf, Ndf, bin_averages};
 use crate::gonio::direction;
 use crate::plot::smith::GapSeries;
 use crate::report::{IncidentTable, RunTable};
-use crate::run::pipeline::{self, RunOptions};
+use crate::run::pipeline::{self, Progress};
 use crate::run::sweep::{SweepOptions, validate_sweep};
 use crate::scene::{Effects, Fresnel, Incident, MAX_THETA_I_DEG, Scene};
 use crate::stats::{DEFAULT_MIN_RAYS, Estimates, WeightedOptions, chi2_vs_prediction_with_dof};
@@ -196,9 +196,9 @@ pub fn validate(scene: &Scene, alphas: &[f64], theta_i: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// Runs the study with the default [`RunOptions`] (every core, no progress bar).
+/// Runs the study on the current thread pool, reporting no progress.
 pub fn study(scene: &Scene, alphas: &[f64], theta_i: &[f64]) -> Result<Vec<SmithRow>> {
-    study_with(scene, alphas, theta_i, &RunOptions::default())
+    study_with(scene, alphas, theta_i, &pipeline::no_progress)
 }
 
 /// Runs the study (see the module docs): one row per (α, θi), α-major, in the order given.
@@ -207,13 +207,13 @@ pub fn study_with(
     scene: &Scene,
     alphas: &[f64],
     theta_i: &[f64],
-    opts: &RunOptions,
+    progress: Progress<'_>,
 ) -> Result<Vec<SmithRow>> {
     validate(scene, alphas, theta_i)?;
     let mut rows = Vec::with_capacity(alphas.len() * theta_i.len());
     for &alpha in alphas {
         let s = study_scene(scene, alpha, theta_i);
-        let (report, _mesh) = pipeline::run(&s, opts)?;
+        let (report, _mesh) = pipeline::simulate(&s, progress)?;
         let table = RunTable::from_report(&report);
         let (ax, ay) = (
             report.surface.alpha_x_measured,

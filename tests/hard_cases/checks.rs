@@ -126,7 +126,6 @@ pub fn check_report(what: &str, r: &RunReport, mesh: &Mesh) {
 pub fn opts(threads: usize) -> RunOptions {
     RunOptions {
         threads: Some(threads),
-        progress: false,
     }
 }
 

@@ -222,7 +222,11 @@ pub fn ensemble_tests(ctx: &Context) -> Result<Vec<(f64, Option<PermutationTest>
                 let mut s = ctx.check_scene(effects(ctx), &inc, n, BINS);
                 s.seed = crate::rng::realization_seed(seed, k);
                 s.surface.realizations = 1;
-                Ok(crate::run::pipeline::simulate(&s, false)?.0.incidents)
+                Ok(
+                    crate::run::pipeline::simulate(&s, &crate::run::pipeline::no_progress)?
+                        .0
+                        .incidents,
+                )
             })
             .collect()
     };

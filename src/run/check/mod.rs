@@ -250,7 +250,7 @@ impl<'a> Context<'a> {
     ) -> Vec<IncidentResult> {
         let mut scene = self.check_scene(effects, incident, rays, bins);
         scene.seed = seed;
-        crate::run::pipeline::trace(&scene, mesh, grid, rays, false).0
+        crate::run::pipeline::trace(&scene, mesh, grid, rays).0
     }
 
     fn check_scene(
