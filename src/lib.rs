@@ -9,6 +9,7 @@
 //! `(wi, wo)`. θ is polar from +z, φ azimuth from +x. Radians in code, degrees in files.
 #![forbid(unsafe_code)]
 #![deny(rustdoc::broken_intra_doc_links)]
+#![warn(missing_docs)]
 
 pub mod analytic;
 pub mod compare;
