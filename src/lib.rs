@@ -7,6 +7,39 @@
 //! Conventions: directions point away from the surface in the local frame where the macro
 //! normal is +z; `wi` points toward the light, `wo` toward the viewer; argument order is always
 //! `(wi, wo)`. θ is polar from +z, φ azimuth from +x. Radians in code, degrees in files.
+//!
+//! # Using the library
+//!
+//! A scene (TOML, the same format the command line reads; see docs/scene.md) is parsed and
+//! validated by [`scene::Scene::from_toml_str`], run by [`run::pipeline::run`] (on a thread
+//! pool of its own) or [`run::pipeline::simulate`] (on the caller's), and its table read
+//! through [`report::RunTable`]. [`compare::compare_run`] fits and judges the reference models;
+//! [`io::write_run_dir`] writes a run directory and [`io::read::read_run_dir`] reads one back.
+//!
+//! ```
+//! use microsurf::report::RunTable;
+//! use microsurf::run::pipeline::{RunOptions, run};
+//! use microsurf::scene::Scene;
+//!
+//! let scene = Scene::from_toml_str(
+//!     "[surface]\nalpha = 0.3\npoints = 1024\nrealizations = 2\n\
+//!      [beam]\nrays = 4000\ntheta_i_deg = 30\n\
+//!      [table]\ntheta_bins = 9\nphi_bins = 12\n",
+//!     "example",
+//! )?;
+//! let (report, _mesh) = run(&scene, &RunOptions::default())?;
+//! let table = RunTable::from_report(&report);
+//! let inc = &table.incidents[0];
+//! // Every launched ray is accounted for, and a lossless surface reflects at most what it gets.
+//! assert!(inc.counters.balanced());
+//! assert!(inc.albedo[0] > 0.9 && inc.albedo[0] <= 1.0);
+//! // The table is a BRDF per bin (1/sr) with a standard error that includes the tiles.
+//! let bin = table.binning.bin_of(glam::DVec3::new(-0.5, 0.0, 0.75f64.sqrt()));
+//! assert!(inc.brdf(bin, 0) > 0.0 && inc.stderr(bin, 0) > 0.0);
+//! # Ok::<(), microsurf::Error>(())
+//! ```
+//!
+//! A fuller example, comparing the table with a microfacet model, is `examples/library.rs`.
 #![forbid(unsafe_code)]
 #![deny(rustdoc::broken_intra_doc_links)]
 #![warn(missing_docs)]

@@ -89,6 +89,16 @@ impl Scene {
     /// Syntax errors, wrong types and unknown keys are [`Error::SceneSyntax`] with the toml
     /// crate's message (key and line); missing, out-of-range or conflicting values are
     /// [`Error::InvalidField`].
+    ///
+    /// ```
+    /// use microsurf::scene::Scene;
+    /// let s = Scene::from_toml_str("[surface]\nalpha = 0.2\n", "inline")?;
+    /// assert_eq!((s.surface.alpha_x, s.surface.realizations), (0.2, 1));
+    /// // A bad value names the field, the value and what is accepted.
+    /// let e = Scene::from_toml_str("[surface]\nalpha = -1\n", "inline").unwrap_err();
+    /// assert!(e.to_string().contains("surface.alpha = -1"));
+    /// # Ok::<(), microsurf::Error>(())
+    /// ```
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Scene> {
         let raw: raw::RawScene = toml::from_str(text).map_err(|e| Error::SceneSyntax {
             origin: origin.to_owned(),
