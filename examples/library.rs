@@ -29,7 +29,7 @@ theta_bins = 9
 phi_bins = 12
 "#;
 
-fn main() -> Result<(), microsurf::Error> {
+pub fn main() -> Result<(), microsurf::Error> {
     let scene = Scene::from_toml_str(SCENE, "library example")?;
     let (report, _mesh) = run(&scene, &RunOptions::default())?;
     let table = RunTable::from_report(&report);
@@ -40,7 +40,10 @@ fn main() -> Result<(), microsurf::Error> {
 
     // The model: Beckmann with height-correlated Smith at the ensemble's measured α.
     let model = MicrofacetBrdf::new(
-        Ndf::beckmann_aniso(table.surface.alpha_x_measured, table.surface.alpha_y_measured),
+        Ndf::beckmann_aniso(
+            table.surface.alpha_x_measured,
+            table.surface.alpha_y_measured,
+        ),
         G2Form::HeightCorrelated,
     );
     for inc in &table.incidents {
@@ -58,12 +61,17 @@ fn main() -> Result<(), microsurf::Error> {
             predicted[mirror]
         );
         assert!(inc.albedo[0] > 0.5 && inc.albedo[0] <= 1.0);
-        assert!((inc.brdf(mirror, 0) - predicted[mirror]).abs() < 5.0 * inc.stderr(mirror, 0) + 0.05 * predicted[mirror]);
+        assert!(
+            (inc.brdf(mirror, 0) - predicted[mirror]).abs()
+                < 5.0 * inc.stderr(mirror, 0) + 0.05 * predicted[mirror]
+        );
     }
 
     // The full comparison: fits and predictions with their errors.
     let c = compare_run(&table, None, &CompareOptions::default())?;
-    let fit = c.overall_fit(ModelKind::BeckmannCorrelated).expect("a Beckmann fit");
+    let fit = c
+        .overall_fit(ModelKind::BeckmannCorrelated)
+        .expect("a Beckmann fit");
     println!(
         "whole-table Beckmann fit: alpha {:.4} ± {:.4}, chi2/dof {:.2}",
         fit.alpha_x.unwrap_or(f64::NAN),

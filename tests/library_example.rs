@@ -2,9 +2,10 @@
 //! in (0.5, 1], the mirror bin within 5 standard errors and 5 % of the Smith model, the fitted α
 //! within 0.05 of the measured one).
 
-include!("../examples/library.rs");
+#[path = "../examples/library.rs"]
+mod library;
 
 #[test]
 fn the_library_example_runs() {
-    main().unwrap();
+    library::main().unwrap();
 }

@@ -595,20 +595,12 @@ fn check_ensemble(
 }
 
 /// run.json's `scene` object as a validated [`Scene`]: it has the scene file's field names, so
-/// it is written as TOML and read back through the scene parser (a seed above i64::MAX becomes
-/// the decimal string the scene format takes).
-fn scene_from_json(mut v: Value, path: &Path) -> Result<Scene> {
-    if let Some(seed) = v.get("seed").and_then(Value::as_u64)
-        && i64::try_from(seed).is_err()
-    {
-        v["seed"] = Value::String(seed.to_string());
-    }
+/// it goes through the scene's own deserialiser and validation ([`Scene::from_json_value`]).
+fn scene_from_json(v: Value, path: &Path) -> Result<Scene> {
     if !v.is_object() {
         return Err(bad(path, "scene is not an object"));
     }
-    let text = toml::to_string(&v)
-        .map_err(|e| bad(path, format!("scene cannot be read as a scene: {e}")))?;
-    Scene::from_toml_str(&text, &format!("{} (scene)", path.display()))
+    Scene::from_json_value(v, &format!("{} (scene)", path.display()))
         .map_err(|e| bad(path, format!("scene is not a valid scene: {e}")))
 }
 

@@ -107,6 +107,18 @@ impl Scene {
         validate::resolve(raw)
     }
 
+    /// Validates a scene given as the JSON form a run.json holds under `scene` (the serialised
+    /// [`Scene`]: the scene file's field names, every value explicit). Through the same
+    /// deserialiser and validation as a TOML file, so it reads back as the same scene; `origin`
+    /// names the source in errors.
+    pub fn from_json_value(value: serde_json::Value, origin: &str) -> Result<Scene> {
+        let raw: raw::RawScene = serde_json::from_value(value).map_err(|e| Error::SceneSyntax {
+            origin: origin.to_owned(),
+            message: e.to_string(),
+        })?;
+        validate::resolve(raw)
+    }
+
     /// Reads and validates a scene file of at most [`MAX_SCENE_BYTES`] bytes.
     ///
     /// The file is read through a limit, so an endless or huge source (`/dev/zero`, a pipe
