@@ -1,6 +1,6 @@
 //! The `microsurf check` battery on small scenes: what theory makes exact is asserted at
-//! significance 0.01 (Šidák-corrected within each check, see `src/check/`), what it only
-//! approximates is bounded by the tolerances stated and justified in `src/check/`. Every scene
+//! significance 0.01 (Šidák-corrected within each check, see `src/run/check/`), what it only
+//! approximates is bounded by the tolerances stated and justified in `src/run/check/`. Every scene
 //! here uses seed 7 (`common::scene`), so each statistical test is one fixed draw.
 
 mod common;

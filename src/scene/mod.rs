@@ -3,7 +3,7 @@
 //! The resolved scene serialises to the `scene` object of run.json; that object uses the same
 //! field names as the TOML, so it can be read back as a scene (run.json lists the incident
 //! directions as `beam.incident`, which a scene file may use instead of `theta_i_deg` ×
-//! `phi_i_deg`). The schema, defaults and accepted ranges are in SCENE_REFERENCE.md.
+//! `phi_i_deg`). The schema, defaults and accepted ranges are in docs/scene.md (checked against [`fields::FIELDS`]).
 //!
 //! - `raw.rs`: the TOML schema as written (serde, unknown keys rejected).
 //! - `validate.rs`: defaults, ranges and cross-field rules, raw → [`Scene`].

@@ -2,7 +2,7 @@
 //! against standard errors, and the Šidák correction for families of tests.
 //!
 //! This module works on plain slices of numbers. It does not import the tracer, the
-//! gonioreflectometer, the mesh or the pipeline (DESIGN.md: the judges stay independent of
+//! gonioreflectometer, the mesh or the run layer (ARCHITECTURE.md: the judges stay independent of
 //! what they judge); callers turn tallies into slices.
 //!
 //! - `chi2.rs`: Pearson χ² of observed against expected counts, cells below an expected count
