@@ -37,6 +37,7 @@ pub struct BlinnPhong {
     pub ks: f64,
     /// Exponent n ≥ 0 of cos θh.
     pub exponent: f64,
+    /// Which constant C multiplies the lobe (see [`BlinnPhong::lobe_scale`]).
     pub normalization: BlinnNormalization,
 }
 
@@ -51,6 +52,10 @@ impl BlinnPhong {
         Self::new(kd, ks, exponent, BlinnNormalization::Approximate)
     }
 
+    /// k_d/π + k_s C (n·h)ⁿ with the chosen normalisation.
+    ///
+    /// # Panics
+    /// If `exponent` is negative, infinite or NaN.
     pub fn new(kd: f64, ks: f64, exponent: f64, normalization: BlinnNormalization) -> Self {
         assert!(
             exponent >= 0.0 && exponent.is_finite(),

@@ -61,6 +61,7 @@ impl FacetSums {
         self.normals.len()
     }
 
+    /// True for an empty facet list, whose projected area is 0 in every direction.
     pub fn is_empty(&self) -> bool {
         self.normals.is_empty()
     }

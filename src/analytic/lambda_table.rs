@@ -79,6 +79,7 @@ impl LambdaTable {
         Self { spec, excess }
     }
 
+    /// The resolution the table was built with.
     pub fn spec(&self) -> LambdaTableSpec {
         self.spec
     }

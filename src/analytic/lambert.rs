@@ -13,6 +13,7 @@ pub struct Lambert {
 }
 
 impl Lambert {
+    /// f = k_d/π; `kd` is the albedo at every incidence (unchecked: values above 1 create energy).
     pub fn new(kd: f64) -> Self {
         Self { kd }
     }

@@ -68,8 +68,11 @@ pub enum ThetaSpacing {
 /// Histogram resolution.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct HistogramSpec {
+    /// Rings in θm over [0, π/2] (≥ 1; [`MeasuredNdf::new`] rejects 0).
     pub theta_bins: usize,
+    /// Sectors uniform in φm over [0, 2π) (≥ 1; 1 is an isotropic histogram).
     pub phi_bins: usize,
+    /// How the θm ring edges are placed.
     pub spacing: ThetaSpacing,
 }
 
@@ -228,10 +231,12 @@ impl MeasuredNdf {
         }
     }
 
+    /// The cached Λ table, or `None` when Λ is evaluated by the exact facet sums.
     pub fn lambda_table(&self) -> Option<&LambdaTable> {
         self.table.as_ref()
     }
 
+    /// The histogram resolution the model was built with.
     pub fn spec(&self) -> HistogramSpec {
         self.spec
     }

@@ -73,7 +73,13 @@ pub enum Reflectance {
     /// The same reflectance at every angle (1: a perfect mirror facet).
     Constant(f64),
     /// Channel `channel` of a scene Fresnel model (`Fresnel::None` is a constant per channel).
-    Fresnel { model: Fresnel, channel: usize },
+    Fresnel {
+        /// The scene's Fresnel model, evaluated at the facet cosine wi·h.
+        model: Fresnel,
+        /// Index of the channel (wavelength band) of `model` used; build through
+        /// [`Reflectance::from_fresnel`] to have it checked.
+        channel: usize,
+    },
 }
 
 impl Reflectance {
@@ -111,8 +117,11 @@ impl Reflectance {
 /// f(wi, wo) = F(wi·h) D(h) G2(wi, wo, h) / (4 cos θi cos θo).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MicrofacetBrdf<D = Ndf> {
+    /// The facet normal distribution D(h) (1/sr) and its Smith Λ.
     pub distribution: D,
+    /// How masking and shadowing combine: separable (Mitsuba) or height-correlated (pbrt-v4).
     pub g2: G2Form,
+    /// The facet reflectance F(wi·h), one channel.
     pub reflectance: Reflectance,
 }
 

@@ -60,6 +60,8 @@ use glam::DVec3;
 
 /// A one-channel BRDF in 1/sr. `eval` is 0 when `wi` or `wo` is at or below the horizon.
 pub trait Brdf {
+    /// f(wi, wo) in 1/sr for unit directions in the local frame (macro normal +z), `wi` toward
+    /// the light and `wo` toward the viewer; 0 when either has z ≤ 0.
     fn eval(&self, wi: DVec3, wo: DVec3) -> f64;
 }
 

@@ -22,6 +22,7 @@ use std::f64::consts::PI;
 /// Which closed-form distribution.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum NdfKind {
+    /// Beckmann-Spizzichino: the slope distribution of a Gaussian height field, exp(−t²).
     Beckmann,
     /// GGX / Trowbridge-Reitz.
     Ggx,
@@ -30,8 +31,13 @@ pub enum NdfKind {
 /// A closed-form normal distribution with roughness αx along x and αy along y.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ndf {
+    /// Beckmann or GGX.
     pub kind: NdfKind,
+    /// Beckmann α along the surface's x axis (√2 × RMS slope ∂h/∂x), dimensionless; the
+    /// constructors check it with [`Ndf::alphas_usable`], a direct assignment does not.
     pub alpha_x: f64,
+    /// Beckmann α along the surface's y axis (√2 × RMS slope ∂h/∂y), dimensionless; checked
+    /// like [`Ndf::alpha_x`].
     pub alpha_y: f64,
 }
 
@@ -106,6 +112,7 @@ impl Ndf {
         Self::new(NdfKind::Ggx, alpha_x, alpha_y)
     }
 
+    /// Whether αx = αy exactly (D and Λ then depend on θ only, not on φ).
     pub fn is_isotropic(&self) -> bool {
         self.alpha_x == self.alpha_y
     }

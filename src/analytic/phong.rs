@@ -38,6 +38,7 @@ pub struct Phong {
     /// Phong exponent n ≥ 0 (of the lobe around the mirror direction, not of a half-vector
     /// lobe: see [`super::blinn::phong_exponent_for_beckmann`] for the difference).
     pub exponent: f64,
+    /// Which constant C multiplies the lobe (see [`Phong::lobe_scale`]).
     pub normalization: PhongNormalization,
 }
 
@@ -52,6 +53,10 @@ impl Phong {
         Self::new(kd, ks, exponent, PhongNormalization::Energy)
     }
 
+    /// k_d/π + k_s C (r·wo)ⁿ with the chosen normalisation.
+    ///
+    /// # Panics
+    /// If `exponent` is negative, infinite or NaN.
     pub fn new(kd: f64, ks: f64, exponent: f64, normalization: PhongNormalization) -> Self {
         assert!(
             exponent >= 0.0 && exponent.is_finite(),

@@ -47,6 +47,7 @@ const MAX_INTERVALS: usize = 4000;
 /// An integral and an estimate of its absolute error.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
+    /// The integral's estimate (the sum of the intervals' 15-point Kronrod values).
     pub value: f64,
     /// Sum of the per-interval |K15 − G7| estimates (conservative for smooth integrands).
     pub error: f64,

@@ -29,15 +29,20 @@ use std::path::Path;
 /// A slice with the curves drawn over it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LobePanel {
+    /// The simulated bins along the plane, with their standard errors.
     pub slice: Slice,
+    /// Model curves sampled along the same plane (drawn in colour, named in the legend).
     pub overlays: Vec<Curve>,
 }
 
 /// One incident direction's row of lobes.png.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LobeRow {
+    /// The light's direction (θi, φi in degrees) the row shows.
     pub incident: Incident,
+    /// The plane of incidence: mirror half at φi + 180° (positive θo), incident half at φi.
     pub in_plane: LobePanel,
+    /// The cross plane: φi + 90° (positive θo) and φi − 90°.
     pub cross_plane: LobePanel,
 }
 

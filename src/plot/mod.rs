@@ -39,11 +39,14 @@ use std::path::{Path, PathBuf};
 
 /// A BRDF with a name for legends and row labels (a fitted Lambert, Phong, Beckmann…).
 pub struct NamedBrdf {
+    /// The label shown in legends and row titles.
     pub name: String,
+    /// The model, evaluated in 1/sr in the crate's (wi, wo) convention.
     pub brdf: Box<dyn Brdf + Send + Sync>,
 }
 
 impl NamedBrdf {
+    /// Boxes `brdf` under the label `name`.
     pub fn new(name: impl Into<String>, brdf: impl Brdf + Send + Sync + 'static) -> Self {
         Self {
             name: name.into(),

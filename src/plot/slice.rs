@@ -36,12 +36,14 @@ pub struct Slice {
     pub phi_pos_deg: f64,
     /// Azimuth of the negative half, degrees in [0, 360).
     pub phi_neg_deg: f64,
+    /// One point per θo row of the table on each half, ordered by signed θo.
     pub points: Vec<SlicePoint>,
 }
 
 /// A named curve over signed θo (degrees) with BRDF values (1/sr), e.g. a fitted model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Curve {
+    /// The legend label (the model's name).
     pub name: String,
     /// (signed θo in degrees, BRDF in 1/sr), ordered by angle.
     pub values: Vec<(f64, f64)>,

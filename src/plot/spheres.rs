@@ -29,16 +29,34 @@ use std::path::Path;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Light {
     /// Parallel light arriving from direction `to_light` (need not be normalised).
-    Directional { to_light: DVec3, irradiance: f64 },
+    Directional {
+        /// World direction from the scene toward the light (+y up, +z toward the default
+        /// viewer); normalised when used.
+        to_light: DVec3,
+        /// Irradiance E on a surface facing the light, in the picture's relative radiometric
+        /// units (the same for every point of the sphere).
+        irradiance: f64,
+    },
     /// An isotropic point light of intensity I: irradiance I/d² at distance d.
-    Point { position: DVec3, intensity: f64 },
+    Point {
+        /// World position of the light, in sphere radii (the unit sphere is at the origin).
+        position: DVec3,
+        /// Radiant intensity I in relative units: irradiance I/d² at distance d (in radii).
+        intensity: f64,
+    },
     /// A spotlight at `position` aimed at `target`, full intensity within `inner_deg` of its
     /// axis, falling smoothly to 0 at `outer_deg`.
     Spot {
+        /// World position of the light, in sphere radii.
         position: DVec3,
+        /// The point the spotlight's axis passes through (world, sphere radii).
         target: DVec3,
+        /// Radiant intensity I on the axis, relative units: irradiance I·s/d².
         intensity: f64,
+        /// Half-angle of the full-intensity cone, degrees from the axis.
         inner_deg: f64,
+        /// Half-angle beyond which the light is 0, degrees from the axis (≥ `inner_deg`; the
+        /// falloff between them is a smoothstep in the cosine).
         outer_deg: f64,
     },
 }
@@ -136,8 +154,12 @@ impl Default for SphereLights {
 /// pixel the sphere covers, row-major from the top-left.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SphereImage {
+    /// Width and height in pixels (the image is square).
     pub size: u32,
+    /// Mean radiance over the part of each pixel the sphere covers (ambient included, before
+    /// exposure and tone map), `size`² values.
     pub radiance: Vec<f64>,
+    /// Fraction in [0, 1] of each pixel's samples that hit the sphere, `size`² values.
     pub coverage: Vec<f64>,
 }
 

@@ -19,15 +19,18 @@ use std::path::Path;
 /// One α of the sweep: its plane-of-incidence lobe and overlays.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepLobe {
+    /// The surface's Beckmann α (the sweep's requested value), shown in the panel's heading.
     pub alpha: f64,
     /// θi of the slice shown (marks the light and mirror directions).
     pub theta_i_deg: f64,
+    /// The plane-of-incidence slice and the model curves drawn over it.
     pub panel: LobePanel,
 }
 
 /// One model's fit errors across α.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FitErrors {
+    /// The model's legend label.
     pub name: String,
     /// (α, error), ordered by α.
     pub points: Vec<(f64, f64)>,
@@ -36,9 +39,11 @@ pub struct FitErrors {
 /// Everything sweep.png shows.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SweepData {
+    /// The polar lobe panels, drawn in this order, four per row.
     pub lobes: Vec<SweepLobe>,
     /// (α, fitted Phong exponent).
     pub phong: Vec<(f64, f64)>,
+    /// One line per model in the fit-error plot, against α.
     pub fit_errors: Vec<FitErrors>,
     /// What the fit error is (axis label), e.g. "RMS relative error".
     pub error_label: String,

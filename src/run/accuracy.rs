@@ -79,18 +79,25 @@ pub const MIN_RAYS: u64 = 2;
 pub struct AccuracyRow {
     /// "rays" (ray count varied on one surface) or "points" (point count varied).
     pub study: &'static str,
+    /// Mesh vertices of the surface traced (sample points after duplicates were merged).
     pub points: usize,
+    /// Rays traced per incident direction.
     pub rays: u64,
+    /// Tracing wall time over all incident directions, seconds.
     pub trace_s: f64,
+    /// Wall time of the whole run, seconds: tracing plus setup, and for the "points" study
+    /// also building the surface and its grid.
     pub wall_s: f64,
     /// [`lobe_rel_stderr`]: infinite when no bin holds two paths (an empty field in the file).
     pub rel_stderr: f64,
     /// Albedo and its standard error, first channel, first incident direction.
     pub albedo: f64,
+    /// The albedo's standard error (ray noise of this one surface).
     pub albedo_stderr: f64,
     /// Error against the reference; None for the run that is the reference. Infinite when the
     /// reference reflects nothing into any bin (an empty field in the file).
     pub ref_error: Option<f64>,
+    /// √((αx² + αy²)/2) measured on the traced mesh; it changes along the "points" study.
     pub alpha_measured: f64,
     /// What the reference is: "exact" (the mesh's NDF-only prediction) or "largest".
     pub reference: &'static str,

@@ -55,11 +55,16 @@ const BIN_NODES: usize = 24;
 /// One (α, θi) of the study: a line of smith.csv and an element of smith.json.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SmithRow {
+    /// The isotropic Beckmann α the surface was made at (one entry of the study's α list).
     pub alpha_requested: f64,
     /// The ensemble's measured α (RMS over realizations of each tile's measured α).
     pub alpha_measured: f64,
+    /// Tiles R in the ensemble (`surface.realizations`); the errors are tile-to-tile for R ≥ 2.
     pub realizations: usize,
+    /// Polar angle of the light, degrees (φi = 0).
     pub theta_i_deg: f64,
+    /// Simulated single-scattering albedo: the fraction of the incident power that leaves
+    /// after one bounce (ensemble mean over the tiles).
     pub albedo_sim: f64,
     /// Standard error of `albedo_sim` (from the spread between tiles when realizations ≥ 2).
     pub albedo_sim_stderr: f64,
@@ -75,9 +80,14 @@ pub struct SmithRow {
     pub gap_separable: f64,
     /// gap_separable / albedo_sim_stderr.
     pub gap_separable_z: f64,
+    /// χ²/dof of the table against Beckmann + height-correlated Smith; NaN (an empty field in
+    /// smith.csv) when no bin could enter the test.
     pub chi2_per_dof_correlated: f64,
+    /// The p-value of that χ², in [0, 1]; NaN when untested. Decides [`SmithRow::verdict`].
     pub p_correlated: f64,
+    /// χ²/dof of the table against Beckmann + separable Smith; NaN when untested.
     pub chi2_per_dof_separable: f64,
+    /// The p-value of that χ², in [0, 1]; NaN when untested (reported, not judged).
     pub p_separable: f64,
     /// Degrees of freedom of both χ² tests (the bins that entered them).
     pub dof: usize,

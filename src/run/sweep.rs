@@ -26,6 +26,7 @@ pub struct SweepOptions {
     pub rays: Option<u64>,
     /// Worker threads (`None`: all cores).
     pub threads: Option<usize>,
+    /// How each α's run is compared with the models (channel, bin rules, minimum rays).
     pub compare: CompareOptions,
     /// Draw sweep.png.
     pub plots: bool,
@@ -36,9 +37,15 @@ pub struct SweepOptions {
 /// One α of a sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepRow {
+    /// The isotropic Beckmann α the scene was run at (one entry of `--alphas`).
     pub alpha_requested: f64,
+    /// √⟨|∇h|²⟩ measured on the generated mesh (projected-area-weighted facet slopes); it
+    /// differs from the request by the finite tile's sampling of the random surface.
     pub alpha_measured: f64,
+    /// The α's run directory, `<out>/alpha_<α>` ([`alpha_dir_name`]), valid once the sweep
+    /// has been installed.
     pub dir: PathBuf,
+    /// The run compared with the models, as written to that directory's compare.json.
     pub comparison: Comparison,
 }
 

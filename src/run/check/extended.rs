@@ -22,10 +22,14 @@ const CHUNK: u64 = 8192;
 /// Ray counts of one extended-source run.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BinCounts {
+    /// Rays launched: the multinomial's trial count, the denominator of every bin's estimate.
     pub launched: u64,
     /// Escaped paths per outgoing bin.
     pub rays: Vec<u64>,
+    /// Paths lost through the mesh: the first ray missed the surface, or a path crossed a facet
+    /// from behind or fell below the lowest point (0 on a sound mesh).
     pub leaked: u64,
+    /// Paths abandoned because a position, direction or weight became non-finite.
     pub invalid: u64,
 }
 

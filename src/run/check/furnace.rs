@@ -10,6 +10,9 @@ use crate::scene::Effects;
 /// Incident polar angles (degrees) of the furnace.
 pub const THETA_I: [f64; 3] = [0.0, 60.0, 85.0];
 
+/// Runs the white furnace at each θi of [`THETA_I`]: one asserted line per direction, failing
+/// when |albedo − (1 − terminated fraction)| > 1e-12, a path leaked or was invalid, or the
+/// path counters do not add up. Never `Err` (the surface is already built).
 pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     let inc: Vec<(f64, f64)> = THETA_I.iter().map(|&t| (t, 0.0)).collect();
     let effects = Effects {

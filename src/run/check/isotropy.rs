@@ -165,8 +165,12 @@ pub const PERMUTATIONS: usize = 999;
 /// p-value among [`PERMUTATIONS`] random splits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PermutationTest {
+    /// Σ over the bins of (m₁ − m₂)²/(v₁/n₁ + v₂/n₂) for the actual split (φi = 0° tiles
+    /// against the rotated φi = 90° tiles), dimensionless.
     pub statistic: f64,
+    /// Bins summed over: those with at least 100 paths over all 2R tables.
     pub bins: usize,
+    /// (1 + splits at least as large as observed)/(1 + [`PERMUTATIONS`]), in (0, 1].
     pub p_value: f64,
 }
 
@@ -290,6 +294,10 @@ pub fn ensemble_tests(ctx: &Context) -> Result<Vec<(f64, Option<PermutationTest>
     Ok(out)
 }
 
+/// Runs the isotropy check (see the module docs): one asserted rotated-surface line per θi of
+/// [`THETA_I`], one φi 0° against 90° line per θi (asserted only for an anisotropic scene),
+/// and for an isotropic ensemble scene the asserted permutation tests. A θi whose χ² cannot be
+/// formed is a SKIP line; `Err` only when a run of the ensemble test fails.
 pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     let s = &ctx.scene.surface;
     let ratio = s.alpha_x.max(s.alpha_y) / s.alpha_x.min(s.alpha_y);

@@ -59,8 +59,12 @@ pub fn tolerance(theta_deg: f64) -> f64 {
 /// Result of the visibility sampling toward one direction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Visibility {
+    /// Points sampled over the front-facing projected area toward ω.
     pub samples: u64,
+    /// Samples whose ray toward ω escaped the surface: the visible ones.
     pub escaped: u64,
+    /// Samples whose ray crossed a facet from behind or fell below the lowest point (a hole
+    /// in the mesh or the tracer; 0 on a sound mesh, and any makes the check fail).
     pub leaked: u64,
     /// The exact visible fraction cos θ / Σ A max(0, ω·n) of the mesh.
     pub exact: f64,
@@ -118,6 +122,11 @@ pub fn visibility(
     }
 }
 
+/// Runs the masking check at each polar angle of [`THETA`] (φ = 0): one asserted line per
+/// direction for the traced visible fraction against the mesh's exact cos θ/W(ω), then one
+/// bounded line per direction against Smith–Beckmann G1 at the measured α (SKIP when the
+/// measured α has no Beckmann distribution). Never `Err` in practice: the Šidák level of a
+/// fixed test count always exists.
 pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     let (ax, ay) = ctx.alpha_measured();
     // Measured α 0 on an axis: the exact visible-fraction test still runs, the comparison with

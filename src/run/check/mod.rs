@@ -45,7 +45,9 @@ use std::fmt;
 /// The verdict of one line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
+    /// The expectation holds: the p-value or the bounded gap is within the threshold.
     Pass,
+    /// The expectation is violated beyond the threshold; `microsurf check` exits non-zero.
     Fail,
     /// Reported, not asserted.
     Info,
@@ -73,10 +75,12 @@ pub struct Line {
     pub statistic: String,
     /// What it is held to, e.g. `p >= 2.5e-3 (Sidak 0.01/4)` or `|gap| <= 0.02`.
     pub threshold: String,
+    /// The verdict.
     pub status: Status,
 }
 
 impl Line {
+    /// A line with an explicit verdict.
     pub fn new(
         name: impl Into<String>,
         statistic: impl Into<String>,
@@ -106,6 +110,7 @@ impl Line {
         )
     }
 
+    /// An INFO line: the statistic is reported, the threshold is `-` and nothing is asserted.
     pub fn info(name: impl Into<String>, statistic: impl Into<String>) -> Self {
         Self::new(name, statistic, "-", Status::Info)
     }
@@ -187,9 +192,13 @@ impl Default for Sizes {
 
 /// The built surface of a scene with its grid, shared by the checks.
 pub struct Context<'a> {
+    /// The scene checked; only its `seed` and `surface` are used.
     pub scene: &'a Scene,
+    /// The scene's surface (field, mesh on the unit torus, and their statistics), built once.
     pub surface: Surface,
+    /// The ray-tracing grid over `surface.mesh`.
     pub grid: Grid,
+    /// Ray and sample counts of the checks.
     pub sizes: Sizes,
 }
 

@@ -73,9 +73,14 @@ pub fn histogram(mesh: &Mesh, bins: usize) -> (Vec<f64>, f64) {
 /// One (points, √points·ℓ, relative α gap to the field) row of the density study.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AlphaGap {
+    /// Sample points requested for this surface (before duplicates were merged).
     pub points: usize,
+    /// √points × ℓ, with the correlation length ℓ in torus units (the tile is 1 × 1): sample
+    /// points per correlation length along one axis.
     pub points_per_correlation_length: f64,
+    /// √((αx² + αy²)/2) measured on the mesh (projected-area-weighted facet slopes).
     pub alpha_measured: f64,
+    /// The same for the continuous field (exact spectral sum), before triangulation.
     pub alpha_field: f64,
     /// (α_measured − α_field)/α_field.
     pub rel_gap: f64,

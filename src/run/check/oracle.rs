@@ -17,6 +17,10 @@ pub const THETA_I: [f64; 4] = [0.0, 30.0, 60.0, 80.0];
 /// Table resolution of the oracle (θ, φ bins).
 pub const BINS: (usize, usize) = (18, 36);
 
+/// Runs the NDF-only oracle at each θi of [`THETA_I`] (φi = 0): one asserted line per
+/// direction, failing when the Pearson p-value is below the Šidák level or any path leaked or
+/// was invalid. A direction whose χ² cannot be formed (e.g. a flat mesh) is a SKIP line when
+/// nothing leaked. Never `Err` in practice (the Šidák level of a fixed test count exists).
 pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     let inc: Vec<(f64, f64)> = THETA_I.iter().map(|&t| (t, 0.0)).collect();
     let effects = Effects {

@@ -33,6 +33,9 @@ pub const ROWS: [usize; 8] = [1, 3, 5, 7, 9, 11, 13, 15];
 /// φ columns whose centres are simulated (5° and 185°).
 pub const COLUMNS: [usize; 2] = [0, 18];
 
+/// Runs the reciprocity check: one asserted line over all 120 bin pairs of the 16 light bins
+/// ([`ROWS`] × [`COLUMNS`]), failing when the χ² p-value is below 0.01 or any path leaked or
+/// was invalid; SKIP when no pair rests on 100 paths and nothing leaked. Never `Err`.
 pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     let binning = Binning::new(BINS.0, BINS.1);
     let dirs: Vec<(usize, usize)> = ROWS

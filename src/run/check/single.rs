@@ -48,10 +48,15 @@ pub fn lobe_tolerance(theta_deg: f64, alpha: f64, l: f64) -> f64 {
 /// One incident direction's comparison.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SingleResult {
+    /// Polar angle of the light, degrees (φi = 0).
     pub theta_i_deg: f64,
+    /// Simulated single-scattering albedo: the fraction of rays leaving after one bounce.
     pub albedo_sim: f64,
+    /// The model's albedo over the same bins: Σ_b f̄_b Ω⊥_b with f̄_b its bin average.
     pub albedo_model: f64,
+    /// ‖f_sim − f_model‖/‖f_model‖ over the bins, in the projected-solid-angle norm.
     pub lobe_rel_rms: f64,
+    /// The noise floor ‖stderr‖/‖f_model‖ in the same norm: what ray noise alone gives.
     pub noise_rel_rms: f64,
 }
 
@@ -95,6 +100,10 @@ pub fn compare(ctx: &Context, theta_i: &[f64]) -> Vec<SingleResult> {
         .collect()
 }
 
+/// Runs the single-scattering check at each θi of [`THETA_I`]: a bounded albedo line and a
+/// bounded lobe line per direction, with the tolerances of [`albedo_tolerance`] and
+/// [`lobe_tolerance`] (plus twice the noise floor); all SKIP when the measured α has no
+/// Beckmann distribution. Never `Err`.
 pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     let alpha = ctx.surface.report.alpha_measured;
     let mut lines = Vec::new();
