@@ -10,18 +10,32 @@ pub enum Error {
     /// A scene value is missing, malformed or out of range. `field` is the dotted TOML path.
     #[error("{field} = {value}: {expected}")]
     InvalidField {
+        /// Dotted TOML path of the offending value, such as `surface.alpha` or `beam.incident`.
         field: String,
+        /// The value as given (or as read), formatted for the message.
         value: String,
+        /// What the field accepts: a range, a list of choices, or the rule it breaks.
         expected: String,
     },
     /// The scene text is not valid TOML or does not match the schema (unknown keys, wrong types).
     #[error("scene {origin}: {message}")]
-    SceneSyntax { origin: String, message: String },
+    SceneSyntax {
+        /// Where the text came from: the scene file's path, or `"<default>"` for the built-in
+        /// scene.
+        origin: String,
+        /// The TOML parser's message, naming the key and line; or why the file was not read
+        /// in full (larger than [`crate::scene::MAX_SCENE_BYTES`], not UTF-8).
+        message: String,
+    },
     /// A file could not be read or written.
     #[error("{action} {}: {source}", path.display())]
     Io {
+        /// What was being done, as a verb for the message: `"reading"`, `"writing"`,
+        /// `"inspecting"`.
         action: &'static str,
+        /// The file or directory acted on (as given; may be relative to the output directory).
         path: PathBuf,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },
@@ -30,9 +44,15 @@ pub enum Error {
         "run too large: it needs about {needed_mib} MiB but {available_mib} MiB is available ({what}); reduce {hint}"
     )]
     TooLarge {
+        /// Estimated peak memory of the run or surface, in MiB (2^20 bytes).
         needed_mib: u64,
+        /// Memory the command may use, in MiB: Linux `MemAvailable`, lowered to
+        /// [`MEMORY_LIMIT_VAR`](crate::tile::MEMORY_LIMIT_VAR) when that is set.
         available_mib: u64,
+        /// What the estimate was made for, such as the number of surface points and the table
+        /// size.
         what: String,
+        /// The scene keys to reduce to make it fit, such as `surface.points`.
         hint: String,
     },
     /// The surface could not be triangulated into a valid torus.
@@ -40,14 +60,32 @@ pub enum Error {
     Triangulation(String),
     /// An output could not be encoded.
     #[error("writing {what}: {message}")]
-    Encode { what: String, message: String },
+    Encode {
+        /// The output being written, by file name: `"compare.json"`, `"table.csv"`, a plot.
+        what: String,
+        /// The encoder's message (serde_json, the EXR or PLY writer, plotters), or what in the
+        /// data cannot be written (a value that is not finite, a tally whose channel count does
+        /// not match the material).
+        message: String,
+    },
     /// A run directory, or one of its files, cannot be read back: `path` names the directory or
     /// file and `message` what is wrong with it (with a line number where there is one).
     #[error("{}: {message}", path.display())]
-    RunFile { path: PathBuf, message: String },
+    RunFile {
+        /// The run directory, or the file inside it, that cannot be read back.
+        path: PathBuf,
+        /// What is wrong with it, with a line number where there is one.
+        message: String,
+    },
     /// The output directory cannot be used.
     #[error("output directory {}: {message}", path.display())]
-    OutputDir { path: PathBuf, message: String },
+    OutputDir {
+        /// The output directory as given.
+        path: PathBuf,
+        /// Why it cannot be used: not empty and not provably a previous output, not a
+        /// directory, no final name component, or interrupted before it was installed.
+        message: String,
+    },
 }
 
 impl Error {

@@ -17,9 +17,13 @@ pub struct SurfaceReport {
     pub alpha_requested: f64,
     /// The same, measured on the mesh from projected-area-weighted facet slopes.
     pub alpha_measured: f64,
+    /// Beckmann αx requested (√2 × RMS slope ∂h/∂x), from the scene.
     pub alpha_x_requested: f64,
+    /// Beckmann αy requested (√2 × RMS slope ∂h/∂y), from the scene.
     pub alpha_y_requested: f64,
+    /// αx measured on the mesh: √(2⟨(∂h/∂x)²⟩) over facets, weighted by projected area.
     pub alpha_x_measured: f64,
+    /// αy measured on the mesh: √(2⟨(∂h/∂y)²⟩) over facets, weighted by projected area.
     pub alpha_y_measured: f64,
     /// α of the continuous field (exact spectral sum), before triangulation.
     pub alpha_field: f64,
@@ -27,21 +31,29 @@ pub struct SurfaceReport {
     pub points: usize,
     /// Sample points requested.
     pub points_requested: usize,
+    /// Sample points dropped because they coincided with another after quantisation to 2⁻²⁶.
     pub duplicates_merged: usize,
+    /// Triangles (facets) of the mesh, about twice the vertices.
     pub triangles: usize,
     /// Spectral modes in the heightfield.
     pub modes: usize,
     /// Sample points per correlation length along one axis: √points × ℓ.
     pub points_per_correlation_length: f64,
+    /// Lowest vertex height, torus units (the tile is 1 × 1).
     pub height_min: f64,
+    /// Highest vertex height, torus units.
     pub height_max: f64,
+    /// RMS of the vertex heights about their mean, torus units.
     pub height_rms: f64,
 }
 
 /// A built surface: the continuous field, its mesh and the statistics of both.
 pub struct Surface {
+    /// The continuous Gaussian heightfield (spectral sum) the mesh samples.
     pub field: Heightfield,
+    /// The periodic triangulation of the sample points, with the field's heights.
     pub mesh: Mesh,
+    /// Requested against measured statistics of the field and the mesh.
     pub report: SurfaceReport,
 }
 

@@ -71,8 +71,13 @@ use std::f64::consts::FRAC_1_PI;
 /// Range of the searched logarithm and grid points on it.
 #[derive(Debug, Clone, Copy)]
 pub struct Search {
+    /// Natural logarithm of the smallest value searched (ln 0.1 for the exponent, ln 0.003 for
+    /// α).
     pub lo: f64,
+    /// Natural logarithm of the largest value searched (ln 10⁵ for the exponent, ln 4 for α).
     pub hi: f64,
+    /// Points of the coarse, evenly spaced grid over [lo, hi], ends included (at least 2),
+    /// whose best point Nelder-Mead then refines.
     pub grid: usize,
 }
 
@@ -93,7 +98,9 @@ pub const ALPHA_SEARCH: Search = Search {
 /// Standard errors of a fit's parameters; `None` for a parameter held at a bound or not fitted.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Stderrs {
+    /// Of the diffuse albedo k_d (dimensionless).
     pub kd: Option<f64>,
+    /// Of the lobe weight k_s (dimensionless).
     pub ks: Option<f64>,
     /// Of the nonlinear parameter (n or α).
     pub param: Option<f64>,
@@ -102,9 +109,17 @@ pub struct Stderrs {
 /// Result of a fit: the nonlinear parameter, the linear weights and S.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fitted {
+    /// The nonlinear parameter: the Phong / Blinn-Phong exponent n, or the microfacet α
+    /// (dimensionless). NaN for Lambert, which has none.
     pub param: f64,
+    /// Diffuse albedo k_d ≥ 0 of the k_d/π term; 0 for the microfacet models, which fit no
+    /// weights.
     pub kd: f64,
+    /// Weight k_s ≥ 0 of the unit lobe (albedo k_s at normal incidence); 0 for Lambert and the
+    /// microfacet models.
     pub ks: f64,
+    /// The minimised objective S = Σ t(P_m, P_s) over every bin of the scope, in units of the
+    /// incident power (fractions of it, summed over the scope's directions).
     pub cost: f64,
     /// Whether the nonlinear parameter ended at an end of its search range (then the best fit
     /// may lie beyond it, and the parameter says only "at least" or "at most").
@@ -116,7 +131,9 @@ pub struct Fitted {
 /// An end of a parameter's search range.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SearchEnd {
+    /// At [`Search::lo`]: the best fit may lie below the range.
     Lower,
+    /// At [`Search::hi`]: the best fit may lie above the range.
     Upper,
 }
 

@@ -101,12 +101,24 @@ impl Default for CompareOptions {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ModelKind {
+    /// Lambertian k_d/π; k_d fitted.
     Lambert,
+    /// Energy-normalised Phong k_d/π + k_s (n+2)/(2π) (r·wo)ⁿ; k_d, k_s and n fitted.
     Phong,
+    /// Blinn-Phong k_d/π + k_s C (n·h)ⁿ with Giesen's exact normalisation C; k_d, k_s and n
+    /// fitted.
     BlinnPhong,
+    /// Cook-Torrance with a Beckmann NDF and separable Smith masking-shadowing G1(wi) G1(wo),
+    /// Fresnel from the material; isotropic α fitted.
     BeckmannSeparable,
+    /// Beckmann NDF with height-correlated Smith masking-shadowing, Fresnel from the material;
+    /// isotropic α fitted.
     BeckmannCorrelated,
+    /// GGX (Trowbridge-Reitz) NDF with separable Smith masking-shadowing, Fresnel from the
+    /// material; isotropic α fitted.
     GgxSeparable,
+    /// GGX NDF with height-correlated Smith masking-shadowing, Fresnel from the material;
+    /// isotropic α fitted.
     GgxCorrelated,
     /// Beckmann, height-correlated Smith, α measured on the mesh: no fit.
     BeckmannMeasured,
@@ -147,11 +159,20 @@ impl ModelKind {
 /// A model's parameters (those it has) and its errors against the judged bins.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ModelFit {
+    /// Which model.
     pub model: ModelKind,
+    /// Diffuse albedo k_d (dimensionless, 1 reflects all); `None` for the microfacet models.
     pub kd: Option<f64>,
+    /// Weight k_s of the Phong / Blinn-Phong lobe (its albedo at normal incidence); `None` for
+    /// the other models.
     pub ks: Option<f64>,
+    /// Phong / Blinn-Phong exponent n (dimensionless); `None` for the other models.
     pub exponent: Option<f64>,
+    /// Microfacet roughness αx (fitted, equal to `alpha_y` for the isotropic fits; measured on
+    /// the mesh for `beckmann-measured`); `None` for Lambert, Phong, Blinn-Phong and the
+    /// measured NDF.
     pub alpha_x: Option<f64>,
+    /// Microfacet roughness αy, as `alpha_x`.
     pub alpha_y: Option<f64>,
     /// Parameters fitted to this table (0 for a prediction).
     pub fitted_params: usize,
@@ -161,6 +182,8 @@ pub struct ModelFit {
     pub rel_rms: f64,
     /// χ² against the standard errors.
     pub chi2: f64,
+    /// Degrees of freedom of `chi2`: judged bins with at least `min_rays` paths less
+    /// `fitted_params` (0 when the test could not be computed).
     pub dof: usize,
     /// χ²/dof (NaN when no degree of freedom is left).
     pub chi2_per_dof: f64,
@@ -168,7 +191,9 @@ pub struct ModelFit {
     /// not have or did not fit, one held at a bound (a weight at 0, an exponent or α at an end
     /// of its search range), or when the fit's curvature is singular.
     pub kd_stderr: Option<f64>,
+    /// Standard error of `ks`, with the same `None` cases as `kd_stderr`.
     pub ks_stderr: Option<f64>,
+    /// Standard error of `exponent`, with the same `None` cases as `kd_stderr`.
     pub exponent_stderr: Option<f64>,
     /// Of the isotropic α (alpha_x = alpha_y).
     pub alpha_stderr: Option<f64>,
@@ -310,9 +335,14 @@ impl ModelFit {
 /// A closed-form model, ready to evaluate (Send + Sync, for plot overlays).
 #[derive(Debug, Clone)]
 pub enum Model {
+    /// A fitted [`ModelKind::Lambert`].
     Lambert(Lambert),
+    /// A fitted energy-normalised [`ModelKind::Phong`].
     Phong(Phong),
+    /// A fitted [`ModelKind::BlinnPhong`] with Giesen's exact normalisation.
     Blinn(BlinnPhong),
+    /// A microfacet model with an analytic Beckmann or GGX NDF (fitted, or
+    /// [`ModelKind::BeckmannMeasured`]), with the material's Fresnel term.
     Microfacet(MicrofacetBrdf<Ndf>),
 }
 
@@ -330,7 +360,9 @@ impl Brdf for Model {
 /// A model that was not fitted or judged, and why.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Skipped {
+    /// The model left out.
     pub model: ModelKind,
+    /// Why, in words (an unusable measured α, or an ensemble's table for the measured NDF).
     pub reason: String,
 }
 
@@ -341,6 +373,8 @@ pub struct ScopeComparison {
     pub incident: Option<Incident>,
     /// Judged bins.
     pub bins: usize,
+    /// One entry per model fitted or predicted and judged in this scope (none when no bin can
+    /// be judged).
     pub fits: Vec<ModelFit>,
     /// Models left out of this scope, with the reason (e.g. α measured 0 on an axis).
     pub skipped: Vec<Skipped>,
@@ -349,15 +383,23 @@ pub struct ScopeComparison {
 /// Everything [`compare_run`] found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Comparison {
+    /// Name of the compared channel (from the material).
     pub channel: String,
+    /// Bins resting on fewer paths were not judged ([`CompareOptions::min_rays`]).
     pub min_rays: u64,
+    /// Requested √((αx² + αy²)/2) of the surface.
     pub alpha_requested: f64,
+    /// The same, measured on the mesh (RMS over the realizations of an ensemble).
     pub alpha_measured: f64,
+    /// Beckmann αx measured on the mesh (the `beckmann-measured` model's αx).
     pub alpha_x_measured: f64,
+    /// Beckmann αy measured on the mesh (the `beckmann-measured` model's αy).
     pub alpha_y_measured: f64,
     /// Directional albedo of the compared channel, per incident direction.
     pub albedo: Vec<f64>,
+    /// One scope per incident direction, each fitted on its own, in the scene's order.
     pub directions: Vec<ScopeComparison>,
+    /// The whole table: one parameter set per model for every incident direction.
     pub overall: ScopeComparison,
     /// Why no model could be judged (no bin qualifies; see the module notes), or `None` when
     /// the comparison was made. When set, every scope has 0 bins and no fits.

@@ -87,6 +87,12 @@ struct ChunkOut {
 }
 
 impl<'a> Gonio<'a> {
+    /// A gonioreflectometer for `mesh`, traced through `grid` (built over the same mesh) with
+    /// the physical `effects`: each path carries `channels` weights (1 to [`MAX_CHANNELS`]),
+    /// scaled at every reflection by `fresnel`, and escapes into a bin of `binning`. `seed`
+    /// selects the random streams of every beam.
+    ///
+    /// Panics when `channels` is 0 or above [`MAX_CHANNELS`].
     pub fn new(
         mesh: &'a Mesh,
         grid: &'a Grid,

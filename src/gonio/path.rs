@@ -15,28 +15,45 @@ pub const MAX_CHANNELS: usize = 32;
 pub enum End {
     /// Left through `bin` after `bounces` reflections.
     Escaped {
+        /// Outgoing-direction bin of the last reflected direction ([`Binning::bin_of`]).
         bin: u32,
+        /// Reflections made, from 1.
         bounces: u32,
     },
+    /// Hit the surface again after its last allowed reflection ([`Effects::max_bounces`]) or,
+    /// with masking off, was reflected below the horizon: its energy is lost.
     Terminated,
+    /// Crossed the surface from behind, went below the lowest point without a hit
+    /// ([`Outcome::Leaked`]), or was a beam ray that missed the surface. Should be 0 on a valid
+    /// mesh.
     Leaked,
+    /// Produced a non-finite position, direction or weight. Should be 0.
     Invalid,
 }
 
 /// What a path needs to know about the scene, shared by all paths of a run.
 pub struct PathContext<'a> {
+    /// The acceleration grid over the mesh that reflected rays are traced against.
     pub grid: &'a Grid,
     /// Unit normal per triangle.
     pub normals: &'a [DVec3],
+    /// Whether reflected rays are traced (masking) and how many reflections a path may make.
     pub effects: &'a Effects,
+    /// Reflectance of a facet per channel, applied to the weights at each reflection.
     pub fresnel: &'a Fresnel,
+    /// Outgoing-direction bins an escaping path is sorted into.
     pub binning: Binning,
 }
 
 /// Per-path counters the caller accumulates.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct PathStats {
+    /// Ray segments traced against the surface: each beam ray's search for its first hit (with
+    /// shadowing) and each reflected ray (with masking).
     pub segments: u64,
+    /// Segments whose trace skipped a crossing from behind within rounding distance of its
+    /// start, or was raised after grazing the surface (a diagnostic, not an end state; the hit
+    /// rule is in [`crate::trace`]).
     pub edge_skips: u64,
 }
 
@@ -44,10 +61,17 @@ pub struct PathStats {
 /// about to make reflection number `bounce` (from 1).
 #[derive(Debug, Clone, Copy)]
 pub struct PathState {
+    /// Point on the facet copy, in the plane's coordinates (torus units, the tile being
+    /// [0, 1)²); it may lie outside the tile, and the next step wraps it back together with
+    /// `facet.shift`.
     pub p: DVec3,
+    /// Unit direction of travel toward `p`.
     pub d: DVec3,
+    /// The facet copy the path is on.
     pub facet: FacetRef,
+    /// Unit normal of `facet`.
     pub n: DVec3,
+    /// Number of the reflection about to be made, from 1.
     pub bounce: u32,
 }
 

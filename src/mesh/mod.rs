@@ -16,7 +16,10 @@ pub use periodic::{Triangulation2d, triangulate};
 pub struct Mesh {
     /// x, y in [0, 1) (multiples of 2⁻²⁶, so integer translations are exact), z the height.
     pub vertices: Vec<DVec3>,
+    /// Three indices into `vertices` per triangle, counter-clockwise seen from +z.
     pub triangles: Vec<[u32; 3]>,
+    /// Per triangle and corner, the integer (x, y) translation in tile widths applied to that
+    /// corner's vertex (non-zero only in triangles that cross the tile border).
     pub shifts: Vec<[[i8; 2]; 3]>,
 }
 

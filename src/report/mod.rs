@@ -11,15 +11,24 @@ use serde::{Deserialize, Serialize};
 /// Wall-clock seconds per stage.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Timing {
+    /// Synthesising the heightfield's spectrum and sample points, and joining the heights to
+    /// the triangulation, summed over realizations.
     pub surface_s: f64,
+    /// Triangulating the points (with the heights computed alongside), summed over
+    /// realizations.
     pub mesh_s: f64,
+    /// Building the acceleration grid, summed over realizations.
     pub accel_s: f64,
+    /// Tracing every incident direction, summed over realizations.
     pub trace_s: f64,
+    /// The whole run, start to end. Realization r + 1 is built while r is traced, so this can
+    /// be less than the sum of the stages.
     pub total_s: f64,
     /// Launched paths per second of tracing.
     pub rays_per_s: f64,
     /// Ray segments (primary rays plus every traced bounce) per second of tracing.
     pub segments_per_s: f64,
+    /// Threads of the pool the run traced on.
     pub threads: usize,
 }
 
@@ -40,6 +49,7 @@ pub struct RealizationReport {
     pub seed: u64,
     /// Rays per incident direction.
     pub rays: u64,
+    /// Requested against measured statistics of this realization's tile.
     pub surface: SurfaceReport,
     /// Directional albedo per incident direction (the scene's order) and channel.
     pub albedo: Vec<Vec<f64>>,
@@ -48,6 +58,7 @@ pub struct RealizationReport {
 /// The ensemble of a run: how many realizations, the spread of their measured α, and each one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EnsembleReport {
+    /// Number of independent surface tiles (realizations) traced, at least 1.
     pub realizations: usize,
     /// Whether the table's `stderr` includes tile-to-tile variance: true for 2 or more
     /// realizations (the spread between them), false for one tile (ray noise only).
@@ -145,11 +156,16 @@ impl EnsembleReport {
 /// A finished run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunReport {
+    /// Version of microsurf that made the run (the crate's version).
     pub version: String,
+    /// The resolved scene the run was made from.
     pub scene: Scene,
     /// The ensemble's surface statistics ([`EnsembleReport::surface`]).
     pub surface: SurfaceReport,
+    /// The realizations, their seeds and surface statistics, and the spread of their α.
     pub ensemble: EnsembleReport,
+    /// Wall-clock seconds per stage and throughput.
     pub timing: Timing,
+    /// One result per incident direction, in the scene's order.
     pub incidents: Vec<IncidentResult>,
 }

@@ -14,7 +14,9 @@ use crate::table::{Binning, Counters};
 /// One incident direction's table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IncidentTable {
+    /// The incident direction (θi, φi in degrees).
     pub incident: Incident,
+    /// How every launched path ended, summed over realizations.
     pub counters: Counters,
     /// Directional albedo per channel.
     pub albedo: Vec<f64>,
@@ -85,12 +87,15 @@ impl IncidentTable {
 /// A finished run's table, from memory or from disk.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunTable {
+    /// Version of microsurf that made the run (from run.json when read from disk).
     pub version: String,
     /// The resolved scene (its seed, material channels, beam and table resolution).
     pub scene: Scene,
     /// The ensemble's surface statistics.
     pub surface: SurfaceReport,
+    /// The realizations, their seeds and surface statistics.
     pub ensemble: EnsembleReport,
+    /// The outgoing-direction bins, from the scene's table resolution.
     pub binning: Binning,
     /// One table per incident direction, in the scene's order.
     pub incidents: Vec<IncidentTable>,

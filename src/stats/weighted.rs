@@ -39,8 +39,14 @@ pub const DEFAULT_MIN_RAYS: u64 = 100;
 /// Per-cell estimates with their standard errors and the number of paths behind each.
 #[derive(Debug, Clone, Copy)]
 pub struct Estimates<'a> {
+    /// The estimate x of each cell, in the unit of the quantity judged (a BRDF bin: 1/sr).
+    /// Must be finite.
     pub values: &'a [f64],
+    /// Standard error σ of each estimate, in the same unit; finite and >= 0. A cell with
+    /// σ = 0 is left out of the tests.
     pub stderrs: &'a [f64],
+    /// Number of paths behind each estimate; cells below
+    /// [`WeightedOptions::min_rays`] are left out.
     pub rays: &'a [u64],
 }
 

@@ -75,11 +75,16 @@ pub struct TableSpec {
 /// Uniform bins in θo ∈ [0, π/2] (rows) and φo ∈ [0, 2π) (columns).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Binning {
+    /// Rows: bins in θo over [0, π/2], each π/(2 · theta_bins) radians wide. At least 1.
     pub theta_bins: usize,
+    /// Columns: bins in φo over [0, 2π), each 2π/phi_bins radians wide. At least 1.
     pub phi_bins: usize,
 }
 
 impl Binning {
+    /// `theta_bins` rows by `phi_bins` columns.
+    ///
+    /// Panics when either is 0.
     pub fn new(theta_bins: usize, phi_bins: usize) -> Self {
         assert!(
             theta_bins > 0 && phi_bins > 0,
@@ -174,6 +179,7 @@ impl Binning {
 /// How every launched path ended. The four counts add up to `launched` exactly.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct Counters {
+    /// Paths started: beam rays (with shadowing) or facet-lit points (without).
     pub launched: u64,
     /// Left the surface upward.
     pub escaped: u64,
@@ -187,6 +193,7 @@ pub struct Counters {
 }
 
 impl Counters {
+    /// Adds the counts of `o` (another chunk, seed or realization) to these.
     pub fn add(&mut self, o: &Counters) {
         self.launched += o.launched;
         self.escaped += o.escaped;
@@ -205,7 +212,10 @@ impl Counters {
 /// seeds or ray chunks) is adding them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tally {
+    /// The outgoing-direction bins the sums are kept for.
     pub binning: Binning,
+    /// Weights per path: one per channel named by the scene's material (spectral or colour
+    /// channels).
     pub channels: usize,
     /// Σ w per bin and channel, index bin × channels + channel.
     pub sum_w: Vec<f64>,
@@ -219,6 +229,7 @@ pub struct Tally {
     pub albedo_w2: Vec<f64>,
     /// Σ w (first channel) of paths that left after exactly b + 1 bounces.
     pub by_bounce: Vec<f64>,
+    /// How every launched path ended.
     pub counters: Counters,
     /// Departures near a shared edge where the neighbouring facet was crossed from behind within
     /// rounding distance and ignored (a diagnostic, not an end state).
@@ -226,6 +237,8 @@ pub struct Tally {
 }
 
 impl Tally {
+    /// An empty tally over `binning` with `channels` weights per bin, and one
+    /// [`Tally::by_bounce`] entry per allowed reflection (`max_bounces`, at least 1).
     pub fn new(binning: Binning, channels: usize, max_bounces: u32) -> Self {
         let n = binning.len();
         Self {

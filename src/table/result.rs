@@ -9,6 +9,7 @@ use crate::geometry::Incident;
 /// and its neighbours, which are the tally's own for a single tile.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IncidentResult {
+    /// The incident direction (θi, φi in degrees) these results are for.
     pub incident: Incident,
     /// Sums over every realization: counters, rays per bin, and (for one realization) the
     /// weights the table is derived from.

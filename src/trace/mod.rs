@@ -63,7 +63,10 @@ pub fn floor_i64(x: f64) -> i64 {
 /// A triangle copy: index into the mesh and the integer translation it is met at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FacetRef {
+    /// Index of the triangle in [`crate::mesh::Mesh::triangles`].
     pub tri: u32,
+    /// Integer translation (x, y) of this copy, in tile widths (torus units): the copy's
+    /// corners are [`Mesh::corners`](crate::mesh::Mesh::corners) plus `(shift[0], shift[1], 0)`.
     pub shift: [i64; 2],
 }
 
@@ -72,6 +75,7 @@ pub struct FacetRef {
 pub struct Hit {
     /// Ray parameter of the hit (the hit point projected on the ray as given).
     pub t: f64,
+    /// The triangle copy that was hit (its front face).
     pub facet: FacetRef,
     /// The hit point, in the frame of the ray's origin.
     pub p: DVec3,
@@ -96,6 +100,7 @@ pub enum Outcome {
 pub struct Best {
     /// Nearest front-face crossing.
     pub t_front: f64,
+    /// The triangle copy of that crossing (`tri` = `u32::MAX` while there is none).
     pub facet: FacetRef,
     /// (b − a) × (c − a) of that facet.
     pub cross: DVec3,
@@ -213,7 +218,11 @@ pub enum Found {
     /// The nearest event is a crossing from behind at a facet's boundary or at a grazing angle:
     /// the ray ran along the surface (tangent to a facet or along an edge) to there.
     Graze(f64),
+    /// The nearest event is a crossing from behind through a facet's interior at a clear
+    /// angle: the ray is under the surface ([`Outcome::Leaked`]).
     Leak,
+    /// No crossing at all: the ray escapes if it heads up (or level) and has leaked if it
+    /// heads down.
     Nothing,
 }
 

@@ -14,7 +14,9 @@ use glam::DVec3;
 /// A ray prepared for the Woop test: permutation and shear constants.
 #[derive(Debug, Clone, Copy)]
 pub struct WoopRay {
+    /// Origin of the ray (torus units, in the frame the triangle corners are given in).
     pub o: DVec3,
+    /// Direction of the ray as given: not necessarily unit, so t is in units of |d|.
     pub d: DVec3,
     kx: usize,
     ky: usize,
@@ -124,9 +126,14 @@ impl WoopRay {
 /// coordinates, and one of them near zero means the ray passes through an edge or vertex.
 #[derive(Debug, Clone, Copy)]
 pub struct WoopHit {
+    /// Ray parameter of the hit: the point is o + t d (may be negative, behind the origin).
     pub t: f64,
+    /// Edge function of edge (b, c): the unnormalised barycentric weight of corner a.
     pub u: f64,
+    /// Edge function of edge (c, a): the unnormalised barycentric weight of corner b.
     pub v: f64,
+    /// Edge function of edge (a, b): the unnormalised barycentric weight of corner c. The
+    /// point is (u a + v b + w c)/(u + v + w).
     pub w: f64,
 }
 
