@@ -193,6 +193,8 @@ pub(crate) mod tables {
                     stderr: brdf.iter().map(|f| 0.05 * f).collect(),
                     brdf,
                     rays: vec![10; n],
+                    segments: 0,
+                    edge_skips: 0,
                 }
             })
             .collect();
@@ -253,6 +255,7 @@ pub(crate) mod tables {
                 surface.clone(),
                 vec![vec![1.0]; tables.len()],
             ),
+            timing: Default::default(),
             binning,
             incidents: tables,
         }

@@ -71,6 +71,8 @@ fn synthetic_table<B: Brdf>(model: &B, seed: u64) -> (RunTable, Vec<Vec<f64>>) {
                     .map(|&a| if a > 1e-3 * peak { 1000 } else { 0 })
                     .collect(),
                 brdf,
+                segments: 0,
+                edge_skips: 0,
             };
             exact.push(avg);
             table
@@ -105,6 +107,7 @@ fn synthetic_table<B: Brdf>(model: &B, seed: u64) -> (RunTable, Vec<Vec<f64>>) {
         scene,
         surface,
         ensemble,
+        timing: Default::default(),
         binning,
         incidents,
     };

@@ -204,6 +204,20 @@ fn an_ensemble_run_directory_reads_back_and_its_records_are_checked() {
     assert!(inc.stderr.iter().zip(&inc.stderr_ray).any(|(a, b)| a != b));
     let csv = std::fs::read_to_string(d.path().join("e/table.csv")).unwrap();
     assert!(csv.lines().next().unwrap().ends_with(",rays,stderr_ray"));
+    // What is read can be written again, byte for byte.
+    let again = d.path().join("again");
+    let stage = microsurf::io::atomic::Staging::create(
+        &again,
+        microsurf::io::atomic::DirKind::Run,
+        false,
+    )
+    .unwrap();
+    microsurf::io::write_table_files(&back, None, &stage, "").unwrap();
+    stage.commit().unwrap();
+    for f in ["run.json", "table.csv", "table.exr"] {
+        let a = std::fs::read(d.path().join("e").join(f)).unwrap();
+        assert!(a == std::fs::read(again.join(f)).unwrap(), "{f}");
+    }
     // The measured-NDF model is one tile's: skipped for an ensemble, with the reason.
     let c: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.path().join("e/compare.json")).unwrap())

@@ -226,6 +226,8 @@ mod tests {
             stderr_ray: vec![0.01; n],
             stderr: vec![0.01; n],
             rays: (0..n as u64).map(|i| 50 + 10 * i).collect(),
+            segments: 0,
+            edge_skips: 0,
         };
         let s = BinSet::new(&inc, &b, 0, 100);
         assert_eq!(s.len(), (0..n).filter(|&i| 50 + 10 * i >= 100).count());

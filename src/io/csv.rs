@@ -10,7 +10,7 @@
 //! edge of 30° is printed `30`, never `29.999999999999996`.
 
 use super::{check_channels, finite};
-use crate::report::RunReport;
+use crate::report::{RunReport, RunTable};
 use crate::{Error, Result};
 use std::borrow::Cow;
 use std::io::Write;
@@ -24,11 +24,17 @@ pub const HEADER: &str = "theta_i_deg,phi_i_deg,theta_o_min_deg,theta_o_max_deg,
 /// one tile): read back with `stderr_ray` = `stderr`.
 pub const HEADER_ONE_TILE: &str = "theta_i_deg,phi_i_deg,theta_o_min_deg,theta_o_max_deg,phi_o_min_deg,phi_o_max_deg,channel,brdf,stderr,rays";
 
-/// Writes table.csv to `w` (which should be buffered).
+/// Writes the table.csv of a fresh run to `w` (which should be buffered).
 pub fn write_table_csv<W: Write>(report: &RunReport, w: &mut W) -> Result<()> {
-    check_channels(report, WHAT)?;
+    write_table(&RunTable::from_report(report), w)
+}
+
+/// Writes table.csv of `table` to `w` (which should be buffered): a table read back from a run
+/// directory writes the same bytes it was read from.
+pub fn write_table<W: Write>(table: &RunTable, w: &mut W) -> Result<()> {
+    check_channels(table, WHAT)?;
     let io = |e| Error::io("writing", WHAT, e);
-    let names: Vec<Cow<str>> = report
+    let names: Vec<Cow<str>> = table
         .scene
         .material
         .channels
@@ -36,15 +42,14 @@ pub fn write_table_csv<W: Write>(report: &RunReport, w: &mut W) -> Result<()> {
         .map(|c| field(c))
         .collect();
     writeln!(w, "{HEADER}").map_err(io)?;
-    for r in &report.incidents {
+    let b = table.binning;
+    for r in &table.incidents {
         let (theta_i, phi_i) = (r.incident.theta_i_deg, r.incident.phi_i_deg);
         let incident = format!(
             "{},{}",
             number(finite(theta_i, WHAT, || "theta_i_deg".into())?),
             number(finite(phi_i, WHAT, || "phi_i_deg".into())?)
         );
-        let t = &r.tally;
-        let b = t.binning;
         let theta_edges: Vec<String> = (0..=b.theta_bins)
             .map(|i| edge(90.0, i, b.theta_bins))
             .collect();
@@ -60,11 +65,11 @@ pub fn write_table_csv<W: Write>(report: &RunReport, w: &mut W) -> Result<()> {
                             "the bin ({ti}, {pi}) of channel {name} at theta_i = {theta_i}°, phi_i = {phi_i}°"
                         )
                     };
-                    let f = finite(r.brdf(bin, c), WHAT, || format!("brdf of {}", at()))?;
-                    let se = finite(r.stderr(bin, c), WHAT, || format!("stderr of {}", at()))?;
-                    let se_ray = finite(r.stderr_ray(bin, c), WHAT, || {
-                        format!("stderr_ray of {}", at())
-                    })?;
+                    let i = bin * names.len() + c;
+                    let f = finite(r.brdf[i], WHAT, || format!("brdf of {}", at()))?;
+                    let se = finite(r.stderr[i], WHAT, || format!("stderr of {}", at()))?;
+                    let se_ray =
+                        finite(r.stderr_ray[i], WHAT, || format!("stderr_ray of {}", at()))?;
                     writeln!(
                         w,
                         "{incident},{},{},{},{},{name},{},{},{},{}",
@@ -74,7 +79,7 @@ pub fn write_table_csv<W: Write>(report: &RunReport, w: &mut W) -> Result<()> {
                         phi_edges[pi + 1],
                         number(f),
                         number(se),
-                        t.rays[bin],
+                        r.rays[bin],
                         number(se_ray)
                     )
                     .map_err(io)?;

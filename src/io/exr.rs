@@ -20,7 +20,7 @@
 //! linear (5 000 directions: 0.06 s).
 
 use super::{check_channels, finite};
-use crate::report::{IncidentResult, RunReport};
+use crate::report::{IncidentTable, RunReport, RunTable};
 use crate::{Error, Result};
 use ::exr::prelude::*;
 use std::io::{Seek, Write};
@@ -40,20 +40,25 @@ pub fn layer_name(theta_i_deg: f64, phi_i_deg: f64) -> String {
     format!("theta_i={theta_i_deg}_phi_i={phi_i_deg}")
 }
 
-/// Writes table.exr to `w`.
+/// Writes the table.exr of a fresh run to `w`.
 pub fn write_table_exr<W: Write + Seek>(report: &RunReport, w: &mut W) -> Result<()> {
-    check_channels(report, WHAT)?;
-    let Some(first) = report.incidents.first() else {
+    write_table(&RunTable::from_report(report), w)
+}
+
+/// Writes table.exr of `table` to `w`.
+pub fn write_table<W: Write + Seek>(table: &RunTable, w: &mut W) -> Result<()> {
+    check_channels(table, WHAT)?;
+    if table.incidents.is_empty() {
         return Err(encode(
             "a table needs at least one incident direction".into(),
         ));
     };
-    let layers = report
+    let layers = table
         .incidents
         .iter()
-        .map(|r| layer(report, r))
+        .map(|r| layer(table, r))
         .collect::<Result<Vec<_>>>()?;
-    let b = first.tally.binning;
+    let b = table.binning;
     let attributes =
         ImageAttributes::new(IntegerBounds::from_dimensions((b.phi_bins, b.theta_bins)));
     let parallel = layers.len() <= PARALLEL_MAX_LAYERS;
@@ -70,22 +75,30 @@ pub fn write_table_exr<W: Write + Seek>(report: &RunReport, w: &mut W) -> Result
     })
 }
 
-fn layer(report: &RunReport, r: &IncidentResult) -> Result<Layer<AnyChannels<FlatSamples>>> {
-    let t = &r.tally;
-    let b = t.binning;
+fn layer(table: &RunTable, r: &IncidentTable) -> Result<Layer<AnyChannels<FlatSamples>>> {
+    let b = table.binning;
+    let nc = r.channels();
     let (theta_i, phi_i) = (r.incident.theta_i_deg, r.incident.phi_i_deg);
     finite(theta_i, WHAT, || "theta_i_deg".into())?;
     finite(phi_i, WHAT, || "phi_i_deg".into())?;
     let at = |c: &str, bin: usize| {
         format!("bin {bin} of channel {c} at theta_i = {theta_i}°, phi_i = {phi_i}°")
     };
-    let mut channels = Vec::with_capacity(2 * t.channels + 1);
-    for (c, name) in report.scene.material.channels.iter().enumerate() {
+    let mut channels = Vec::with_capacity(2 * nc + 1);
+    for (c, name) in table.scene.material.channels.iter().enumerate() {
         let brdf = (0..b.len())
-            .map(|bin| single(r.brdf(bin, c), || format!("brdf of {}", at(name, bin))))
+            .map(|bin| {
+                single(r.brdf[bin * nc + c], || {
+                    format!("brdf of {}", at(name, bin))
+                })
+            })
             .collect::<Result<Vec<f32>>>()?;
         let stderr = (0..b.len())
-            .map(|bin| single(r.stderr(bin, c), || format!("stderr of {}", at(name, bin))))
+            .map(|bin| {
+                single(r.stderr[bin * nc + c], || {
+                    format!("stderr of {}", at(name, bin))
+                })
+            })
             .collect::<Result<Vec<f32>>>()?;
         channels.push(AnyChannel::new(
             channel_name(&format!("{name}.brdf"))?,
@@ -96,7 +109,7 @@ fn layer(report: &RunReport, r: &IncidentResult) -> Result<Layer<AnyChannels<Fla
             FlatSamples::F32(stderr),
         ));
     }
-    let rays = t
+    let rays = r
         .rays
         .iter()
         .map(|&n| {
@@ -110,7 +123,7 @@ fn layer(report: &RunReport, r: &IncidentResult) -> Result<Layer<AnyChannels<Fla
     ));
 
     let mut attributes = LayerAttributes::named(text(&layer_name(theta_i, phi_i))?);
-    attributes.software_name = Text::new_or_none(format!("microsurf {}", report.version));
+    attributes.software_name = Text::new_or_none(format!("microsurf {}", table.version));
     Ok(Layer::new(
         (b.phi_bins, b.theta_bins),
         attributes,

@@ -15,7 +15,7 @@
 //! `table_csv_sha256` is the SHA-256 of table.csv's bytes as written beside it, in lower-case
 //! hexadecimal. Both are checked when the run directory is read back (`io::read`).
 
-use crate::report::{EnsembleReport, IncidentResult, RunReport, SurfaceReport, Timing};
+use crate::report::{EnsembleReport, IncidentTable, RunReport, RunTable, SurfaceReport, Timing};
 use crate::scene::Scene;
 use crate::{Error, Result};
 use serde::Serialize;
@@ -63,10 +63,8 @@ pub(crate) struct IncidentJson {
 }
 
 impl IncidentJson {
-    fn new(r: &IncidentResult) -> Self {
-        let t = &r.tally;
-        let c = t.counters;
-        let a = r.albedo_stderr();
+    fn new(r: &IncidentTable) -> Self {
+        let c = r.counters;
         Self {
             theta_i_deg: r.incident.theta_i_deg,
             phi_i_deg: r.incident.phi_i_deg,
@@ -75,12 +73,12 @@ impl IncidentJson {
             terminated: c.terminated,
             leaked: c.leaked,
             invalid: c.invalid,
-            albedo: r.albedo(),
-            albedo_stderr: a,
-            albedo_stderr_ray: Some(r.albedo_stderr_ray()),
-            albedo_by_bounce: r.albedo_by_bounce(),
+            albedo: r.albedo.clone(),
+            albedo_stderr: r.albedo_stderr.clone(),
+            albedo_stderr_ray: Some(r.albedo_stderr_ray.clone()),
+            albedo_by_bounce: r.albedo_by_bounce.clone(),
             segments: r.segments,
-            edge_skips: t.edge_skips,
+            edge_skips: r.edge_skips,
         }
     }
 }
@@ -88,7 +86,7 @@ impl IncidentJson {
 /// The run.json document of `report`. An [`Error::Encode`] naming the key when any number in it
 /// is not finite (serde_json would silently write `null`).
 pub fn run_json_value(report: &RunReport) -> Result<Value> {
-    to_checked_value(&document(report, None))
+    to_checked_value(&document(&RunTable::from_report(report), None))
 }
 
 /// Writes run.json (pretty-printed, keys in schema order, with a final newline) to `w`;
@@ -98,7 +96,16 @@ pub fn write_run_json<W: Write>(
     table_csv_sha256: Option<&str>,
     w: &mut W,
 ) -> Result<()> {
-    let doc = document(report, table_csv_sha256);
+    write_table_json(&RunTable::from_report(report), table_csv_sha256, w)
+}
+
+/// [`write_run_json`] of a table (a fresh run's, or one read back from a run directory).
+pub fn write_table_json<W: Write>(
+    table: &RunTable,
+    table_csv_sha256: Option<&str>,
+    w: &mut W,
+) -> Result<()> {
+    let doc = document(table, table_csv_sha256);
     to_checked_value(&doc)?;
     serde_json::to_writer_pretty(&mut *w, &doc).map_err(|e| {
         if e.is_io() {
@@ -113,16 +120,16 @@ pub fn write_run_json<W: Write>(
     writeln!(w).map_err(|e| Error::io("writing", WHAT, e))
 }
 
-fn document<'a>(report: &'a RunReport, table_csv_sha256: Option<&'a str>) -> RunJson<'a> {
+fn document<'a>(t: &'a RunTable, table_csv_sha256: Option<&'a str>) -> RunJson<'a> {
     RunJson {
-        version: &report.version,
-        seed: report.scene.seed,
+        version: &t.version,
+        seed: t.scene.seed,
         table_csv_sha256,
-        scene: &report.scene,
-        surface: &report.surface,
-        ensemble: &report.ensemble,
-        timing: &report.timing,
-        incident: report.incidents.iter().map(IncidentJson::new).collect(),
+        scene: &t.scene,
+        surface: &t.surface,
+        ensemble: &t.ensemble,
+        timing: &t.timing,
+        incident: t.incidents.iter().map(IncidentJson::new).collect(),
     }
 }
 

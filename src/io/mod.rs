@@ -14,7 +14,7 @@ pub mod ply;
 pub mod read;
 
 use crate::mesh::Mesh;
-use crate::report::RunReport;
+use crate::report::{RunReport, RunTable};
 use crate::{Error, Result};
 use std::path::Path;
 
@@ -44,6 +44,17 @@ pub fn write_run_files(
     stage: &atomic::Staging,
     sub: &str,
 ) -> Result<()> {
+    write_table_files(&RunTable::from_report(report), mesh, stage, sub)
+}
+
+/// [`write_run_files`] of a table: a fresh run's ([`RunTable::from_report`]) or one read back
+/// from a run directory (`read::read_run_dir`), which is written again byte for byte.
+pub fn write_table_files(
+    table: &RunTable,
+    mesh: Option<&Mesh>,
+    stage: &atomic::Staging,
+    sub: &str,
+) -> Result<()> {
     let at = |f: &str| {
         if sub.is_empty() {
             f.to_string()
@@ -55,14 +66,14 @@ pub fn write_run_files(
     let mut table_csv_sha256 = String::new();
     stage.write_file(&at("table.csv"), |w| {
         let mut h = digest::HashingWriter::new(w);
-        csv::write_table_csv(report, &mut h)?;
+        csv::write_table(table, &mut h)?;
         table_csv_sha256 = h.finish();
         Ok(())
     })?;
     stage.write_file(&at("run.json"), |w| {
-        json::write_run_json(report, Some(&table_csv_sha256), w)
+        json::write_table_json(table, Some(&table_csv_sha256), w)
     })?;
-    stage.write_file(&at("table.exr"), |w| exr::write_table_exr(report, w))?;
+    stage.write_file(&at("table.exr"), |w| exr::write_table(table, w))?;
     if let Some(mesh) = mesh {
         stage.write_file(&at("surface.ply"), |w| ply::write_surface_ply(mesh, w))?;
     }
@@ -85,15 +96,18 @@ pub(crate) fn finite(x: f64, what: &str, name: impl FnOnce() -> String) -> Resul
 }
 
 /// Checks that every tally has one weight per channel name of the scene's material.
-pub(crate) fn check_channels(report: &RunReport, what: &str) -> Result<()> {
-    let names = report.scene.material.channels.len();
-    for r in &report.incidents {
-        if r.tally.channels != names {
+pub(crate) fn check_channels(table: &RunTable, what: &str) -> Result<()> {
+    let names = table.scene.material.channels.len();
+    let bins = table.binning.len();
+    for r in &table.incidents {
+        if r.channels() != names || r.brdf.len() != bins * names || r.rays.len() != bins {
             return Err(Error::Encode {
                 what: what.into(),
                 message: format!(
-                    "the tally for theta_i = {}°, phi_i = {}° has {} channels but the material names {names}",
-                    r.incident.theta_i_deg, r.incident.phi_i_deg, r.tally.channels
+                    "the table for theta_i = {}°, phi_i = {}° has {} channels but the material names {names}",
+                    r.incident.theta_i_deg,
+                    r.incident.phi_i_deg,
+                    r.channels()
                 ),
             });
         }

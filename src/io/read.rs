@@ -91,6 +91,8 @@ struct RunJsonIn {
     /// Absent in runs written before ensembles (one tile each).
     #[serde(default)]
     ensemble: Option<EnsembleReport>,
+    #[serde(default)]
+    timing: crate::report::Timing,
     incident: Vec<IncidentJson>,
 }
 
@@ -151,6 +153,7 @@ pub fn read_run_dir(dir: &Path) -> Result<RunTable> {
         scene: json.scene,
         surface: json.surface,
         ensemble: json.ensemble,
+        timing: json.timing,
         binning,
         incidents: tables,
     })
@@ -194,6 +197,7 @@ struct JsonPart {
     scene: Scene,
     surface: SurfaceReport,
     ensemble: EnsembleReport,
+    timing: crate::report::Timing,
     incidents: Vec<IncidentTable>,
     /// Largest path weight per incident direction (module doc, "Energy bounds").
     w_max: Vec<f64>,
@@ -471,6 +475,8 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
             stderr: Vec::new(),
             stderr_ray: Vec::new(),
             rays: Vec::new(),
+            segments: r.segments,
+            edge_skips: r.edge_skips,
         });
     }
     Ok(JsonPart {
@@ -478,6 +484,7 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
         scene,
         surface: raw.surface,
         ensemble,
+        timing: raw.timing,
         incidents,
         w_max,
         table_csv_sha256: raw.table_csv_sha256,
@@ -977,6 +984,28 @@ mod tests {
         let report = crate::fixtures::io::report();
         let t = read_run_dir(&out).unwrap();
         assert_eq!(t, RunTable::from_report(&report));
+    }
+
+    /// What is read can be written: a run directory read back and written again holds the same
+    /// bytes in run.json, table.csv and table.exr.
+    #[test]
+    fn a_run_read_back_writes_the_same_bytes() {
+        let (tmp, out) = written();
+        let t = read_run_dir(&out).unwrap();
+        let again = tmp.path().join("again");
+        let stage =
+            crate::io::atomic::Staging::create(&again, crate::io::atomic::DirKind::Run, false)
+                .unwrap();
+        crate::io::write_table_files(&t, None, &stage, "").unwrap();
+        stage.commit().unwrap();
+        for f in ["run.json", "table.csv", "table.exr"] {
+            let (a, b) = (
+                fs::read(out.join(f)).unwrap(),
+                fs::read(again.join(f)).unwrap(),
+            );
+            assert!(a == b, "{f} differs after reading and writing again");
+        }
+        assert_eq!(read_run_dir(&again).unwrap(), t);
     }
 
     #[test]

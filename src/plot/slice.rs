@@ -211,6 +211,8 @@ mod tests {
             stderr_ray: vec![1.0; n],
             stderr: vec![1.0; n],
             rays: vec![1; n],
+            segments: 0,
+            edge_skips: 0,
         }
     }
 

@@ -9,7 +9,7 @@ use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
 
 /// Wall-clock seconds per stage.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Timing {
     /// Synthesising the heightfield's spectrum and sample points, and joining the heights to
     /// the triangulation, summed over realizations.

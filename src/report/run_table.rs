@@ -1,13 +1,14 @@
 //! The BRDF table of a finished run as the files hold it: values, standard errors and ray counts
 //! per bin and channel, plus each incident direction's counters and albedos.
 //!
-//! A [`Tally`] keeps the raw sums (Σw, Σw²) that a merge needs; table.csv keeps only the derived
-//! `brdf`, `stderr` and `rays`, so a tally cannot be rebuilt exactly from disk. [`RunTable`] is
-//! what both sources can give: [`RunTable::from_report`] derives it from a fresh run, and
-//! `io::read::read_run_dir` reads it back from a run directory. Everything that only looks at
-//! a finished table (the plots) takes a `RunTable`.
+//! A [`crate::table::Tally`] keeps the raw sums (Σw, Σw²) that a merge needs; table.csv keeps
+//! only the derived `brdf`, `stderr`, `stderr_ray` and `rays`, so a tally cannot be rebuilt
+//! exactly from disk. [`RunTable`] is what both sources can give: [`RunTable::from_report`]
+//! derives it from a fresh run, `io::read::read_run_dir` reads it back from a run directory,
+//! and the io writers write it (a run read from disk can be written again, byte for byte).
+//! Everything that only looks at a finished table (the plots, compare) takes a `RunTable`.
 
-use super::{EnsembleReport, IncidentResult, RunReport, SurfaceReport};
+use super::{EnsembleReport, IncidentResult, RunReport, SurfaceReport, Timing};
 use crate::scene::{Incident, Scene};
 use crate::table::{Binning, Counters};
 
@@ -35,6 +36,11 @@ pub struct IncidentTable {
     pub stderr_ray: Vec<f64>,
     /// Paths that left through each bin.
     pub rays: Vec<u64>,
+    /// Ray segments traced for this direction (run.json's `segments`).
+    pub segments: u64,
+    /// Departures that skipped a facet crossed from behind within rounding (run.json's
+    /// `edge_skips`, a diagnostic).
+    pub edge_skips: u64,
 }
 
 impl IncidentTable {
@@ -65,6 +71,8 @@ impl IncidentTable {
             stderr,
             stderr_ray,
             rays: t.rays.clone(),
+            segments: r.segments,
+            edge_skips: t.edge_skips,
         }
     }
 
@@ -95,6 +103,8 @@ pub struct RunTable {
     pub surface: SurfaceReport,
     /// The realizations, their seeds and surface statistics.
     pub ensemble: EnsembleReport,
+    /// Seconds per stage of the run that made the table.
+    pub timing: Timing,
     /// The outgoing-direction bins, from the scene's table resolution.
     pub binning: Binning,
     /// One table per incident direction, in the scene's order.
@@ -109,6 +119,7 @@ impl RunTable {
             scene: r.scene.clone(),
             surface: r.surface.clone(),
             ensemble: r.ensemble.clone(),
+            timing: r.timing.clone(),
             binning: Binning::new(r.scene.table.theta_bins, r.scene.table.phi_bins),
             incidents: r.incidents.iter().map(IncidentTable::from_result).collect(),
         }
