@@ -16,10 +16,10 @@
 //! through [`report::RunTable`]. [`compare::compare_run`] fits and judges the reference models;
 //! [`io::write_run_dir`] writes a run directory and [`io::read::read_run_dir`] reads one back.
 //!
+//! The entry points are re-exported at the crate root:
+//!
 //! ```
-//! use microsurf::report::RunTable;
-//! use microsurf::run::pipeline::{RunOptions, run};
-//! use microsurf::scene::Scene;
+//! use microsurf::{RunOptions, RunTable, Scene, run};
 //!
 //! let scene = Scene::from_toml_str(
 //!     "[surface]\nalpha = 0.3\npoints = 1024\nrealizations = 2\n\
@@ -67,3 +67,11 @@ pub mod tile;
 pub mod trace;
 
 pub use error::{Error, Result};
+
+// The entry points a library user needs first, at the crate root (the modules keep the rest).
+pub use compare::{CompareOptions, Comparison, compare_run};
+pub use io::read::read_run_dir;
+pub use io::{write_run_dir, write_table_files};
+pub use report::{IncidentTable, RunReport, RunTable};
+pub use run::pipeline::{RunOptions, run, simulate};
+pub use scene::Scene;
