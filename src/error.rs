@@ -89,6 +89,30 @@ pub enum Error {
 }
 
 impl Error {
+    /// The same error with an [`Error::InvalidField`]'s field renamed by `names` (pairs of
+    /// library name and the name the caller knows it by, such as `("alphas", "--alphas")` on a
+    /// command line); any other error, or a field not in `names`, is unchanged.
+    pub fn with_field_names(self, names: &[(&str, &str)]) -> Self {
+        match self {
+            Error::InvalidField {
+                field,
+                value,
+                expected,
+            } => {
+                let field = names
+                    .iter()
+                    .find(|(from, _)| *from == field)
+                    .map_or(field, |(_, to)| (*to).to_string());
+                Error::InvalidField {
+                    field,
+                    value,
+                    expected,
+                }
+            }
+            other => other,
+        }
+    }
+
     /// Shorthand for [`Error::InvalidField`].
     pub fn field(
         field: impl Into<String>,

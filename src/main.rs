@@ -339,7 +339,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
             threads,
             no_plots,
         }) => {
-            let alphas = microsurf::run::sweep::parse_alphas(&alphas)?;
+            let alphas = microsurf::run::sweep::parse_alphas(&alphas).map_err(flags)?;
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
             let opts = microsurf::run::sweep::SweepOptions {
@@ -372,8 +372,8 @@ fn real_main_run(cli: Cli) -> Result<()> {
             force,
             threads,
         }) => {
-            let alphas = microsurf::run::sweep::parse_alphas(&alphas)?;
-            let theta_i = microsurf::run::smith::parse_theta_i(&theta_i)?;
+            let alphas = microsurf::run::sweep::parse_alphas(&alphas).map_err(flags)?;
+            let theta_i = microsurf::run::smith::parse_theta_i(&theta_i).map_err(flags)?;
             let mut s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
             if let Some(r) = rays {
@@ -450,6 +450,16 @@ fn warn_cannot_compare(c: &compare::Comparison, dir: &Path) {
     }
 }
 
+/// The library names the sweep's and the Smith study's options by their field names; on the
+/// command line they are flags.
+fn flags(e: microsurf::Error) -> microsurf::Error {
+    e.with_field_names(&[
+        ("alphas", "--alphas"),
+        ("rays", "--rays"),
+        ("theta_i", "--theta-i"),
+    ])
+}
+
 /// A progress bar on stderr when stderr is a terminal (the command line draws it; the library
 /// only reports how far it has got).
 fn progress_bar() -> Option<indicatif::ProgressBar> {
@@ -518,7 +528,7 @@ fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
 
 fn sweep(scene: &Scene, out: &Path, opts: &microsurf::run::sweep::SweepOptions) -> Result<()> {
     let rows = in_pool(opts.threads, || {
-        Ok(microsurf::run::sweep::run_sweep(scene, out, opts)?)
+        Ok(microsurf::run::sweep::run_sweep(scene, out, opts).map_err(flags)?)
     })?;
     for r in &rows {
         warn_cannot_compare(&r.comparison, &r.dir);
@@ -606,7 +616,7 @@ fn smith(
     force: bool,
     threads: Option<usize>,
 ) -> Result<()> {
-    microsurf::run::smith::validate(scene, alphas, theta_i)?;
+    microsurf::run::smith::validate(scene, alphas, theta_i).map_err(flags)?;
     if scene.surface.realizations < 2 {
         eprintln!(
             "warning: surface.realizations = 1: the error bars hold ray noise only, not the \

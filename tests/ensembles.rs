@@ -206,12 +206,9 @@ fn an_ensemble_run_directory_reads_back_and_its_records_are_checked() {
     assert!(csv.lines().next().unwrap().ends_with(",rays,stderr_ray"));
     // What is read can be written again, byte for byte.
     let again = d.path().join("again");
-    let stage = microsurf::io::atomic::Staging::create(
-        &again,
-        microsurf::io::atomic::DirKind::Run,
-        false,
-    )
-    .unwrap();
+    let stage =
+        microsurf::io::atomic::Staging::create(&again, microsurf::io::atomic::DirKind::Run, false)
+            .unwrap();
     microsurf::io::write_table_files(&back, None, &stage, "").unwrap();
     stage.commit().unwrap();
     for f in ["run.json", "table.csv", "table.exr"] {

@@ -268,7 +268,8 @@ fn sweep_rays_obey_the_scene_limits_before_anything_runs() {
         let e = microsurf::run::sweep::validate_sweep(&scene, &opts(limit + 1))
             .unwrap_err()
             .to_string();
-        assert!(e.starts_with(&format!("--rays = {}", limit + 1)), "{e}");
+        // The library names its own option; the command line calls it --rays.
+        assert!(e.starts_with(&format!("rays = {}", limit + 1)), "{e}");
         let in_scene = Scene::from_toml_str(
             &text.replace("rays = 4000", &format!("rays = {}", limit + 1)),
             "tiny",
@@ -276,7 +277,7 @@ fn sweep_rays_obey_the_scene_limits_before_anything_runs() {
         .unwrap_err()
         .to_string();
         assert_eq!(
-            in_scene.replace("beam.rays", "--rays"),
+            in_scene.replace("beam.rays", "rays"),
             e,
             "the flag and the scene field have one rule"
         );

@@ -120,7 +120,7 @@ pub fn parse_theta_i(text: &str) -> Result<Vec<f64>> {
 
 fn bad_theta(v: &str, why: &str) -> Error {
     Error::field(
-        "--theta-i",
+        "theta_i",
         format!("{v:?}"),
         format!("{why}; expected {THETA_ACCEPTED}"),
     )
@@ -187,7 +187,7 @@ pub fn validate(scene: &Scene, alphas: &[f64], theta_i: &[f64]) -> Result<()> {
     )?;
     if theta_i.is_empty() {
         return Err(Error::field(
-            "--theta-i",
+            "theta_i",
             "\"\"",
             format!("at least one angle; expected {THETA_ACCEPTED}"),
         ));
@@ -231,7 +231,7 @@ pub fn study_with(
         );
         Ndf::alphas_usable(ax, ay).map_err(|why| {
             Error::field(
-                "--alphas",
+                "alphas",
                 alpha,
                 format!("a surface with a Beckmann distribution at its measured alpha ({why})"),
             )

@@ -77,14 +77,14 @@ pub fn alpha_scene(scene: &Scene, alpha: f64, rays: Option<u64>) -> Scene {
 /// ([`pipeline::check_memory`]).
 pub fn validate_sweep(scene: &Scene, opts: &SweepOptions) -> Result<()> {
     if opts.alphas.is_empty() {
-        return Err(Error::field("--alphas", "\"\"", "at least one α"));
+        return Err(Error::field("alphas", "\"\"", "at least one α"));
     }
     if let Some(r) = opts.rays {
-        crate::scene::check_rays("--rays", r, scene.beam.incident.len())?;
+        crate::scene::check_rays("rays", r, scene.beam.incident.len())?;
     }
     for &a in &opts.alphas {
         if !alpha_ok(a) {
-            return Err(Error::field("--alphas", a, ALPHAS_ACCEPTED));
+            return Err(Error::field("alphas", a, ALPHAS_ACCEPTED));
         }
         let s = alpha_scene(scene, a, opts.rays);
         Scene::from_toml_str(
@@ -106,7 +106,7 @@ fn alpha_ok(a: f64) -> bool {
 
 /// Parses `--alphas`: a comma-separated list of distinct numbers in (0, 5].
 pub fn parse_alphas(text: &str) -> Result<Vec<f64>> {
-    let bad = |v: &str, why: &str| Error::field("--alphas", format!("{v:?}"), why.to_string());
+    let bad = |v: &str, why: &str| Error::field("alphas", format!("{v:?}"), why.to_string());
     let accepted = ALPHAS_ACCEPTED;
     let mut out: Vec<f64> = Vec::new();
     for part in text.split(',') {
