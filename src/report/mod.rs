@@ -120,11 +120,7 @@ impl EnsembleReport {
     /// Degrees of freedom of the table's standard errors: R − 1 for an ensemble (estimated
     /// from the spread of R realizations), infinite for one tile (from its many paths).
     pub fn stderr_dof(&self) -> f64 {
-        if self.realizations > 1 {
-            (self.realizations - 1) as f64
-        } else {
-            f64::INFINITY
-        }
+        crate::table::stderr_dof(self.realizations)
     }
 
     /// The ensemble's surface statistics: one tile's for a single realization. For an ensemble,

@@ -43,6 +43,17 @@ pub struct Ensemble {
     pub albedo_of: Vec<Vec<f64>>,
 }
 
+/// Degrees of freedom of the standard errors of a table of `realizations` tiles: R − 1 for an
+/// ensemble (estimated from the spread of R values), infinite for one tile (from its many
+/// paths).
+pub fn stderr_dof(realizations: usize) -> f64 {
+    if realizations > 1 {
+        (realizations - 1) as f64
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// Welford's update of (mean, M2) with the k-th value x.
 #[inline]
 fn welford(mean: &mut f64, m2: &mut f64, x: f64, k: f64) {

@@ -7,7 +7,7 @@
 
 mod ensemble;
 mod result;
-pub use ensemble::Ensemble;
+pub use ensemble::{Ensemble, stderr_dof};
 pub use result::IncidentResult;
 
 use glam::DVec3;

@@ -70,6 +70,13 @@ pub fn rotate_quarter(mesh: &Mesh) -> Mesh {
     }
 }
 
+/// The bin of a table lit from φi + 90° that bin `k` of a table lit from φi maps onto under
+/// the 90° rotation: the same θ row, the φ column a quarter turn on ([`BINS`]).
+fn rotated_bin(k: usize) -> usize {
+    let np = BINS.1;
+    (k / np) * np + (k % np + np / 4) % np
+}
+
 /// χ² of `a`'s table against `b`'s rotated by 90° (b's column c + 9 against a's column c).
 /// `Err` when it cannot be made (no bin pair rests on enough paths, e.g. on a flat mesh).
 pub fn rotated_difference(
@@ -77,20 +84,10 @@ pub fn rotated_difference(
     b: &IncidentResult,
 ) -> std::result::Result<Chi2Test, StatsError> {
     // An ensemble's errors are estimated on R − 1 degrees of freedom (stats module notes).
-    let dof = |r: &IncidentResult| {
-        if r.realizations() > 1 {
-            (r.realizations() - 1) as f64
-        } else {
-            f64::INFINITY
-        }
-    };
+    let dof = |r: &IncidentResult| crate::table::stderr_dof(r.realizations());
     let (nt, np) = BINS;
-    let shift = np / 4;
     let idx_a: Vec<usize> = (0..nt * np).collect();
-    let idx_b: Vec<usize> = idx_a
-        .iter()
-        .map(|&k| (k / np) * np + (k % np + shift) % np)
-        .collect();
+    let idx_b: Vec<usize> = idx_a.iter().map(|&k| rotated_bin(k)).collect();
     // The result's own estimates: an ensemble's mean and spread, or one tile's.
     let pick = |t: &IncidentResult, idx: &[usize]| {
         (
@@ -236,14 +233,13 @@ pub fn ensemble_tests(ctx: &Context) -> Result<Vec<(f64, Option<PermutationTest>
     };
     let a = tiles(ctx.scene.seed, 0.0)?;
     let b = tiles(ctx.scene.seed ^ SECOND_ENSEMBLE_SEED, 90.0)?;
-    let shift = np / 4;
     let mut out = Vec::new();
     for (k, &theta) in THETA_I.iter().enumerate() {
         // B's column c + 9 against A's column c.
         let rotated = |t: &IncidentResult| -> (Vec<f64>, Vec<u64>) {
             (0..nt * np)
                 .map(|i| {
-                    let j = (i / np) * np + (i % np + shift) % np;
+                    let j = rotated_bin(i);
                     (t.brdf(j, 0), t.tally.rays[j])
                 })
                 .unzip()
