@@ -378,8 +378,8 @@ fn real_main_run(cli: Cli) -> Result<()> {
                 .with_context(|| format!("loading scene {}", scene.display()))?;
             if let Some(r) = rays {
                 microsurf::scene::check_rays("--rays", r, theta_i.len())?;
-                microsurf::scene::check_realization_rays("--rays", r, s.surface.realizations)?;
-                s.beam.rays = r;
+                microsurf::scene::check_realization_rays("--rays", r, s.surface().realizations)?;
+                s = s.with_rays(r)?;
             }
             smith(&s, &alphas, &theta_i, &out, force, threads.map(usize::from))
         }
@@ -569,7 +569,7 @@ fn accuracy(
         .map(|r| r.point())
         .collect();
     microsurf::plot::accuracy::render_accuracy(
-        &format!("{} rays per direction", scene.beam.rays),
+        &format!("{} rays per direction", scene.beam().rays),
         &points,
         &stage.path().join("accuracy.png"),
     )?;
@@ -617,7 +617,7 @@ fn smith(
     threads: Option<usize>,
 ) -> Result<()> {
     microsurf::run::smith::validate(scene, alphas, theta_i).map_err(flags)?;
-    if scene.surface.realizations < 2 {
+    if scene.surface().realizations < 2 {
         eprintln!(
             "warning: surface.realizations = 1: the error bars hold ray noise only, not the \
              variance between tiles, so the chi-square measures how this tile's NDF differs \
@@ -648,7 +648,9 @@ fn smith(
     plot::smith::render_smith(
         &format!(
             "{} points, {} realizations, {} rays per direction",
-            scene.surface.points, scene.surface.realizations, scene.beam.rays
+            scene.surface().points,
+            scene.surface().realizations,
+            scene.beam().rays
         ),
         &correlated,
         &separable,

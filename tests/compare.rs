@@ -43,7 +43,7 @@ fn synthetic_table<B: Brdf>(model: &B, seed: u64) -> (RunTable, Vec<Vec<f64>>) {
     let binning = Binning::new(18, 36);
     let mut exact = vec![];
     let incidents: Vec<IncidentTable> = scene
-        .beam
+        .beam()
         .incident
         .iter()
         .enumerate()
@@ -97,8 +97,8 @@ fn synthetic_table<B: Brdf>(model: &B, seed: u64) -> (RunTable, Vec<Vec<f64>>) {
         height_rms: 0.0,
     };
     let ensemble = EnsembleReport::one_tile(
-        scene.seed,
-        scene.beam.rays,
+        scene.seed(),
+        scene.beam().rays,
         surface.clone(),
         incidents.iter().map(|i| i.albedo.clone()).collect(),
     );

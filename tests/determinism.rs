@@ -8,7 +8,7 @@ use microsurf::scene::Fresnel;
 
 #[test]
 fn one_two_and_four_threads_give_identical_tables() {
-    let mut s = common::scene(
+    let mut s = common::parts(
         common::spec(0.5, 8192),
         common::effects(true, true, 16),
         &[20.0, 70.0],
@@ -20,6 +20,7 @@ fn one_two_and_four_threads_give_identical_tables() {
         eta: vec![0.14, 0.37, 1.44],
         k: vec![3.98, 2.38, 1.6],
     };
+    let s = s.validate().unwrap();
     let mut outs = Vec::new();
     for threads in [1, 2, 4] {
         let (r, _) = run(

@@ -17,7 +17,7 @@ fn single_scattering(seed: u64, realizations: usize, rays: u64) -> Scene {
     let mut spec = common::spec(0.3, 16_384);
     spec.correlation_length = 0.05;
     spec.realizations = realizations;
-    let mut s = common::scene(
+    let mut s = common::parts(
         spec,
         common::effects(true, true, 1),
         &[0.0, 30.0],
@@ -29,7 +29,7 @@ fn single_scattering(seed: u64, realizations: usize, rays: u64) -> Scene {
     s.material.fresnel = microsurf::scene::Fresnel::None {
         reflectance: vec![1.0],
     };
-    s
+    s.validate().unwrap()
 }
 
 fn table(scene: &Scene, threads: Option<usize>) -> RunTable {
@@ -135,11 +135,15 @@ fn an_ensemble_does_not_depend_on_the_thread_count() {
 fn realization_zero_is_the_one_tile_run_and_each_realization_stands_alone() {
     let mut s = single_scattering(4, 1, 6_000);
     let single = run(&s, &RunOptions::default()).unwrap().0;
-    s.surface.realizations = 3;
-    s.beam.rays = 18_000;
+    s = s
+        .edit(|p| {
+            p.surface.realizations = 3;
+            p.beam.rays = 18_000;
+        })
+        .unwrap();
     let ens = run(&s, &RunOptions::default()).unwrap().0;
     // Realization 0 has the scene's seed and a third of the rays: the one-tile run exactly.
-    assert_eq!(ens.ensemble.members[0].seed, s.seed);
+    assert_eq!(ens.ensemble.members[0].seed, s.seed());
     assert_eq!(ens.ensemble.members[0].surface, single.surface);
     assert_eq!(
         ens.ensemble.members[0].albedo,
@@ -150,9 +154,9 @@ fn realization_zero_is_the_one_tile_run_and_each_realization_stands_alone() {
             .collect::<Vec<_>>()
     );
     // Realization 2 rebuilt alone from its seed has the statistics the ensemble recorded.
-    let seed = realization_seed(s.seed, 2);
-    assert_ne!(seed, s.seed);
-    let (alone, _, _) = build_surface(&s.surface, seed).unwrap();
+    let seed = realization_seed(s.seed(), 2);
+    assert_ne!(seed, s.seed());
+    let (alone, _, _) = build_surface(&s.surface(), seed).unwrap();
     assert_eq!(alone.report, ens.ensemble.members[2].surface);
     assert_eq!(realization_rays(18_000, 3, 2), 6_000);
     // The table is the mean of the members' albedos, and the counts add up.
@@ -264,9 +268,9 @@ fn isotropy_phi_0_vs_90_is_asserted_for_ensembles_and_detects_anisotropy() {
         let mut spec = common::spec(ax, 4096);
         spec.alpha_y = ay;
         spec.realizations = 16;
-        let mut s = common::scene(spec, common::effects(true, true, 32), &[0.0], 1000, (9, 12));
-        s.seed = 3;
-        s
+        common::scene(spec, common::effects(true, true, 32), &[0.0], 1000, (9, 12))
+            .with_seed(3)
+            .unwrap()
     };
     let sizes = Sizes {
         isotropy_rays: 100_000,

@@ -15,7 +15,7 @@ fn opts() -> RunOptions {
 
 #[test]
 fn flat_mirror_reflects_into_one_bin() {
-    let mut s = common::scene(
+    let mut s = common::parts(
         common::spec(1e-4, 16384),
         common::effects(true, true, 4),
         &[31.0],
@@ -26,6 +26,7 @@ fn flat_mirror_reflects_into_one_bin() {
         theta_i_deg: 31.0,
         phi_i_deg: 2.0,
     }];
+    let s = s.validate().unwrap();
     let (r, _) = run(&s, &opts()).unwrap();
     let t = &r.incidents[0].tally;
     // Mirror direction θo = 31°, φo = 182°: row 15 ([30°, 32°)), column 45 ([180°, 184°)).
@@ -90,7 +91,7 @@ fn ndf_only_table_matches_the_mesh_half_vector_histogram() {
     );
     let (r, _) = run(&s, &opts()).unwrap();
     let t = &r.incidents[0].tally;
-    let (surf, _, _) = build_surface(&s.surface, s.seed).unwrap();
+    let (surf, _, _) = build_surface(&s.surface(), s.seed()).unwrap();
     let mesh = &surf.mesh;
     let wi = direction(theta_i.to_radians(), 0.0);
     let binning = Binning::new(18, 36);

@@ -66,7 +66,7 @@ fn long_axis_correlation_lengths_are_rejected_on_reading() {
     ] {
         let what = format!("alpha_x {ax}, alpha_y {ay}, l {l}");
         match Scene::from_toml_str(&surface_toml(ax, ay, l, 4096), "case.toml") {
-            Ok(s) => panic!("{what}: accepted as {:?}", s.surface),
+            Ok(s) => panic!("{what}: accepted as {:?}", s.surface()),
             Err(e) => assert_names_the_fields(&e, ax, ay, &what),
         }
     }
@@ -216,7 +216,7 @@ proptest! {
             }
             Ok(scene) => {
                 prop_assert!(long < MAX_CORRELATION_LENGTH, "{what}: accepted");
-                let spec = scene.surface;
+                let spec = scene.surface();
                 let tol_x = mesh_tolerance(ax, ay, points, l_min);
                 let tol_y = mesh_tolerance(ay, ax, points, l_min);
                 if tol_x.max(tol_y) > MESH_TOLERANCE * (1.0 + 1e-12) {

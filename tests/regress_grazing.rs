@@ -89,19 +89,24 @@ fn beams_at_and_just_below_the_limit_do_not_leak() {
             .replace("points = 4096", &format!("points = {points}"))
             .replace("rays = 64", &format!("rays = {rays}"))
             .replace("[THETA]", "89");
-        let mut scene = Scene::from_toml_str(&text, "grazing.toml").unwrap();
-        scene.beam.incident = thetas
-            .iter()
-            .flat_map(|&t| {
-                [0.0, 90.0, 37.0].map(|p| Incident {
-                    theta_i_deg: t,
-                    phi_i_deg: p,
-                })
+        let scene = Scene::from_toml_str(&text, "grazing.toml")
+            .unwrap()
+            .edit(|s| {
+                s.beam.incident = thetas
+                    .iter()
+                    .flat_map(|&t| {
+                        [0.0, 90.0, 37.0].map(|p| Incident {
+                            theta_i_deg: t,
+                            phi_i_deg: p,
+                        })
+                    })
+                    .collect()
             })
-            .collect();
+            .unwrap();
         let t0 = std::time::Instant::now();
         let (report, _) = run(&scene, &RunOptions { threads: Some(2) }).unwrap();
-        let per_ray = t0.elapsed().as_secs_f64() / (rays as f64 * scene.beam.incident.len() as f64);
+        let per_ray =
+            t0.elapsed().as_secs_f64() / (rays as f64 * scene.beam().incident.len() as f64);
         for inc in &report.incidents {
             let c = inc.tally.counters;
             let what = format!("alpha {alpha}, {:?}", inc.incident);

@@ -307,8 +307,8 @@ fn every_example_scene_parses_and_round_trips() {
 fn example_scenes_stay_small() {
     for path in example_scenes() {
         let scene = Scene::load(&path).unwrap();
-        let total = scene.beam.rays * scene.beam.incident.len() as u64;
-        assert!(scene.surface.points <= 262_144, "{}", path.display());
+        let total = scene.beam().rays * scene.beam().incident.len() as u64;
+        assert!(scene.surface().points <= 262_144, "{}", path.display());
         assert!(total <= 2_500_000, "{}: {total} rays", path.display());
     }
 }

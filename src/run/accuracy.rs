@@ -197,8 +197,7 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
         counts.dedup();
         let mut runs = Vec::new();
         for points in counts {
-            let mut s = scene.clone();
-            s.surface.points = points;
+            let s = scene.with_points(points)?;
             let t = Instant::now();
             let (surf, _, _) = build_surface(&s.surface, s.seed)?;
             let g = Grid::build(&surf.mesh);

@@ -139,34 +139,34 @@ fn check_theta(shown: &str, t: f64, before: &[f64]) -> Result<()> {
 
 /// The scene the study runs at `alpha`: `scene`'s seed, surface (isotropic at `alpha`), rays and
 /// table, with shadowing and masking on, one bounce, one channel (the scene's first name) of
-/// reflectance 1, and the incident directions `theta_i` at φi = 0.
-pub fn study_scene(scene: &Scene, alpha: f64, theta_i: &[f64]) -> Scene {
-    let mut s = scene.clone();
-    s.surface.alpha_x = alpha;
-    s.surface.alpha_y = alpha;
-    s.effects = Effects {
-        shadowing: true,
-        masking: true,
-        max_bounces: 1,
-    };
-    let channel = s
-        .material
-        .channels
-        .first()
-        .cloned()
-        .unwrap_or_else(|| "r".into());
-    s.material.channels = vec![channel];
-    s.material.fresnel = Fresnel::None {
-        reflectance: vec![1.0],
-    };
-    s.beam.incident = theta_i
-        .iter()
-        .map(|&t| Incident {
-            theta_i_deg: t,
-            phi_i_deg: 0.0,
-        })
-        .collect();
-    s
+/// reflectance 1, and the incident directions `theta_i` at φi = 0; validated again as a scene.
+pub fn study_scene(scene: &Scene, alpha: f64, theta_i: &[f64]) -> Result<Scene> {
+    scene.edit(|p| {
+        p.surface.alpha_x = alpha;
+        p.surface.alpha_y = alpha;
+        p.effects = Effects {
+            shadowing: true,
+            masking: true,
+            max_bounces: 1,
+        };
+        let channel = p
+            .material
+            .channels
+            .first()
+            .cloned()
+            .unwrap_or_else(|| "r".into());
+        p.material.channels = vec![channel];
+        p.material.fresnel = Fresnel::None {
+            reflectance: vec![1.0],
+        };
+        p.beam.incident = theta_i
+            .iter()
+            .map(|&t| Incident {
+                theta_i_deg: t,
+                phi_i_deg: 0.0,
+            })
+            .collect();
+    })
 }
 
 /// Checks everything a study will run before anything is simulated: at least one α, each in
@@ -196,11 +196,7 @@ pub fn validate(scene: &Scene, alphas: &[f64], theta_i: &[f64]) -> Result<()> {
         check_theta(&t.to_string(), t, &theta_i[..i])?;
     }
     for &a in alphas {
-        let s = study_scene(scene, a, theta_i);
-        Scene::from_toml_str(
-            &s.to_toml_string(),
-            &format!("the Smith study's scene at α = {a}"),
-        )?;
+        let s = study_scene(scene, a, theta_i)?;
         pipeline::check_memory(&s)?;
     }
     Ok(())
@@ -222,7 +218,7 @@ pub fn study_with(
     validate(scene, alphas, theta_i)?;
     let mut rows = Vec::with_capacity(alphas.len() * theta_i.len());
     for &alpha in alphas {
-        let s = study_scene(scene, alpha, theta_i);
+        let s = study_scene(scene, alpha, theta_i)?;
         let (report, _mesh) = pipeline::simulate(&s, progress)?;
         let table = RunTable::from_report(&report);
         let (ax, ay) = (

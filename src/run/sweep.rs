@@ -59,15 +59,15 @@ pub fn alpha_dir_name(alpha: f64) -> String {
 }
 
 /// The scene a sweep runs at `alpha`: `scene` made isotropic at `alpha`, with `rays` rays per
-/// incident direction when given.
-pub fn alpha_scene(scene: &Scene, alpha: f64, rays: Option<u64>) -> Scene {
-    let mut s = scene.clone();
-    s.surface.alpha_x = alpha;
-    s.surface.alpha_y = alpha;
-    if let Some(r) = rays {
-        s.beam.rays = r;
-    }
-    s
+/// incident direction when given, validated again as a scene.
+pub fn alpha_scene(scene: &Scene, alpha: f64, rays: Option<u64>) -> Result<Scene> {
+    scene.edit(|p| {
+        p.surface.alpha_x = alpha;
+        p.surface.alpha_y = alpha;
+        if let Some(r) = rays {
+            p.beam.rays = r;
+        }
+    })
 }
 
 /// Checks everything a sweep will run before anything is simulated or written: at least one
@@ -86,11 +86,7 @@ pub fn validate_sweep(scene: &Scene, opts: &SweepOptions) -> Result<()> {
         if !alpha_ok(a) {
             return Err(Error::field("alphas", a, ALPHAS_ACCEPTED));
         }
-        let s = alpha_scene(scene, a, opts.rays);
-        Scene::from_toml_str(
-            &s.to_toml_string(),
-            &format!("the sweep's scene at α = {a}"),
-        )?;
+        let s = alpha_scene(scene, a, opts.rays)?;
         pipeline::check_memory(&s)?;
     }
     Ok(())
@@ -172,7 +168,7 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
         ),
     ];
     for &a in &opts.alphas {
-        let s = alpha_scene(scene, a, opts.rays);
+        let s = alpha_scene(scene, a, opts.rays)?;
         let sub = alpha_dir_name(a);
         let dir = out.join(&sub);
         // The sweep runs in the command's thread pool: no pool nested in it.

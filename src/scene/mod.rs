@@ -66,8 +66,26 @@ pub struct Beam {
 }
 
 /// A validated scene.
+///
+/// Its parts are read through accessors ([`Scene::surface`], [`Scene::beam`], …) and cannot be
+/// changed in place, so a `Scene` is always one that validation accepted. To derive a scene
+/// from another, edit its [`SceneParts`] and validate them again ([`Scene::edit`], or the
+/// shorthands [`Scene::with_alpha`], [`Scene::with_rays`], [`Scene::with_seed`],
+/// [`Scene::with_points`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Scene {
+    pub(crate) seed: u64,
+    pub(crate) surface: SurfaceSpec,
+    pub(crate) effects: Effects,
+    pub(crate) material: Material,
+    pub(crate) beam: Beam,
+    pub(crate) table: TableSpec,
+}
+
+/// The parts of a scene, open for editing; [`SceneParts::validate`] turns them into a
+/// [`Scene`] through the same rules as a scene file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneParts {
     /// The one seed every random stream of the run derives from.
     pub seed: u64,
     /// The random surface.
@@ -82,6 +100,22 @@ pub struct Scene {
     pub table: TableSpec,
 }
 
+impl SceneParts {
+    /// Validates the parts as a scene file would be validated (ranges, cross-field rules), so
+    /// an edit that leaves an invalid scene is an [`Error::InvalidField`] naming the field.
+    pub fn validate(self) -> Result<Scene> {
+        let unchecked = Scene {
+            seed: self.seed,
+            surface: self.surface,
+            effects: self.effects,
+            material: self.material,
+            beam: self.beam,
+            table: self.table,
+        };
+        validate::resolve(raw::RawScene::from(&unchecked))
+    }
+}
+
 impl Scene {
     /// Parses and validates a scene from TOML text. `origin` (a path, or `"<default>"`) names
     /// the text in syntax errors.
@@ -93,7 +127,7 @@ impl Scene {
     /// ```
     /// use microsurf::scene::Scene;
     /// let s = Scene::from_toml_str("[surface]\nalpha = 0.2\n", "inline")?;
-    /// assert_eq!((s.surface.alpha_x, s.surface.realizations), (0.2, 1));
+    /// assert_eq!((s.surface().alpha_x, s.surface().realizations), (0.2, 1));
     /// // A bad value names the field, the value and what is accepted.
     /// let e = Scene::from_toml_str("[surface]\nalpha = -1\n", "inline").unwrap_err();
     /// assert!(e.to_string().contains("surface.alpha = -1"));
@@ -165,6 +199,90 @@ impl Scene {
     pub fn default_scene() -> Scene {
         Scene::from_toml_str(DEFAULT_SCENE_TOML, "<default>")
             .expect("the embedded default scene is valid")
+    }
+
+    /// The one seed every random stream of the run derives from.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The random surface.
+    pub fn surface(&self) -> &SurfaceSpec {
+        &self.surface
+    }
+
+    /// Which effects are simulated.
+    pub fn effects(&self) -> &Effects {
+        &self.effects
+    }
+
+    /// Facet material.
+    pub fn material(&self) -> &Material {
+        &self.material
+    }
+
+    /// The incident beam.
+    pub fn beam(&self) -> &Beam {
+        &self.beam
+    }
+
+    /// Outgoing-direction table resolution.
+    pub fn table(&self) -> &TableSpec {
+        &self.table
+    }
+
+    /// The scene's parts, open for editing; [`SceneParts::validate`] makes a scene of them.
+    pub fn to_parts(&self) -> SceneParts {
+        SceneParts {
+            seed: self.seed,
+            surface: self.surface.clone(),
+            effects: self.effects.clone(),
+            material: self.material.clone(),
+            beam: self.beam.clone(),
+            table: self.table,
+        }
+    }
+
+    /// A scene derived from this one: `change` edits a copy of its parts, which are then
+    /// validated again.
+    ///
+    /// ```
+    /// use microsurf::scene::Scene;
+    /// let s = Scene::from_toml_str("[surface]\nalpha = 0.2\n", "inline")?;
+    /// let t = s.edit(|p| p.effects.max_bounces = 1)?;
+    /// assert_eq!((t.effects().max_bounces, t.surface().alpha_x), (1, 0.2));
+    /// // An edit that breaks a rule is refused with the field's name.
+    /// let e = s.edit(|p| p.beam.rays = 0).unwrap_err();
+    /// assert!(e.to_string().contains("beam.rays = 0"), "{e}");
+    /// # Ok::<(), microsurf::Error>(())
+    /// ```
+    pub fn edit(&self, change: impl FnOnce(&mut SceneParts)) -> Result<Scene> {
+        let mut parts = self.to_parts();
+        change(&mut parts);
+        parts.validate()
+    }
+
+    /// The same scene with an isotropic roughness `alpha` (α_x = α_y = alpha).
+    pub fn with_alpha(&self, alpha: f64) -> Result<Scene> {
+        self.edit(|p| {
+            p.surface.alpha_x = alpha;
+            p.surface.alpha_y = alpha;
+        })
+    }
+
+    /// The same scene with `rays` rays per incident direction.
+    pub fn with_rays(&self, rays: u64) -> Result<Scene> {
+        self.edit(|p| p.beam.rays = rays)
+    }
+
+    /// The same scene with another seed.
+    pub fn with_seed(&self, seed: u64) -> Result<Scene> {
+        self.edit(|p| p.seed = seed)
+    }
+
+    /// The same scene with `points` heightfield samples per realization.
+    pub fn with_points(&self, points: usize) -> Result<Scene> {
+        self.edit(|p| p.surface.points = points)
     }
 
     /// Number of spectral channels each path carries.

@@ -25,7 +25,11 @@ pub fn mesh(spec: &SurfaceSpec, seed: u64) -> Mesh {
     Mesh::from_triangulation(t, &h)
 }
 
-/// A scene with one incident direction, reflectance 1 on three channels.
+/// The seed of the scenes [`scene`] and [`parts`] build.
+pub const SCENE_SEED: u64 = 7;
+
+/// A validated scene with incident directions `theta_deg` at φi = 0, reflectance 1 on three
+/// channels, seeded [`SCENE_SEED`].
 pub fn scene(
     surface: SurfaceSpec,
     effects: Effects,
@@ -33,8 +37,21 @@ pub fn scene(
     rays: u64,
     bins: (usize, usize),
 ) -> Scene {
-    Scene {
-        seed: 7,
+    parts(surface, effects, theta_deg, rays, bins)
+        .validate()
+        .expect("a valid test scene")
+}
+
+/// The parts of [`scene`], to edit before validating them.
+pub fn parts(
+    surface: SurfaceSpec,
+    effects: Effects,
+    theta_deg: &[f64],
+    rays: u64,
+    bins: (usize, usize),
+) -> SceneParts {
+    SceneParts {
+        seed: SCENE_SEED,
         surface,
         effects,
         material: Material {

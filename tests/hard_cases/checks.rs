@@ -99,20 +99,20 @@ pub fn check_report(what: &str, r: &RunReport, mesh: &Mesh) {
     }
     assert_eq!(s.triangles, 2 * s.points, "{what}: a torus has F = 2V");
     let scene = &r.scene;
-    let rmax = max_reflectance(&scene.material.fresnel);
-    let furnace = scene.effects.shadowing
-        && matches!(&scene.material.fresnel,
+    let rmax = max_reflectance(&scene.material().fresnel);
+    let furnace = scene.effects().shadowing
+        && matches!(&scene.material().fresnel,
             Fresnel::None { reflectance } if reflectance.iter().all(|&x| x == 1.0));
     for inc in &r.incidents {
         let i = inc.incident;
         let wi = direction(i.theta_i_deg.to_radians(), i.phi_i_deg.to_radians());
-        let bound = if scene.effects.shadowing {
+        let bound = if scene.effects().shadowing {
             rmax
         } else {
             rmax * lit_weight(mesh, wi)
         };
         let w = format!("{what} θi {} φi {}", i.theta_i_deg, i.phi_i_deg);
-        check_tally(&w, &inc.tally, scene.beam.rays, bound);
+        check_tally(&w, &inc.tally, scene.beam().rays, bound);
         if furnace {
             let c = inc.tally.counters;
             let kept = 1.0 - c.terminated as f64 / c.launched as f64;

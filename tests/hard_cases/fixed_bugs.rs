@@ -226,7 +226,7 @@ fn conductor_indices_that_break_the_fresnel_formula_are_rejected() {
             1,
         );
         if let Ok(s) = Scene::from_toml_str(&text, "absurd.toml") {
-            let Fresnel::Conductor { eta, k, .. } = &s.material.fresnel else {
+            let Fresnel::Conductor { eta, k, .. } = &s.material().fresnel else {
                 unreachable!()
             };
             let f = fresnel::conductor(0.5, eta[0], k[0]);
@@ -243,9 +243,9 @@ fn absurd_anisotropy_is_rejected_before_the_surface_is_built() {
     if let Ok(s) = Scene::from_toml_str(&text, "absurd.toml") {
         panic!(
             "accepted alpha_x = {}, alpha_y = {} (ratio {:e})",
-            s.surface.alpha_x,
-            s.surface.alpha_y,
-            s.surface.alpha_x / s.surface.alpha_y
+            s.surface().alpha_x,
+            s.surface().alpha_y,
+            s.surface().alpha_x / s.surface().alpha_y
         );
     }
 }

@@ -26,7 +26,7 @@ fn normal_and_grazing_incidence_account_for_every_ray() {
 
 #[test]
 fn grazing_incidence_off_axis_and_with_fresnel() {
-    let mut s = common::scene(
+    let mut s = common::parts(
         common::spec(0.5, 4096),
         common::effects(true, true, 32),
         &EXTREME_THETA,
@@ -37,6 +37,7 @@ fn grazing_incidence_off_axis_and_with_fresnel() {
         i.phi_i_deg = 37.0;
     }
     s.material.fresnel = gold();
+    let s = s.validate().unwrap();
     run_checked("gold, φi 37°", &s, 2);
 }
 
@@ -105,7 +106,7 @@ fn roughness_from_near_flat_to_alpha_5() {
 #[test]
 fn anisotropy_up_to_twenty_to_one() {
     for &(ax, ay) in &[(1.0, 0.05), (0.05, 1.0), (2.0, 0.1), (0.3, 0.015)] {
-        let mut s = common::scene(
+        let mut s = common::parts(
             SurfaceSpec {
                 alpha_x: ax,
                 alpha_y: ay,
@@ -125,6 +126,7 @@ fn anisotropy_up_to_twenty_to_one() {
                 })
             })
             .collect();
+        let s = s.validate().unwrap();
         let r = run_checked(&format!("alpha {ax} x {ay}"), &s, 2);
         // Sensible: the measured anisotropy points the requested way.
         let (mx, my) = (r.surface.alpha_x_measured, r.surface.alpha_y_measured);
@@ -153,7 +155,7 @@ fn results_do_not_depend_on_thread_count_in_hard_cases() {
         (18, 36),
     );
     check_thread_independence("alpha 5", &rough);
-    let mut aniso = common::scene(
+    let mut aniso = common::parts(
         SurfaceSpec {
             alpha_x: 1.0,
             alpha_y: 0.05,
@@ -166,6 +168,7 @@ fn results_do_not_depend_on_thread_count_in_hard_cases() {
     );
     aniso.beam.incident[0].phi_i_deg = 45.0;
     aniso.material.fresnel = gold();
+    let aniso = aniso.validate().unwrap();
     check_thread_independence("anisotropic 20:1, unshadowed, gold", &aniso);
 }
 
@@ -191,7 +194,7 @@ proptest! {
     ) {
         let alpha = log_alpha.exp();
         let (ax, ay) = if x_rough { (alpha, alpha / ratio) } else { (alpha / ratio, alpha) };
-        let mut s = common::scene(
+        let mut s = common::parts(
             SurfaceSpec { alpha_x: ax, alpha_y: ay, ..common::spec(alpha, points) },
             common::effects(shadowing, masking, if masking { bounces } else { 1 }),
             &[theta],
@@ -205,6 +208,7 @@ proptest! {
             1 => Fresnel::Schlick { f0: vec![0.04, 0.5, 1.0] },
             _ => gold(),
         };
+        let s = s.validate().unwrap();
         run_checked(&format!("{s:?}"), &s, 2);
     }
 }
