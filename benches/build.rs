@@ -40,7 +40,8 @@ fn main() {
     pool.install(|| {
         for _ in 0..repeats {
             let t0 = Instant::now();
-            let (surface, surface_s, mesh_s) = build_surface(&spec, 1).unwrap();
+            let surface = build_surface(&spec, 1).unwrap();
+            let (surface_s, mesh_s) = (surface.timing.surface_s, surface.timing.mesh_s);
             let t1 = Instant::now();
             let grid = Grid::build(&surface.mesh);
             let t2 = Instant::now();

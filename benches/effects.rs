@@ -37,7 +37,7 @@ fn main() {
     };
     pool.install(|| {
         let t0 = Instant::now();
-        let (surface, _, _) = build_surface(&spec, 1).unwrap();
+        let surface = build_surface(&spec, 1).unwrap();
         let t1 = Instant::now();
         let grid = Grid::build(&surface.mesh);
         let t2 = Instant::now();

@@ -70,7 +70,7 @@ fn main() {
         pattern: Pattern::Jittered,
         realizations: 1,
     };
-    let (surface, _, _) = build_surface(&spec, 1).unwrap();
+    let surface = build_surface(&spec, 1).unwrap();
     let mesh = &surface.mesh;
     let grid = Grid::build(mesh);
     let effects = Effects {

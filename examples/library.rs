@@ -31,7 +31,10 @@ phi_bins = 12
 
 pub fn main() -> Result<(), microsurf::Error> {
     let scene = Scene::from_toml_str(SCENE, "library example")?;
-    let (report, _mesh) = run(&scene, &RunOptions::default())?;
+    let microsurf::RunOutput {
+        report,
+        mesh: _mesh,
+    } = run(&scene, &RunOptions::default())?;
     let table = RunTable::from_report(&report);
     println!(
         "{} realizations, alpha measured {:.4} (requested {:.4})",

@@ -27,7 +27,7 @@
 //!      [table]\ntheta_bins = 9\nphi_bins = 12\n",
 //!     "example",
 //! )?;
-//! let (report, _mesh) = run(&scene, &RunOptions::default())?;
+//! let report = run(&scene, &RunOptions::default())?.report;
 //! let table = RunTable::from_report(&report);
 //! let inc = &table.incidents[0];
 //! // Every launched ray is accounted for, and a lossless surface reflects at most what it gets.
@@ -73,5 +73,5 @@ pub use compare::{CompareOptions, Comparison, compare_run};
 pub use io::read::read_run_dir;
 pub use io::{write_run_dir, write_table_files};
 pub use report::{IncidentTable, RunReport, RunTable};
-pub use run::pipeline::{RunOptions, run, simulate};
+pub use run::pipeline::{RunOptions, RunOutput, run, simulate};
 pub use scene::Scene;

@@ -400,7 +400,7 @@ fn run(
 ) -> Result<()> {
     let stage = Staging::create(out, DirKind::Run, force)?;
     let bar = progress_bar();
-    let (report, mesh) = in_pool(threads, || {
+    let microsurf::RunOutput { report, mesh } = in_pool(threads, || {
         Ok(pipeline::simulate(scene, &|done, total| {
             show_progress(&bar, done, total)
         })?)

@@ -55,6 +55,18 @@ pub struct Surface {
     pub mesh: Mesh,
     /// Requested against measured statistics of the field and the mesh.
     pub report: SurfaceReport,
+    /// How long the build took.
+    pub timing: BuildTiming,
+}
+
+/// Wall time of a surface build, seconds. The heights are computed during the triangulation,
+/// so `surface_s` is the spectrum and points and `mesh_s` the triangulation and heights together.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BuildTiming {
+    /// Spectrum synthesis, point generation and mesh assembly.
+    pub surface_s: f64,
+    /// The periodic Delaunay triangulation (with the heights computed beside it).
+    pub mesh_s: f64,
 }
 
 /// √((αx² + αy²)/2) without underflow or overflow: the squares of α = 1e-300 underflow to 0
@@ -70,7 +82,7 @@ pub fn rms_alpha(alpha_x: f64, alpha_y: f64) -> f64 {
 /// Synthesises and triangulates the surface of `spec`, after checking that it fits in memory
 /// ([`check_surface_memory`]): every command that builds a surface (run, compare's measured-NDF
 /// mesh, sweep, accuracy, check) goes through here.
-pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64)> {
+pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<Surface> {
     check_surface_memory(spec)?;
     let t0 = Instant::now();
     let field = Heightfield::gaussian(spec, seed)?;
@@ -118,19 +130,16 @@ pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<(Surface, f64, f64
         height_max: hmax,
         height_rms: rms,
     };
-    // Heights are computed during the triangulation: surface_s is the spectrum and points,
-    // mesh_s the triangulation and heights together.
-    let surface_s = (t1 - t0).as_secs_f64() + (t3 - t2).as_secs_f64();
-    let mesh_s = (t2 - t1).as_secs_f64();
-    Ok((
-        Surface {
-            field,
-            mesh,
-            report,
-        },
-        surface_s,
-        mesh_s,
-    ))
+    let timing = BuildTiming {
+        surface_s: (t1 - t0).as_secs_f64() + (t3 - t2).as_secs_f64(),
+        mesh_s: (t2 - t1).as_secs_f64(),
+    };
+    Ok(Surface {
+        field,
+        mesh,
+        report,
+        timing,
+    })
 }
 
 /// Bytes per sample point while a surface is built and traced: spade's DCEL with its ghost

@@ -353,7 +353,8 @@ phi_bins = 36
 fn simulate(alpha: f64) -> microsurf::compare::Comparison {
     let scene =
         Scene::from_toml_str(&GLOSSY.replace("ALPHA", &alpha.to_string()), "<test>").unwrap();
-    let (report, mesh) = pipeline::run(&scene, &RunOptions::default()).unwrap();
+    let microsurf::RunOutput { report, mesh } =
+        pipeline::run(&scene, &RunOptions::default()).unwrap();
     let table = RunTable::from_report(&report);
     compare_run(&table, Some(&mesh), &CompareOptions::default()).unwrap()
 }
@@ -671,7 +672,8 @@ phi_bins = 24
 fn whole_table_fits(rays: u64) -> [(f64, f64); 3] {
     let scene =
         Scene::from_toml_str(&CONVERGENCE.replace("RAYS", &rays.to_string()), "<test>").unwrap();
-    let (report, _) = pipeline::run(&scene, &RunOptions::default()).unwrap();
+    let microsurf::RunOutput { report, mesh: _ } =
+        pipeline::run(&scene, &RunOptions::default()).unwrap();
     let c = compare_run(
         &RunTable::from_report(&report),
         None,

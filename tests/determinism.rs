@@ -23,7 +23,7 @@ fn one_two_and_four_threads_give_identical_tables() {
     let s = s.validate().unwrap();
     let mut outs = Vec::new();
     for threads in [1, 2, 4] {
-        let (r, _) = run(
+        let microsurf::RunOutput { report: r, mesh: _ } = run(
             &s,
             &RunOptions {
                 threads: Some(threads),

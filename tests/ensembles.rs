@@ -34,7 +34,7 @@ fn single_scattering(seed: u64, realizations: usize, rays: u64) -> Scene {
 
 fn table(scene: &Scene, threads: Option<usize>) -> RunTable {
     let opts = RunOptions { threads };
-    RunTable::from_report(&run(scene, &opts).unwrap().0)
+    RunTable::from_report(&run(scene, &opts).unwrap().report)
 }
 
 /// χ² of the bin-by-bin differences of two tables through their own standard errors
@@ -118,13 +118,13 @@ fn an_ensemble_does_not_depend_on_the_thread_count() {
     let s = single_scattering(3, 5, 20_003);
     let one = run(&s, &RunOptions { threads: Some(1) }).unwrap();
     let two = run(&s, &RunOptions { threads: Some(2) }).unwrap();
-    assert_eq!(one.0.incidents, two.0.incidents);
-    assert_eq!(one.0.ensemble, two.0.ensemble);
+    assert_eq!(one.report.incidents, two.report.incidents);
+    assert_eq!(one.report.ensemble, two.report.ensemble);
     // The rays are split evenly: 20 003 = 4 × 4 001 + 3 999.
-    let rays: Vec<u64> = one.0.ensemble.members.iter().map(|m| m.rays).collect();
+    let rays: Vec<u64> = one.report.ensemble.members.iter().map(|m| m.rays).collect();
     assert_eq!(rays, [4001, 4001, 4001, 4000, 4000]);
     assert!(
-        one.0
+        one.report
             .incidents
             .iter()
             .all(|i| i.tally.counters.launched == 20_003)
@@ -134,14 +134,14 @@ fn an_ensemble_does_not_depend_on_the_thread_count() {
 #[test]
 fn realization_zero_is_the_one_tile_run_and_each_realization_stands_alone() {
     let mut s = single_scattering(4, 1, 6_000);
-    let single = run(&s, &RunOptions::default()).unwrap().0;
+    let single = run(&s, &RunOptions::default()).unwrap().report;
     s = s
         .edit(|p| {
             p.surface.realizations = 3;
             p.beam.rays = 18_000;
         })
         .unwrap();
-    let ens = run(&s, &RunOptions::default()).unwrap().0;
+    let ens = run(&s, &RunOptions::default()).unwrap().report;
     // Realization 0 has the scene's seed and a third of the rays: the one-tile run exactly.
     assert_eq!(ens.ensemble.members[0].seed, s.seed());
     assert_eq!(ens.ensemble.members[0].surface, single.surface);
@@ -156,7 +156,7 @@ fn realization_zero_is_the_one_tile_run_and_each_realization_stands_alone() {
     // Realization 2 rebuilt alone from its seed has the statistics the ensemble recorded.
     let seed = realization_seed(s.seed(), 2);
     assert_ne!(seed, s.seed());
-    let (alone, _, _) = build_surface(&s.surface(), seed).unwrap();
+    let alone = build_surface(s.surface(), seed).unwrap();
     assert_eq!(alone.report, ens.ensemble.members[2].surface);
     assert_eq!(realization_rays(18_000, 3, 2), 6_000);
     // The table is the mean of the members' albedos, and the counts add up.

@@ -27,7 +27,7 @@ fn flat_mirror_reflects_into_one_bin() {
         phi_i_deg: 2.0,
     }];
     let s = s.validate().unwrap();
-    let (r, _) = run(&s, &opts()).unwrap();
+    let microsurf::RunOutput { report: r, mesh: _ } = run(&s, &opts()).unwrap();
     let t = &r.incidents[0].tally;
     // Mirror direction θo = 31°, φo = 182°: row 15 ([30°, 32°)), column 45 ([180°, 184°)).
     let bin = 15 * 90 + 45;
@@ -49,7 +49,7 @@ fn furnace_conserves_energy() {
             60_000,
             (9, 36),
         );
-        let (r, _) = run(&s, &opts()).unwrap();
+        let microsurf::RunOutput { report: r, mesh: _ } = run(&s, &opts()).unwrap();
         for inc in &r.incidents {
             let t = &inc.tally;
             let c = t.counters;
@@ -89,9 +89,9 @@ fn ndf_only_table_matches_the_mesh_half_vector_histogram() {
         300_000,
         (18, 36),
     );
-    let (r, _) = run(&s, &opts()).unwrap();
+    let microsurf::RunOutput { report: r, mesh: _ } = run(&s, &opts()).unwrap();
     let t = &r.incidents[0].tally;
-    let (surf, _, _) = build_surface(&s.surface(), s.seed()).unwrap();
+    let surf = build_surface(s.surface(), s.seed()).unwrap();
     let mesh = &surf.mesh;
     let wi = direction(theta_i.to_radians(), 0.0);
     let binning = Binning::new(18, 36);

@@ -27,7 +27,7 @@ fn small_run(alpha: f64, thetas: &[f64], rays: u64, bins: (usize, usize)) -> Run
         bins,
     );
     let opts = RunOptions { threads: None };
-    run(&scene, &opts).unwrap().0
+    run(&scene, &opts).unwrap().report
 }
 
 fn png(path: &Path) -> image::RgbImage {

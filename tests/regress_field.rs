@@ -220,11 +220,11 @@ proptest! {
                 let tol_x = mesh_tolerance(ax, ay, points, l_min);
                 let tol_y = mesh_tolerance(ay, ax, points, l_min);
                 if tol_x.max(tol_y) > MESH_TOLERANCE * (1.0 + 1e-12) {
-                    let hf = Heightfield::gaussian(&spec, seed).unwrap();
+                    let hf = Heightfield::gaussian(spec, seed).unwrap();
                     prop_assert!((hf.alpha_x() / ax - 1.0).abs() < 1e-9, "{what}: {}", hf.alpha_x());
                     prop_assert!((hf.alpha_y() / ay - 1.0).abs() < 1e-9, "{what}: {}", hf.alpha_y());
                 } else {
-                    let (s, _, _) = build_surface(&spec, seed).unwrap();
+                    let s = build_surface(spec, seed).unwrap();
                     let r = &s.report;
                     prop_assert!((s.field.alpha_x() / ax - 1.0).abs() < 1e-9, "{what}: {r:?}");
                     prop_assert!((s.field.alpha_y() / ay - 1.0).abs() < 1e-9, "{what}: {r:?}");

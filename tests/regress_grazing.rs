@@ -104,7 +104,8 @@ fn beams_at_and_just_below_the_limit_do_not_leak() {
             })
             .unwrap();
         let t0 = std::time::Instant::now();
-        let (report, _) = run(&scene, &RunOptions { threads: Some(2) }).unwrap();
+        let microsurf::RunOutput { report, mesh: _ } =
+            run(&scene, &RunOptions { threads: Some(2) }).unwrap();
         let per_ray =
             t0.elapsed().as_secs_f64() / (rays as f64 * scene.beam().incident.len() as f64);
         for inc in &report.incidents {

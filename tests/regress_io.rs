@@ -36,7 +36,7 @@ phi_bins = 8
 
 fn write_run(text: &str, out: &Path) {
     let scene = Scene::from_toml_str(text, "tiny").unwrap();
-    let (report, _) = run(&scene, &RunOptions::default()).unwrap();
+    let microsurf::RunOutput { report, mesh: _ } = run(&scene, &RunOptions::default()).unwrap();
     write_run_dir(&report, None, out).unwrap();
 }
 
@@ -324,7 +324,7 @@ fn table_exr_of_5000_directions_is_written_in_linear_time() {
          rays = 4\nincident = [{inc}]\n[table]\ntheta_bins = 2\nphi_bins = 4\n"
     );
     let scene = Scene::from_toml_str(&text, "many").unwrap();
-    let (report, _) = run(&scene, &RunOptions::default()).unwrap();
+    let microsurf::RunOutput { report, mesh: _ } = run(&scene, &RunOptions::default()).unwrap();
     let t = Instant::now();
     let mut buf = std::io::Cursor::new(Vec::new());
     microsurf::io::exr::write_table_exr(&report, &mut buf).unwrap();

@@ -345,7 +345,7 @@ mod tests {
             pattern: Pattern::Jittered,
             realizations: 1,
         };
-        let (surface, _, _) = build_surface(&spec, 5).unwrap();
+        let surface = build_surface(&spec, 5).unwrap();
         let mesh = &surface.mesh;
         let grid = Grid::build(mesh);
         let gold = Fresnel::Conductor {
@@ -449,7 +449,7 @@ mod tests {
             pattern: Pattern::Jittered,
             realizations: 1,
         };
-        let (surface, _, _) = build_surface(&spec, 2).unwrap();
+        let surface = build_surface(&spec, 2).unwrap();
         let grid = Grid::build(&surface.mesh);
         let fresnel = Fresnel::None {
             reflectance: vec![1.0],

@@ -135,7 +135,7 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
         ));
     }
     let mut rows = Vec::new();
-    let (surface, _, _) = build_surface(&scene.surface, scene.seed)?;
+    let surface = build_surface(&scene.surface, scene.seed)?;
     let grid = Grid::build(&surface.mesh);
     let exact_ok =
         !scene.effects.shadowing && !scene.effects.masking && scene.effects.max_bounces == 1;
@@ -199,7 +199,7 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
         for points in counts {
             let s = scene.with_points(points)?;
             let t = Instant::now();
-            let (surf, _, _) = build_surface(&s.surface, s.seed)?;
+            let surf = build_surface(&s.surface, s.seed)?;
             let g = Grid::build(&surf.mesh);
             let (res, trace_s) = trace(&s, &surf.mesh, &g, s.beam.rays);
             runs.push((surf.report, res, trace_s, t.elapsed().as_secs_f64()));

@@ -74,10 +74,18 @@ pub fn check_memory(scene: &Scene) -> Result<()> {
     Ok(())
 }
 
-/// Runs `scene` on a thread pool of its own with `opts.threads` workers. Returns the report and
-/// the first realization's mesh (for surface.ply). A caller that already runs in a pool (the
-/// command line, a sweep, a check) uses [`simulate`] instead.
-pub fn run(scene: &Scene, opts: &RunOptions) -> Result<(RunReport, Mesh)> {
+/// What a run produces.
+#[derive(Debug)]
+pub struct RunOutput {
+    /// Tables, counters, surface statistics and timing of the run.
+    pub report: RunReport,
+    /// The first realization's mesh (what surface.ply holds).
+    pub mesh: Mesh,
+}
+
+/// Runs `scene` on a thread pool of its own with `opts.threads` workers. A caller that already
+/// runs in a pool (the command line, a sweep, a check) uses [`simulate`] instead.
+pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunOutput> {
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = opts.threads {
         builder = builder.num_threads(n);
@@ -94,16 +102,12 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<(RunReport, Mesh)> {
 
 /// [`run`] on the current thread pool, telling `progress` how far tracing has got: checks
 /// memory, then builds and traces every realization.
-pub fn simulate(scene: &Scene, progress: Progress<'_>) -> Result<(RunReport, Mesh)> {
+pub fn simulate(scene: &Scene, progress: Progress<'_>) -> Result<RunOutput> {
     check_memory(scene)?;
     run_in_pool(scene, progress, rayon::current_num_threads())
 }
 
-fn run_in_pool(
-    scene: &Scene,
-    report_progress: Progress<'_>,
-    threads: usize,
-) -> Result<(RunReport, Mesh)> {
+fn run_in_pool(scene: &Scene, report_progress: Progress<'_>, threads: usize) -> Result<RunOutput> {
     let start = Instant::now();
     let spec = &scene.surface;
     let realizations = spec.realizations.max(1);
@@ -123,7 +127,8 @@ fn run_in_pool(
     // most two tiles are in memory; each is dropped once traced.
     let build = |r: usize| -> Result<Built> {
         let seed = crate::rng::realization_seed(scene.seed, r);
-        let (surface, surface_s, mesh_s) = build_surface(spec, seed)?;
+        let surface = build_surface(spec, seed)?;
+        let (surface_s, mesh_s) = (surface.timing.surface_s, surface.timing.mesh_s);
         let t_accel = Instant::now();
         let grid = Grid::build(&surface.mesh);
         Ok(Built {
@@ -190,7 +195,10 @@ fn run_in_pool(
         timing,
         incidents,
     };
-    Ok((report, first_mesh.expect("at least one realization")))
+    Ok(RunOutput {
+        report,
+        mesh: first_mesh.expect("at least one realization"),
+    })
 }
 
 /// A realization's surface and grid, ready to trace.
@@ -210,9 +218,7 @@ pub use crate::report::realization_rays;
 /// whose `scene.surface.points` cannot be built here is an [`Error::TooLarge`], not an
 /// allocation failure.
 pub fn rebuild_mesh(table: &crate::report::RunTable) -> Result<Mesh> {
-    Ok(build_surface(&table.scene.surface, table.scene.seed)?
-        .0
-        .mesh)
+    Ok(build_surface(&table.scene.surface, table.scene.seed)?.mesh)
 }
 
 /// Traces `rays` rays for every incident direction of `scene` against a built surface, with the

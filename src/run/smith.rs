@@ -219,7 +219,10 @@ pub fn study_with(
     let mut rows = Vec::with_capacity(alphas.len() * theta_i.len());
     for &alpha in alphas {
         let s = study_scene(scene, alpha, theta_i)?;
-        let (report, _mesh) = pipeline::simulate(&s, progress)?;
+        let crate::RunOutput {
+            report,
+            mesh: _mesh,
+        } = pipeline::simulate(&s, progress)?;
         let table = RunTable::from_report(&report);
         let (ax, ay) = (
             report.surface.alpha_x_measured,

@@ -172,7 +172,7 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
         let sub = alpha_dir_name(a);
         let dir = out.join(&sub);
         // The sweep runs in the command's thread pool: no pool nested in it.
-        let (report, mesh) = pipeline::simulate(&s, &pipeline::no_progress)?;
+        let crate::RunOutput { report, mesh } = pipeline::simulate(&s, &pipeline::no_progress)?;
         crate::io::write_run_files(&report, None, &stage, &sub)?;
         let table = RunTable::from_report(&report);
         let c = compare_run(&table, Some(&mesh), &opts.compare)?;

@@ -131,7 +131,8 @@ pub fn opts(threads: usize) -> RunOptions {
 
 /// Runs `scene` on `threads` threads and checks everything.
 pub fn run_checked(what: &str, scene: &Scene, threads: usize) -> RunReport {
-    let (r, mesh) = run(scene, &opts(threads)).unwrap_or_else(|e| panic!("{what}: {e}"));
+    let microsurf::RunOutput { report: r, mesh } =
+        run(scene, &opts(threads)).unwrap_or_else(|e| panic!("{what}: {e}"));
     check_report(what, &r, &mesh);
     r
 }

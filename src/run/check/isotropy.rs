@@ -225,7 +225,7 @@ pub fn ensemble_tests(ctx: &Context) -> Result<Vec<(f64, Option<PermutationTest>
                 s.surface.realizations = 1;
                 Ok(
                     crate::run::pipeline::simulate(&s, &crate::run::pipeline::no_progress)?
-                        .0
+                        .report
                         .incidents,
                 )
             })
@@ -397,7 +397,7 @@ mod tests {
             pattern: Pattern::Jittered,
             realizations: 1,
         };
-        let (s, _, _) = crate::tile::build_surface(&spec, 5).unwrap();
+        let s = crate::tile::build_surface(&spec, 5).unwrap();
         let m = &s.mesh;
         let r = rotate_quarter(m);
         let mut area = 0.0;

@@ -205,7 +205,7 @@ pub struct Context<'a> {
 impl<'a> Context<'a> {
     /// Builds the scene's surface and grid.
     pub fn new(scene: &'a Scene, sizes: Sizes) -> Result<Self> {
-        let (surface, _, _) = build_surface(&scene.surface, scene.seed)?;
+        let surface = build_surface(&scene.surface, scene.seed)?;
         let grid = Grid::build(&surface.mesh);
         Ok(Self {
             scene,

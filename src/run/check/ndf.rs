@@ -97,7 +97,7 @@ pub fn alpha_study(
         .map(|&n| {
             let mut s = spec.clone();
             s.points = n;
-            let (surf, _, _) = build_surface(&s, seed)?;
+            let surf = build_surface(&s, seed)?;
             Ok(gap_of(&surf.report))
         })
         .collect()
