@@ -5,9 +5,9 @@
 //! cargo bench --bench build -- [POINTS] [REPEATS] [THREADS]
 //! (defaults: 1 000 000 points, 3 repeats, all cores; α = 0.3, ℓ = 0.05, jittered)
 
+use microsurf::engine::tile::build_surface;
+use microsurf::engine::trace::Grid;
 use microsurf::scene::{Pattern, SurfaceSpec};
-use microsurf::tile::build_surface;
-use microsurf::trace::Grid;
 use std::time::Instant;
 
 fn median(mut v: Vec<f64>) -> f64 {

@@ -6,11 +6,11 @@
 //! cargo bench --bench effects -- [POINTS] [RAYS] [REPEATS] [THREADS]
 //! (defaults: 1 000 000 points, 400 000 rays, 5 repeats, all cores; α = 0.3, θi = 45°)
 
-use microsurf::gonio::Gonio;
+use microsurf::engine::gonio::Gonio;
+use microsurf::engine::tile::build_surface;
+use microsurf::engine::trace::Grid;
 use microsurf::scene::{Effects, Fresnel, Incident, Pattern, SurfaceSpec};
 use microsurf::table::Binning;
-use microsurf::tile::build_surface;
-use microsurf::trace::Grid;
 use std::time::Instant;
 
 fn main() {

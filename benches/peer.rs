@@ -17,12 +17,12 @@
 //! benches/peers/embree_bench.py then times Embree on the same files and prints the ratios.
 
 use glam::DVec3;
-use microsurf::gonio::{Gonio, direction};
-use microsurf::rng;
+use microsurf::engine::gonio::{Gonio, direction};
+use microsurf::engine::rng;
+use microsurf::engine::tile::build_surface;
+use microsurf::engine::trace::{FacetRef, Grid, LIFT, Outcome};
 use microsurf::scene::{Effects, Fresnel, Incident, Pattern, SurfaceSpec};
 use microsurf::table::Binning;
-use microsurf::tile::build_surface;
-use microsurf::trace::{FacetRef, Grid, LIFT, Outcome};
 use rand::RngExt;
 use rayon::prelude::*;
 use std::io::Write;
@@ -114,7 +114,7 @@ fn main() {
         .map(|_| {
             let (a, b): (f64, f64) = (r.random(), r.random());
             let q = |x: f64| ((x * 65536.0) as u32).min(65535);
-            (microsurf::mesh::periodic::morton(q(a), q(b)), a, b)
+            (microsurf::engine::mesh::periodic::morton(q(a), q(b)), a, b)
         })
         .collect();
     starts.sort_by_key(|s| s.0);

@@ -46,25 +46,23 @@
 
 pub mod analytic;
 pub mod compare;
-pub mod error;
+pub mod engine;
+mod error;
 #[cfg(test)]
 pub(crate) mod fixtures;
 pub mod fresnel;
 pub mod geometry;
-pub mod gonio;
 pub mod io;
-pub mod mesh;
-pub mod numeric;
+mod numeric;
 pub mod plot;
 pub mod report;
-pub mod rng;
 pub mod run;
 pub mod scene;
 pub mod stats;
-pub mod surface;
 pub mod table;
-pub mod tile;
-pub mod trace;
+
+// Inside the crate the engine's modules are addressed as `crate::mesh` and so on.
+use engine::{gonio, mesh, rng, surface, tile, trace};
 
 pub use error::{Error, Result};
 

@@ -5,6 +5,9 @@
 // Wrapped in a module so that `cargo test analytic` selects these tests by name.
 mod analytic {
     use glam::DVec3;
+
+    /// Seed of the random (wi, wo) pairs of the reciprocity test.
+    const RECIPROCITY_SEED: u64 = 20_250_601;
     use microsurf::analytic::quadrature::integrate;
     use microsurf::analytic::{
         BinRule, BlinnPhong, Brdf, G2Form, HistogramSpec, LambdaTableSpec, Lambert, MeasuredNdf,
@@ -120,7 +123,7 @@ mod analytic {
         // Pairs (wi, wo) built around the lobe: wi uniform on the hemisphere, h tilted from n by up
         // to 2 × spread, wo the mirror of wi about h. f(wi, wo) and f(wo, wi) differ only by the
         // rounding of a few sums: tolerance 1e-12 relative.
-        let mut rng = Pcg64Mcg::seed_from_u64(20_250_601);
+        let mut rng = Pcg64Mcg::seed_from_u64(RECIPROCITY_SEED);
         for (name, m, spread) in models() {
             let mut nonzero = 0;
             for _ in 0..4000 {

@@ -28,15 +28,17 @@ fn layers() -> BTreeMap<String, usize> {
     m
 }
 
-/// The top-level module a source file belongs to (`src/run/check/mod.rs` → `run`).
+/// The module a source file belongs to (`src/run/check/mod.rs` → `run`): its top-level module,
+/// or under `src/engine/` the engine module (`src/engine/trace/grid.rs` → `trace`), since the
+/// crate addresses those as `crate::trace` and so on.
 fn module_of(rel: &Path) -> String {
-    let first = rel
+    let mut parts = rel
         .components()
-        .next()
-        .unwrap()
-        .as_os_str()
-        .to_string_lossy()
-        .into_owned();
+        .map(|c| c.as_os_str().to_string_lossy().into_owned());
+    let mut first = parts.next().unwrap();
+    if first == "engine" {
+        first = parts.next().unwrap_or(first);
+    }
     first.trim_end_matches(".rs").to_string()
 }
 
@@ -58,7 +60,7 @@ fn imports() -> Vec<(String, String, String, usize)> {
             }
             let rel = p.strip_prefix(&src).unwrap().to_path_buf();
             let module = module_of(&rel);
-            if module == "lib" || module == "fixtures" {
+            if module == "lib" || module == "fixtures" || module == "mod" {
                 continue;
             }
             let text = std::fs::read_to_string(&p).unwrap();

@@ -10,9 +10,9 @@ use microsurf::analytic::{
     BinRule, Brdf, G2Form, MicrofacetBrdf, Ndf, Phong, bin_averages_with, direction,
 };
 use microsurf::compare::{CompareOptions, FitSet, ModelKind, compare_run, fit};
+use microsurf::engine::rng;
 use microsurf::report::SurfaceReport;
 use microsurf::report::{EnsembleReport, IncidentTable, RunTable};
-use microsurf::rng;
 use microsurf::run::pipeline::{self, RunOptions};
 use microsurf::scene::Scene;
 use microsurf::table::{Binning, Counters};

@@ -5,12 +5,12 @@
 mod common;
 
 use common::microsurf;
+use microsurf::engine::rng::realization_seed;
+use microsurf::engine::tile::build_surface;
 use microsurf::report::{IncidentTable, RunTable};
-use microsurf::rng::realization_seed;
 use microsurf::run::pipeline::{RunOptions, realization_rays, run};
 use microsurf::scene::Scene;
 use microsurf::stats::{Estimates, WeightedOptions, chi2_difference};
-use microsurf::tile::build_surface;
 
 /// α = 0.3, 16 384 points (ℓ = 0.05), one bounce, θi = 0° and 30°, 18 × 24 bins.
 fn single_scattering(seed: u64, realizations: usize, rays: u64) -> Scene {

@@ -2,11 +2,11 @@
 
 mod common;
 
-use microsurf::gonio::direction;
+use microsurf::engine::gonio::direction;
+use microsurf::engine::tile::build_surface;
 use microsurf::run::pipeline::{RunOptions, run};
 use microsurf::scene::Incident;
 use microsurf::table::Binning;
-use microsurf::tile::build_surface;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 fn opts() -> RunOptions {

@@ -1,11 +1,14 @@
 //! The periodic triangulation is a valid torus (F = 2V, E = 3V, every triangle once, all facet
 //! normals up, total projected area 1) for every kind of point set.
 
-use microsurf::mesh::{Mesh, triangulate};
+use microsurf::engine::mesh::{Mesh, triangulate};
+use microsurf::engine::surface::points::generate;
 use microsurf::scene::Pattern;
-use microsurf::surface::points::generate;
 use rand::RngExt;
 use std::collections::HashSet;
+
+/// Seed of the rough anisotropic field whose mesh is checked.
+const FIELD_SEED: u64 = 8;
 
 /// Independent re-check from the public output: Euler counts for a torus, one twin per directed
 /// edge, counter-clockwise corners and unit total area.
@@ -66,7 +69,7 @@ fn tiny_sets_are_tori() {
 
 #[test]
 fn duplicate_heavy_sets_are_tori_with_duplicates_merged() {
-    let mut r = microsurf::rng::stream(3, microsurf::rng::tag::TEST, &[0]);
+    let mut r = microsurf::engine::rng::stream(3, microsurf::engine::rng::tag::TEST, &[0]);
     let base = generate(Pattern::Uniform, 200, 4);
     let pts: Vec<[f64; 2]> = (0..5000).map(|_| base[r.random_range(0..200)]).collect();
     let t = triangulate(&pts).unwrap();
@@ -120,7 +123,7 @@ fn facet_normals_point_up_on_a_rough_surface() {
         pattern: Pattern::Jittered,
         realizations: 1,
     };
-    let hf = microsurf::surface::Heightfield::gaussian(&spec, 8).unwrap();
+    let hf = microsurf::engine::surface::Heightfield::gaussian(&spec, FIELD_SEED).unwrap();
     let t = triangulate(&generate(Pattern::Jittered, 2000, 8)).unwrap();
     let h = hf.heights(&t.points);
     let mesh = Mesh::from_triangulation(t, &h);

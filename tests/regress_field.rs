@@ -12,11 +12,16 @@ mod common;
 
 use common::microsurf;
 use microsurf::Error;
+use microsurf::engine::surface::Heightfield;
+use microsurf::engine::tile::build_surface;
 use microsurf::scene::{MAX_CORRELATION_LENGTH, Pattern, Scene, SurfaceSpec};
-use microsurf::surface::Heightfield;
-use microsurf::tile::build_surface;
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, RngSeed};
+
+/// Seed of the fixed-field regressions.
+const FIELD_SEED: u64 = 1;
+/// Seed of the property test over random surfaces.
+const PROPERTY_SEED: u64 = 0x0a11_5070;
 
 fn surface_toml(ax: f64, ay: f64, l: f64, points: usize) -> String {
     format!(
@@ -130,7 +135,7 @@ fn an_axis_without_modes_is_a_typed_error_not_a_nan() {
         pattern: Pattern::Jittered,
         realizations: 1,
     };
-    match Heightfield::gaussian(&spec, 1) {
+    match Heightfield::gaussian(&spec, FIELD_SEED) {
         Ok(hf) => panic!("synthesised: {} x {}", hf.alpha_x(), hf.alpha_y()),
         Err(e) => assert!(e.to_string().contains("surface.correlation_length"), "{e}"),
     }
@@ -165,7 +170,7 @@ const MESH_POINTS: usize = 16384;
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 128,
-        rng_seed: RngSeed::Fixed(0x0a11_5070),
+        rng_seed: RngSeed::Fixed(PROPERTY_SEED),
         failure_persistence: None,
         max_shrink_iters: 32,
         ..ProptestConfig::default()

@@ -11,13 +11,16 @@ mod common;
 
 use common::microsurf;
 use glam::DVec3;
-use microsurf::gonio::direction;
-use microsurf::mesh::{Mesh, triangulate};
+use microsurf::engine::gonio::direction;
+use microsurf::engine::mesh::{Mesh, triangulate};
+use microsurf::engine::surface::{Heightfield, points};
+use microsurf::engine::trace::grid::UNCAPPED_DESCENT;
+use microsurf::engine::trace::{Grid, Outcome};
 use microsurf::run::pipeline::{RunOptions, run};
 use microsurf::scene::{Incident, MAX_THETA_I_DEG, Scene};
-use microsurf::surface::{Heightfield, points};
-use microsurf::trace::grid::UNCAPPED_DESCENT;
-use microsurf::trace::{Grid, Outcome};
+
+/// Seed of the very rough field of the grazing regression.
+const FIELD_SEED: u64 = 4;
 
 const SCENE: &str = "seed = 1\n[surface]\nalpha = 0.3\npoints = 4096\n[beam]\nrays = 64\n\
                      theta_i_deg = [THETA]\n[table]\ntheta_bins = 9\nphi_bins = 18\n";
@@ -134,7 +137,7 @@ fn beam_rays_are_walked_to_their_hit_however_far() {
         pattern: microsurf::scene::Pattern::Jittered,
         realizations: 1,
     };
-    let hf = Heightfield::gaussian(&spec, 4).unwrap();
+    let hf = Heightfield::gaussian(&spec, FIELD_SEED).unwrap();
     let t = triangulate(&points::generate(spec.pattern, spec.points, 4)).unwrap();
     let h: Vec<f64> = hf.heights(&t.points).iter().map(|h| 80.0 * h).collect();
     let mesh = Mesh::from_triangulation(t, &h);

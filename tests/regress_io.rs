@@ -202,7 +202,7 @@ fn compare_checks_memory_before_rebuilding_the_mesh() {
     let run_dir = out.to_str().unwrap();
     let run = Command::new(env!("CARGO_BIN_EXE_microsurf"))
         .args(["compare", run_dir])
-        .env(microsurf::tile::MEMORY_LIMIT_VAR, "256")
+        .env(microsurf::engine::tile::MEMORY_LIMIT_VAR, "256")
         .current_dir(tmp.path())
         .output()
         .unwrap();
@@ -216,7 +216,7 @@ fn compare_checks_memory_before_rebuilding_the_mesh() {
     // Without the mesh nothing is built, and the comparison runs.
     let run = Command::new(env!("CARGO_BIN_EXE_microsurf"))
         .args(["compare", run_dir, "--no-mesh"])
-        .env(microsurf::tile::MEMORY_LIMIT_VAR, "256")
+        .env(microsurf::engine::tile::MEMORY_LIMIT_VAR, "256")
         .current_dir(tmp.path())
         .output()
         .unwrap();

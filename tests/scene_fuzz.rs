@@ -24,6 +24,10 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// Seeds of the two halves of the scene fuzz.
+const FUZZ_SEED_A: u64 = 0x5CE9_E001;
+const FUZZ_SEED_B: u64 = 0x5CE9_E002;
+
 /// A case that runs longer than this fails (the clamped scenes take about 0.1–0.2 s).
 const TIMEOUT: Duration = Duration::from_secs(30);
 
@@ -501,12 +505,12 @@ fn fuzz(cases: u32, seed: u64) {
 
 #[test]
 fn mutated_example_scenes_exit_0_or_2_with_sound_output_a() {
-    fuzz(150, 0x5CE9_E001);
+    fuzz(150, FUZZ_SEED_A);
 }
 
 #[test]
 fn mutated_example_scenes_exit_0_or_2_with_sound_output_b() {
-    fuzz(150, 0x5CE9_E002);
+    fuzz(150, FUZZ_SEED_B);
 }
 
 #[test]

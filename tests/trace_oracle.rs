@@ -3,13 +3,18 @@
 mod common;
 
 use glam::DVec3;
-use microsurf::gonio::{direction, path::End, path::PathContext, path::PathStats};
-use microsurf::mesh::Mesh;
-use microsurf::rng;
+use microsurf::engine::gonio::{direction, path::End, path::PathContext, path::PathStats};
+use microsurf::engine::mesh::Mesh;
+use microsurf::engine::rng;
+use microsurf::engine::trace::{FacetRef, Grid, Outcome, brute};
 use microsurf::scene::{Fresnel, Pattern};
 use microsurf::table::Binning;
-use microsurf::trace::{FacetRef, Grid, Outcome, brute};
 use rand::RngExt;
+
+/// Seed of the mesh whose vertices and shared edges are aimed at.
+const VERTEX_MESH_SEED: u64 = 5;
+/// Seed of the mesh the grid shortcuts are checked on.
+const SHORTCUT_MESH_SEED: u64 = 7;
 
 fn same(a: Outcome, b: Outcome) -> bool {
     match (a, b) {
@@ -95,7 +100,7 @@ fn grid_matches_brute_force_on_beam_and_bounce_rays() {
 fn rays_at_vertices_and_shared_edges_never_leak() {
     // 10⁶ rays, each aimed exactly at a vertex or at a point of a shared edge, traced through
     // up to 32 bounces with masking.
-    let mesh = common::mesh(&common::spec(0.6, 4096), 5);
+    let mesh = common::mesh(&common::spec(0.6, 4096), VERTEX_MESH_SEED);
     let grid = Grid::build(&mesh);
     let normals: Vec<DVec3> = (0..mesh.triangles.len()).map(|t| mesh.normal(t)).collect();
     let effects = common::effects(true, true, 32);
@@ -158,7 +163,7 @@ fn rays_at_vertices_and_shared_edges_never_leak() {
 fn grid_shortcuts_match_a_grid_without_blocks() {
     let mut spec = common::spec(0.4, 60_000);
     spec.correlation_length = 0.02;
-    let mesh = common::mesh(&spec, 7);
+    let mesh = common::mesh(&spec, SHORTCUT_MESH_SEED);
     let fine = Grid::build(&mesh);
     let g = fine.cells_per_axis();
     assert!(g >= 40 * 8, "too few blocks: {g}");
@@ -208,8 +213,8 @@ fn grid_shortcuts_match_a_grid_without_blocks() {
 /// it checked would let the far ones out. The no-blocks grid gives the same outcomes.
 #[test]
 fn rising_rays_are_not_stopped_short_of_a_distant_peak() {
-    let pts = microsurf::surface::points::generate(Pattern::Jittered, 60_000, 3);
-    let t = microsurf::mesh::triangulate(&pts).unwrap();
+    let pts = microsurf::engine::surface::points::generate(Pattern::Jittered, 60_000, 3);
+    let t = microsurf::engine::mesh::triangulate(&pts).unwrap();
     let (px, py) = (0.5, 0.5);
     let height = |x: f64, y: f64| {
         let r2 = (x - px).powi(2) + (y - py).powi(2);
@@ -217,7 +222,7 @@ fn rising_rays_are_not_stopped_short_of_a_distant_peak() {
             + 0.08 * (-r2 / (0.04f64 * 0.04)).exp()
     };
     let h: Vec<f64> = t.points.iter().map(|p| height(p[0], p[1])).collect();
-    let mesh = microsurf::mesh::Mesh::from_triangulation(t, &h);
+    let mesh = microsurf::engine::mesh::Mesh::from_triangulation(t, &h);
     let grid = Grid::build(&mesh);
     let plain = Grid::with_cells(&mesh, grid.cells_per_axis() + 1);
     let mut r = rng::stream(11, rng::tag::TEST, &[]);

@@ -1,9 +1,9 @@
 //! Shared builders for the integration tests.
 #![allow(dead_code)]
 
-use microsurf::mesh::{Mesh, triangulate};
+use microsurf::engine::mesh::{Mesh, triangulate};
+use microsurf::engine::surface::{Heightfield, points};
 use microsurf::scene::*;
-use microsurf::surface::{Heightfield, points};
 
 /// A surface spec with the given α and point count (correlation length 0.1, jittered).
 pub fn spec(alpha: f64, points: usize) -> SurfaceSpec {

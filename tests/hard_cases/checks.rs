@@ -1,8 +1,8 @@
 //! What every hard case must satisfy, and the runners that check it.
 
 use glam::DVec3;
-use microsurf::gonio::direction;
-use microsurf::mesh::Mesh;
+use microsurf::engine::gonio::direction;
+use microsurf::engine::mesh::Mesh;
 use microsurf::report::RunReport;
 use microsurf::run::pipeline::{RunOptions, run};
 use microsurf::scene::{Fresnel, Scene, conductor_preset};

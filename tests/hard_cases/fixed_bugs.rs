@@ -8,12 +8,15 @@ use crate::point_sets::heights;
 use crate::scene_values::BASE;
 use crate::single_rays::{Ends, Shooter, in_plane, point_on, single_ray_meshes};
 use glam::DVec3;
+use microsurf::engine::mesh::{Mesh, triangulate};
+use microsurf::engine::rng;
+use microsurf::engine::trace::{FacetRef, Grid, Outcome};
 use microsurf::fresnel;
-use microsurf::mesh::{Mesh, triangulate};
-use microsurf::rng;
 use microsurf::scene::{Fresnel, Scene};
-use microsurf::trace::{FacetRef, Grid, Outcome};
 use rand::RngExt;
+
+/// Seed of the meshes the fixed bugs were reproduced on.
+const REPRO_MESH_SEED: u64 = 5;
 
 #[test]
 fn axis_aligned_grazing_beam_on_a_rough_surface_does_not_leak() {
@@ -38,7 +41,7 @@ fn near_level_rays_are_traced_beyond_64_tiles() {
     let mut failures = Vec::new();
     // A beam ray at θ = 89.9° on an α = 3 mesh: its first crossing, a front face at
     // translation (−99, 34), is at t = 104.805 (the brute-force oracle agrees).
-    let mesh = common::mesh(&common::spec(3.0, 2048), 5);
+    let mesh = common::mesh(&common::spec(3.0, 2048), REPRO_MESH_SEED);
     let grid = Grid::build(&mesh);
     let o = DVec3::new(0.6231576542870698, 0.9507334779962804, 0.4052016780502188);
     let d = DVec3::new(
@@ -53,7 +56,7 @@ fn near_level_rays_are_traced_beyond_64_tiles() {
             "alpha 3 mesh, o {o:?} d {d:?}: {out:?}, want a hit at translation (-99, 34), t = 104.805"
         ));
     }
-    let (brute, _) = microsurf::trace::brute::closest(&mesh, o, d, None);
+    let (brute, _) = microsurf::engine::trace::brute::closest(&mesh, o, d, None);
     if !matches!((out, brute), (Outcome::Hit(a), Outcome::Hit(b)) if a.facet == b.facet) {
         failures.push(format!(
             "alpha 3 mesh: grid {out:?} but brute force {brute:?}"
@@ -129,7 +132,7 @@ fn tangent_or_along_edges(kinds: &[&str]) {
     // an edge from its upper to its lower vertex, where it crosses a facet of that vertex
     // from behind (d·n = +0.026) at t = 0.26795 and is declared leaked; sampled every 1e-5,
     // it is never below the surface before it enters through a front face at t = 0.28080.
-    let mesh = common::mesh(&common::spec(0.6, 4096), 5);
+    let mesh = common::mesh(&common::spec(0.6, 4096), REPRO_MESH_SEED);
     let sh = Shooter::new(&mesh);
     let o = DVec3::new(0.5938311486905624, 0.5132181815378579, 0.08871865720162375);
     let d = DVec3::new(-0.594445785654394, 0.7026097149731922, -0.3911186473987397);

@@ -3,9 +3,12 @@
 
 use crate::checks::*;
 use crate::common;
-use microsurf::gonio::direction;
+use microsurf::engine::gonio::direction;
 use microsurf::scene::{Fresnel, Incident, SurfaceSpec};
 use proptest::prelude::*;
+
+/// Seed of the property test over random scenes and incident directions.
+const INCIDENCE_SEED: u64 = 0x5eed_0002;
 
 #[test]
 fn normal_and_grazing_incidence_account_for_every_ray() {
@@ -173,7 +176,7 @@ fn results_do_not_depend_on_thread_count_in_hard_cases() {
 }
 
 proptest! {
-    #![proptest_config(config(12, 0x5eed_0002))]
+    #![proptest_config(config(12, INCIDENCE_SEED))]
 
     /// Random scenes over the whole accepted range of α, anisotropy up to 20, incidence up to
     /// 89.9°, every effect switch and Fresnel model.

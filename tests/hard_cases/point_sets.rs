@@ -5,15 +5,18 @@ use crate::checks::*;
 use crate::common;
 use glam::DVec3;
 use microsurf::Error;
-use microsurf::gonio::{Gonio, direction};
-use microsurf::mesh::{Mesh, Triangulation2d, triangulate};
-use microsurf::rng;
+use microsurf::engine::gonio::{Gonio, direction};
+use microsurf::engine::mesh::{Mesh, Triangulation2d, triangulate};
+use microsurf::engine::rng;
+use microsurf::engine::trace::{Grid, Outcome, brute};
 use microsurf::scene::{Effects, Fresnel, Incident};
 use microsurf::table::Binning;
-use microsurf::trace::{Grid, Outcome, brute};
 use proptest::prelude::*;
 use rand::RngExt;
 use std::f64::consts::TAU;
+
+/// Seed of the property test over random point sets.
+const POINT_SETS_SEED: u64 = 0x5eed_0001;
 
 /// Heights of a smooth periodic field of amplitude `amp` (plus a little per-point noise).
 pub fn heights(points: &[[f64; 2]], amp: f64, seed: u64) -> Vec<f64> {
@@ -300,7 +303,7 @@ pub fn lattice_points() -> impl Strategy<Value = Vec<[f64; 2]>> {
 }
 
 proptest! {
-    #![proptest_config(config(24, 0x5eed_0001))]
+    #![proptest_config(config(24, POINT_SETS_SEED))]
 
     /// Random small lattice point sets with random heights: a valid torus or a clear error,
     /// and if valid, no leaks in any setup.

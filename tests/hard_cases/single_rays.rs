@@ -4,13 +4,13 @@
 use crate::common;
 use crate::point_sets::{degenerate_point_sets, heights};
 use glam::DVec3;
-use microsurf::gonio::direction;
-use microsurf::gonio::path::{End, PathContext, PathStats};
-use microsurf::mesh::{Mesh, triangulate};
-use microsurf::rng;
+use microsurf::engine::gonio::direction;
+use microsurf::engine::gonio::path::{End, PathContext, PathStats};
+use microsurf::engine::mesh::{Mesh, triangulate};
+use microsurf::engine::rng;
+use microsurf::engine::trace::{FacetRef, Grid, Outcome};
 use microsurf::scene::{Effects, Fresnel};
 use microsurf::table::Binning;
-use microsurf::trace::{FacetRef, Grid, Outcome};
 use rand::RngExt;
 use std::f64::consts::TAU;
 
