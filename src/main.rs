@@ -13,6 +13,7 @@ use microsurf::scene::Scene;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 
 /// microsurf: a virtual gonioreflectometer for rough mirror surfaces.
 ///
@@ -58,6 +59,22 @@ fn parse_vec3(s: &str) -> std::result::Result<DVec3, String> {
         _ => Err(format!(
             "{s:?}: expected three finite numbers x,y,z, not all zero"
         )),
+    }
+}
+
+/// How progress is shown on stderr.
+#[derive(clap::Args, Clone, Debug)]
+struct ProgressArgs {
+    /// Show no progress. (Otherwise: a bar on a terminal, and elsewhere, such as a Slurm log or
+    /// a pipe, a plain line every MICROSURF_PROGRESS_SECONDS seconds, default 10.)
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_seconds(s: &str) -> std::result::Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(a) if a.is_finite() && a >= 0.0 => Ok(a),
+        _ => Err(format!("{s:?}: expected a number of seconds >= 0")),
     }
 }
 
@@ -110,6 +127,47 @@ enum Command {
         /// Do not write the pictures (lobes.png, hemisphere.png, spheres.png).
         #[arg(long)]
         no_plots: bool,
+        /// Simulate only shard K of N (0 <= K < N) and write it to --out as a shard directory,
+        /// for `microsurf merge`. The N shards merged are the one-process run, byte for byte.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Write a checkpoint to OUT.checkpoint every SECONDS of the run, and on SIGINT or
+        /// SIGTERM (then exit 130 or 143); 0 writes none, even on a signal.
+        #[arg(long, value_name = "SECONDS", default_value = "60", value_parser = parse_seconds)]
+        checkpoint_every: f64,
+        /// Continue an interrupted run from OUT.checkpoint (same scene); the result is the
+        /// uninterrupted run's, byte for byte.
+        #[arg(long)]
+        resume: bool,
+        #[command(flatten)]
+        progress: ProgressArgs,
+        #[command(flatten)]
+        spheres: SphereArgs,
+    },
+    /// Merge the shard directories of `run --shard K/N` into a run directory (or, with
+    /// --partial, into one shard directory holding all of them).
+    Merge {
+        /// Shard directories, or directories of shard directories (merged in name order).
+        #[arg(required = true, num_args = 1..)]
+        shards: Vec<PathBuf>,
+        /// Output run directory (a shard directory with --partial).
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace a previous output even when it holds files microsurf did not write.
+        #[arg(long)]
+        force: bool,
+        /// Merge shards that are not the whole run into one shard directory, to merge further.
+        #[arg(long)]
+        partial: bool,
+        /// Also write the surface mesh as surface.ply (rebuilt from the scene).
+        #[arg(long)]
+        ply: bool,
+        /// Do not write the pictures.
+        #[arg(long)]
+        no_plots: bool,
+        /// Worker threads for the comparison (default: all cores).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+        threads: Option<u16>,
         #[command(flatten)]
         spheres: SphereArgs,
     },
@@ -232,6 +290,11 @@ fn main() -> ExitCode {
     match real_main() {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
+        Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
+            let i = e.downcast_ref::<Interrupted>().expect("checked");
+            eprintln!("microsurf: {i}");
+            ExitCode::from((128 + i.signal).clamp(0, 255) as u8)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             for cause in e.chain().skip(1) {
@@ -242,8 +305,15 @@ fn main() -> ExitCode {
     }
 }
 
-/// On SIGINT, SIGTERM or SIGHUP: remove the staging directories of outputs not yet installed,
-/// then end as the signal would have (so a shell sees the signal's exit status).
+/// Set while a run can write a checkpoint when a signal stops it.
+static CHECKPOINTING: AtomicBool = AtomicBool::new(false);
+/// The signal that asked a checkpointing run to stop (0: none).
+static STOP_SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+/// On SIGINT, SIGTERM or SIGHUP: during a run that checkpoints, the first SIGINT or SIGTERM
+/// asks it to stop after the batch in hand and write its checkpoint (then it exits 128 + the
+/// signal); otherwise, or on a second signal, remove the staging directories of outputs not yet
+/// installed and end as the signal would have (so a shell sees the signal's exit status).
 #[cfg(unix)]
 fn clean_up_on_signals() {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
@@ -251,7 +321,16 @@ fn clean_up_on_signals() {
         return;
     };
     std::thread::spawn(move || {
-        if let Some(sig) = signals.forever().next() {
+        for sig in signals.forever() {
+            if sig != SIGHUP
+                && CHECKPOINTING.load(Ordering::SeqCst)
+                && STOP_SIGNAL
+                    .compare_exchange(0, sig, Ordering::SeqCst, Ordering::SeqCst)
+                    .is_ok()
+            {
+                eprintln!("microsurf: stopping after this batch to write a checkpoint");
+                continue;
+            }
             microsurf::io::atomic::remove_all_staging();
             let _ = signal_hook::low_level::emulate_default_handler(sig);
             std::process::exit(128 + sig);
@@ -282,15 +361,11 @@ fn real_main_run(cli: Cli) -> Result<()> {
             eprintln!(
                 "microsurf: no arguments, running the embedded default scene into ./microsurf-out"
             );
-            let lights = plot::spheres::SphereLights::default();
-            run(
-                &scene,
-                Path::new("microsurf-out"),
-                false,
-                false,
-                None,
-                Some(lights),
-            )
+            let how = RunHow {
+                lights: Some(plot::spheres::SphereLights::default()),
+                ..RunHow::default()
+            };
+            run(&scene, Path::new("microsurf-out"), &how)
         }
         Some(Command::Run {
             scene,
@@ -299,12 +374,58 @@ fn real_main_run(cli: Cli) -> Result<()> {
             ply,
             threads,
             no_plots,
+            shard,
+            checkpoint_every,
+            resume,
+            progress,
             spheres,
         }) => {
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
+            let threads = threads.map(usize::from);
+            if let Some(text) = shard {
+                let piece = microsurf::run::shard::parse_shard(&text)
+                    .map_err(|e| e.with_field_names(&[("shard", "--shard")]))?;
+                if ply || resume {
+                    anyhow::bail!(
+                        "--shard writes a shard directory: --ply and --resume apply to whole runs \
+                         (merge --ply writes the mesh)"
+                    );
+                }
+                return run_shard(&s, piece, &out, force, threads, progress.quiet);
+            }
             let lights = (!no_plots).then(|| spheres.lights());
-            run(&s, &out, force, ply, threads.map(usize::from), lights)
+            let how = RunHow {
+                force,
+                ply,
+                threads,
+                lights,
+                checkpoint_every,
+                resume,
+                quiet: progress.quiet,
+            };
+            run(&s, &out, &how)
+        }
+        Some(Command::Merge {
+            shards,
+            out,
+            force,
+            partial,
+            ply,
+            no_plots,
+            threads,
+            spheres,
+        }) => {
+            let lights = (!no_plots).then(|| spheres.lights());
+            merge(
+                &shards,
+                &out,
+                force,
+                partial,
+                ply,
+                threads.map(usize::from),
+                lights,
+            )
         }
         Some(Command::Plot {
             run_dir,
@@ -387,55 +508,286 @@ fn real_main_run(cli: Cli) -> Result<()> {
     }
 }
 
-/// Runs `scene` into `out`; with `lights`, also draws the pictures (spheres lit by `lights`).
-/// Every file, the comparison and the pictures included, is written into the staging directory,
-/// which is checked before the first ray and installed as a whole at the end.
-fn run(
-    scene: &Scene,
-    out: &Path,
+/// How `run` runs (the command line's options besides the scene and the output).
+struct RunHow {
     force: bool,
     ply: bool,
     threads: Option<usize>,
     lights: Option<plot::spheres::SphereLights>,
-) -> Result<()> {
-    let stage = Staging::create(out, DirKind::Run, force)?;
-    let bar = progress_bar();
-    let microsurf::RunOutput { report, mesh } = in_pool(threads, || {
-        Ok(pipeline::simulate(scene, &|done, total| {
-            show_progress(&bar, done, total)
-        })?)
-    })?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
+    checkpoint_every: f64,
+    resume: bool,
+    quiet: bool,
+}
+
+impl Default for RunHow {
+    fn default() -> Self {
+        Self {
+            force: false,
+            ply: false,
+            threads: None,
+            lights: None,
+            checkpoint_every: 60.0,
+            resume: false,
+            quiet: false,
+        }
     }
-    microsurf::io::write_run_files(&report, ply.then_some(&mesh), &stage, "")?;
-    let table = RunTable::from_report(&report);
+}
+
+/// A run stopped by a signal after writing its checkpoint: exit 128 + the signal.
+#[derive(Debug)]
+struct Interrupted {
+    signal: i32,
+    checkpoint: PathBuf,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "interrupted (signal {}): the work so far is in {}; continue it with the same \
+             command and --resume",
+            self.signal,
+            self.checkpoint.display()
+        )
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// The checkpoint directory of a run into `out`: the sibling `OUT.checkpoint`.
+fn checkpoint_dir(out: &Path) -> PathBuf {
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "microsurf-out".into());
+    out.with_file_name(format!("{name}.checkpoint"))
+}
+
+/// Runs `scene` into `out`; with `how.lights`, also draws the pictures. Every batch of rays
+/// traced is kept in a state that a checkpoint (every `how.checkpoint_every` seconds, and on
+/// SIGINT or SIGTERM) writes to OUT.checkpoint, and `how.resume` continues from it.
+fn run(scene: &Scene, out: &Path, how: &RunHow) -> Result<()> {
+    use microsurf::io::shard::{read_shard_dir, write_shard_dir};
+    use microsurf::report::partial::PartialRun;
+    let stage = Staging::create(out, DirKind::Run, how.force)?;
+    let ckdir = checkpoint_dir(out);
+    let mut state = PartialRun::new(scene, false);
+    if how.resume {
+        if !ckdir.exists() {
+            return Err(microsurf::Error::field(
+                "--resume",
+                ckdir.display(),
+                "a checkpoint of an interrupted run of this scene into --out (there is none)",
+            )
+            .into());
+        }
+        let c = read_shard_dir(&ckdir)?;
+        if c.state.scene != *scene {
+            return Err(microsurf::Error::RunFile {
+                path: ckdir.clone(),
+                message: "is the checkpoint of another scene: resume with the scene it was \
+                          made from, or remove it to start again"
+                    .into(),
+            }
+            .into());
+        }
+        state
+            .merge(c.state)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", ckdir.display()))?;
+    } else if ckdir.exists() && !how.force {
+        return Err(microsurf::Error::OutputDir {
+            path: out.to_path_buf(),
+            message: format!(
+                "{} holds the checkpoint of an interrupted run: continue it with --resume, or \
+                 start again with --force (which discards it)",
+                ckdir.display()
+            ),
+        }
+        .into());
+    }
+    let start = std::time::Instant::now();
+    let reporter = Reporter::new(how.quiet, "tracing");
+    let every = how.checkpoint_every;
+    let mut last = std::time::Instant::now();
+    let mut written = false;
+    CHECKPOINTING.store(every > 0.0, Ordering::SeqCst);
+    let executed = in_pool(how.threads, || {
+        state.timing.threads = rayon::current_num_threads();
+        let all = 0..state.plan.len();
+        Ok(pipeline::execute(
+            &mut state,
+            all,
+            &|done, total| reporter.show(done, total),
+            &mut |st| {
+                let signal = STOP_SIGNAL.load(Ordering::SeqCst);
+                if every > 0.0 && (signal != 0 || last.elapsed().as_secs_f64() >= every) {
+                    write_shard_dir(st, &[], &ckdir, true)?;
+                    written = true;
+                    last = std::time::Instant::now();
+                }
+                Ok(signal != 0 && every > 0.0)
+            },
+        )?)
+    });
+    CHECKPOINTING.store(false, Ordering::SeqCst);
+    let executed = executed?;
+    reporter.finish();
+    if executed.stopped {
+        return Err(Interrupted {
+            signal: STOP_SIGNAL.load(Ordering::SeqCst),
+            checkpoint: ckdir,
+        }
+        .into());
+    }
+    let mut whole = PartialRun::new(scene, true);
+    whole
+        .merge(state)
+        .map_err(|e| anyhow::anyhow!("completing the run: {e}"))?;
+    let report = whole
+        .finish(start.elapsed().as_secs_f64())
+        .context("the run is incomplete")?;
+    let mesh = match executed.first_mesh {
+        Some(m) => m,
+        None => in_pool(how.threads, || {
+            Ok(pipeline::rebuild_mesh(&RunTable::from_report(&report))?)
+        })?,
+    };
+    write_run(
+        &report,
+        &mesh,
+        out,
+        stage,
+        how.ply,
+        how.lights.clone(),
+        how.threads,
+    )?;
+    if written || how.resume {
+        std::fs::remove_dir_all(&ckdir)
+            .with_context(|| format!("removing the checkpoint {}", ckdir.display()))?;
+    }
+    Ok(())
+}
+
+/// Writes a finished run into `stage` and installs it at `out`: the table files, the
+/// comparison, the pictures with `lights`; then prints the summary.
+fn write_run(
+    report: &RunReport,
+    mesh: &microsurf::engine::mesh::Mesh,
+    out: &Path,
+    stage: Staging,
+    ply: bool,
+    lights: Option<plot::spheres::SphereLights>,
+    threads: Option<usize>,
+) -> Result<()> {
+    microsurf::io::write_run_files(report, ply.then_some(mesh), &stage, "")?;
+    let table = RunTable::from_report(report);
     // The table is the run's result: if the comparison or the pictures fail, the directory is
     // still installed with what is complete (each file is written whole or not at all), and the
     // error is reported after it.
-    let extras = (|| -> Result<(compare::Comparison, Vec<&str>)> {
-        let c = compare::compare_run(&table, Some(&mesh), &CompareOptions::default())
-            .with_context(|| format!("comparing {} with the reference models", out.display()))?;
-        compare::write_comparison(&c, stage.path())?;
-        let mut written = vec!["compare.csv", "compare.json"];
-        if let Some(lights) = lights {
-            let opts = plot::PlotOptions {
-                models: microsurf::run::sweep::overlays(&c, &table, 0),
-                lights,
-                ..Default::default()
-            };
-            plot::plot_table(&table, stage.path(), &opts)
-                .with_context(|| format!("drawing the pictures of {}", out.display()))?;
-            written.extend(plot::PICTURES);
-        }
-        Ok((c, written))
-    })();
+    let extras = in_pool(threads, || {
+        Ok((|| -> Result<(compare::Comparison, Vec<&str>)> {
+            let c = compare::compare_run(&table, Some(mesh), &CompareOptions::default())
+                .with_context(|| {
+                    format!("comparing {} with the reference models", out.display())
+                })?;
+            compare::write_comparison(&c, stage.path())?;
+            let mut written = vec!["compare.csv", "compare.json"];
+            if let Some(lights) = lights {
+                let opts = plot::PlotOptions {
+                    models: microsurf::run::sweep::overlays(&c, &table, 0),
+                    lights,
+                    ..Default::default()
+                };
+                plot::plot_table(&table, stage.path(), &opts)
+                    .with_context(|| format!("drawing the pictures of {}", out.display()))?;
+                written.extend(plot::PICTURES);
+            }
+            Ok((c, written))
+        })())
+    })?;
     stage.commit()?;
-    print_summary(&report, out);
+    print_summary(report, out);
     let (c, written) = extras?;
     warn_cannot_compare(&c, out);
     compare::print_comparison(&c);
     println!("wrote {}", written.join(", "));
+    Ok(())
+}
+
+/// `run --shard K/N`: simulates shard K of N and writes it to `out` as a shard directory.
+fn run_shard(
+    scene: &Scene,
+    piece: microsurf::io::shard::Piece,
+    out: &Path,
+    force: bool,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<()> {
+    microsurf::run::shard::check_shard(scene, piece)
+        .map_err(|e| e.with_field_names(&[("shard", "--shard")]))?;
+    // Refuse an output that cannot be replaced before simulating anything.
+    microsurf::io::atomic::check_replaceable(out, DirKind::Shard, force)?;
+    let reporter = Reporter::new(quiet, "tracing");
+    let state = in_pool(threads, || {
+        Ok(microsurf::run::shard::simulate_shard(
+            scene,
+            piece,
+            &|done, total| reporter.show(done, total),
+        )?)
+    })?;
+    reporter.finish();
+    microsurf::io::shard::write_shard_dir(&state, &[piece], out, force)?;
+    let units = state.done.first().cloned().unwrap_or(0..0);
+    println!(
+        "wrote shard {}/{} (units {}..{} of {}) to {}",
+        piece.k,
+        piece.n,
+        units.start,
+        units.end,
+        state.plan.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// `merge`: the shards into a run directory, or with `partial` into one shard directory.
+fn merge(
+    shards: &[PathBuf],
+    out: &Path,
+    force: bool,
+    partial: bool,
+    ply: bool,
+    threads: Option<usize>,
+    lights: Option<plot::spheres::SphereLights>,
+) -> Result<()> {
+    use microsurf::run::shard::{Merged, merge as merge_shards, shard_dirs};
+    let dirs = shard_dirs(shards)?;
+    let kind = if partial {
+        DirKind::Shard
+    } else {
+        DirKind::Run
+    };
+    microsurf::io::atomic::check_replaceable(out, kind, force)?;
+    match merge_shards(&dirs, partial)? {
+        Merged::Run(report) => {
+            let stage = Staging::create(out, DirKind::Run, force)?;
+            let mesh = in_pool(threads, || {
+                Ok(pipeline::rebuild_mesh(&RunTable::from_report(&report))?)
+            })?;
+            write_run(&report, &mesh, out, stage, ply, lights, threads)?;
+            println!("merged {} shard directories", dirs.len());
+        }
+        Merged::Partial(state, pieces) => {
+            microsurf::io::shard::write_shard_dir(&state, &pieces, out, force)?;
+            let ks: Vec<String> = pieces.iter().map(|p| p.k.to_string()).collect();
+            println!(
+                "wrote a shard directory of shards {} of {} to {}",
+                ks.join(", "),
+                pieces[0].n,
+                out.display()
+            );
+        }
+    }
     Ok(())
 }
 
@@ -460,29 +812,113 @@ fn flags(e: microsurf::Error) -> microsurf::Error {
     ])
 }
 
-/// A progress bar on stderr when stderr is a terminal (the command line draws it; the library
-/// only reports how far it has got).
-fn progress_bar() -> Option<indicatif::ProgressBar> {
-    std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(0);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} tracing [{bar:40}] {pos}/{len} rays {per_sec} eta {eta}",
-            )
-            .expect("static template")
-            .progress_chars("=> "),
-        );
-        b
-    })
+/// Progress on stderr: a bar on a terminal; elsewhere (a Slurm log, a pipe) a plain line
+/// every `MICROSURF_PROGRESS_SECONDS` seconds (default 10) with the rays done, the rate and the
+/// time left; nothing with `--quiet`. The library only reports how far it has got.
+struct Reporter {
+    bar: Option<indicatif::ProgressBar>,
+    lines: Option<std::sync::Mutex<LineState>>,
+    what: &'static str,
 }
 
-/// Moves `bar` to `done` of `total` rays.
-fn show_progress(bar: &Option<indicatif::ProgressBar>, done: u64, total: u64) {
-    if let Some(b) = bar {
-        if b.length() != Some(total) {
-            b.set_length(total);
+struct LineState {
+    start: std::time::Instant,
+    last: std::time::Instant,
+    every: f64,
+}
+
+impl Reporter {
+    fn new(quiet: bool, what: &'static str) -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = (!quiet && terminal).then(|| {
+            let b = indicatif::ProgressBar::new(0);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(&format!(
+                    "{{spinner}} {what} [{{bar:40}}] {{pos}}/{{len}} rays {{per_sec}} eta {{eta}}"
+                ))
+                .expect("static template")
+                .progress_chars("=> "),
+            );
+            b
+        });
+        let every = std::env::var("MICROSURF_PROGRESS_SECONDS")
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok())
+            .filter(|v| v.is_finite() && *v >= 0.0)
+            .unwrap_or(10.0);
+        let now = std::time::Instant::now();
+        let lines = (!quiet && !terminal).then(|| {
+            std::sync::Mutex::new(LineState {
+                start: now,
+                last: now,
+                every,
+            })
+        });
+        Self { bar, lines, what }
+    }
+
+    /// `done` of `total` rays traced.
+    fn show(&self, done: u64, total: u64) {
+        if let Some(b) = &self.bar {
+            if b.length() != Some(total) {
+                b.set_length(total);
+            }
+            b.set_position(done);
         }
-        b.set_position(done);
+        if let Some(m) = &self.lines {
+            let mut st = m.lock().unwrap_or_else(|e| e.into_inner());
+            if st.last.elapsed().as_secs_f64() < st.every || total == 0 {
+                return;
+            }
+            st.last = std::time::Instant::now();
+            let t = st.start.elapsed().as_secs_f64();
+            let rate = done as f64 / t.max(1e-9);
+            let left = (total - done.min(total)) as f64 / rate.max(1e-9);
+            eprintln!(
+                "microsurf: {} {done} of {total} rays ({:.1} %), {}, {} left",
+                self.what,
+                100.0 * done as f64 / total as f64,
+                rate_text(rate),
+                duration_text(left)
+            );
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// A ray rate with three significant digits: "2.61 M rays/s".
+fn rate_text(rate: f64) -> String {
+    let (v, unit) = if rate >= 1e6 {
+        (rate / 1e6, "M ")
+    } else if rate >= 1e3 {
+        (rate / 1e3, "k ")
+    } else {
+        (rate, "")
+    };
+    let digits = if v >= 100.0 {
+        0
+    } else if v >= 10.0 {
+        1
+    } else {
+        2
+    };
+    format!("{v:.digits$} {unit}rays/s")
+}
+
+/// Seconds as "1 h 02 min", "3 min 05 s" or "42 s".
+fn duration_text(s: f64) -> String {
+    let s = s.round().max(0.0) as u64;
+    if s >= 3600 {
+        format!("{} h {:02} min", s / 3600, (s % 3600) / 60)
+    } else if s >= 60 {
+        format!("{} min {:02} s", s / 60, s % 60)
+    } else {
+        format!("{s} s")
     }
 }
 
@@ -626,19 +1062,17 @@ fn smith(
         );
     }
     let stage = Staging::create(out, DirKind::Smith, force)?;
-    let bar = progress_bar();
+    let reporter = Reporter::new(false, "tracing");
     let t0 = std::time::Instant::now();
     let rows = in_pool(threads, || {
         Ok(microsurf::run::smith::study_with(
             scene,
             alphas,
             theta_i,
-            &|done, total| show_progress(&bar, done, total),
+            &|done, total| reporter.show(done, total),
         )?)
     })?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+    reporter.finish();
     let wall_s = t0.elapsed().as_secs_f64();
     stage.write_file("smith.csv", |w| microsurf::run::smith::write_csv(&rows, w))?;
     stage.write_file("smith.json", |w| {

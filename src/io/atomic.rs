@@ -65,6 +65,9 @@ pub const SWEEP_FILES: &[&str] = &["sweep.csv", "sweep.png"];
 /// The files of an accuracy study directory.
 pub const ACCURACY_FILES: &[&str] = &["accuracy.csv", "accuracy.png"];
 
+/// The files of a shard directory (`run --shard`, a partial merge, a checkpoint).
+pub const SHARD_FILES: &[&str] = &["shard.json", "tallies.bin"];
+
 /// The files of a Smith study directory.
 pub const SMITH_FILES: &[&str] = &["smith.csv", "smith.json", "smith.png"];
 
@@ -79,6 +82,8 @@ pub enum DirKind {
     Accuracy,
     /// A single-scattering Smith study: smith.csv, smith.json and smith.png.
     Smith,
+    /// A shard of a run, a partial merge or a checkpoint: shard.json and tallies.bin.
+    Shard,
 }
 
 impl DirKind {
@@ -89,6 +94,7 @@ impl DirKind {
             DirKind::Sweep => "sweep",
             DirKind::Accuracy => "accuracy",
             DirKind::Smith => "smith",
+            DirKind::Shard => "shard",
         }
     }
 
@@ -99,6 +105,7 @@ impl DirKind {
             DirKind::Sweep => "a sweep",
             DirKind::Accuracy => "an accuracy study",
             DirKind::Smith => "a Smith study",
+            DirKind::Shard => "a shard",
         }
     }
 
@@ -108,6 +115,7 @@ impl DirKind {
             DirKind::Sweep,
             DirKind::Accuracy,
             DirKind::Smith,
+            DirKind::Shard,
         ]
         .into_iter()
         .find(|k| k.name() == s)
@@ -119,6 +127,7 @@ impl DirKind {
             DirKind::Sweep => SWEEP_FILES,
             DirKind::Accuracy => ACCURACY_FILES,
             DirKind::Smith => SMITH_FILES,
+            DirKind::Shard => SHARD_FILES,
         }
     }
 

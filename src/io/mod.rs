@@ -12,6 +12,7 @@ pub mod exr;
 pub mod json;
 pub mod ply;
 pub mod read;
+pub mod shard;
 
 use crate::mesh::Mesh;
 use crate::report::{RunReport, RunTable};

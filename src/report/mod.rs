@@ -1,5 +1,6 @@
 //! The in-memory result of a run: everything run.json, table.csv and table.exr are written from.
 
+pub mod partial;
 mod run_table;
 pub use crate::table::IncidentResult;
 pub use crate::tile::SurfaceReport;

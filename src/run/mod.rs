@@ -10,5 +10,6 @@
 pub mod accuracy;
 pub mod check;
 pub mod pipeline;
+pub mod shard;
 pub mod smith;
 pub mod sweep;

@@ -4,7 +4,8 @@
 use crate::error::{Error, Result};
 use crate::gonio::Gonio;
 use crate::mesh::Mesh;
-use crate::report::{EnsembleReport, IncidentResult, RealizationReport, RunReport, Timing};
+use crate::report::partial::PartialRun;
+use crate::report::{IncidentResult, RunReport};
 use crate::scene::Scene;
 use crate::table::Binning;
 use crate::tile::{BYTES_PER_POINT, Surface, available_memory, build_surface};
@@ -109,25 +110,64 @@ pub fn simulate(scene: &Scene, progress: Progress<'_>) -> Result<RunOutput> {
 
 fn run_in_pool(scene: &Scene, report_progress: Progress<'_>, threads: usize) -> Result<RunOutput> {
     let start = Instant::now();
-    let spec = &scene.surface;
-    let realizations = spec.realizations.max(1);
-    crate::scene::check_realization_rays("beam.rays", scene.beam.rays, realizations)?;
-    let directions = scene.beam.incident.len() as u64;
-    let total = scene.beam.rays * directions;
-    let mut timing = Timing {
-        threads,
-        ..Timing::default()
-    };
-    let mut incidents: Vec<IncidentResult> = Vec::new();
-    let mut members = Vec::with_capacity(realizations);
-    let mut first_mesh = None;
-    let mut segments = 0u64;
-    let mut done_before = 0u64;
-    // Realization r + 1 is built (spade triangulates on one thread) while r is traced, so at
-    // most two tiles are in memory; each is dropped once traced.
+    crate::scene::check_realization_rays(
+        "beam.rays",
+        scene.beam.rays,
+        scene.surface.realizations.max(1),
+    )?;
+    let mut state = PartialRun::new(scene, true);
+    state.timing.threads = threads;
+    let all = 0..state.plan.len();
+    let out = execute(&mut state, all, report_progress, &mut |_| Ok(false))?;
+    let mesh = out.first_mesh.expect("a whole run builds realization 0");
+    let report = state
+        .finish(start.elapsed().as_secs_f64())
+        .expect("every unit of the run was traced");
+    Ok(RunOutput { report, mesh })
+}
+
+/// How [`execute`] ended.
+#[derive(Debug)]
+pub struct Executed {
+    /// Realization 0's mesh, when it was built.
+    pub first_mesh: Option<Mesh>,
+    /// True when `after_batch` asked to stop before every unit was traced.
+    pub stopped: bool,
+}
+
+/// Traces the units `units` of `state`'s run that it does not hold yet, into it: each
+/// realization that has such units is built (realization r + 1 while r is traced, so at most two
+/// tiles are in memory), and its batches are traced and added one by one. After each batch
+/// `after_batch` sees the state and may write it out (a checkpoint) or return true to stop.
+/// `progress` is told the rays traced and the rays of `units` in all.
+pub fn execute(
+    state: &mut PartialRun,
+    units: std::ops::Range<u64>,
+    progress: Progress<'_>,
+    after_batch: &mut (dyn FnMut(&PartialRun) -> Result<bool> + Send),
+) -> Result<Executed> {
+    let scene = state.scene.clone();
+    let plan = state.plan.clone();
+    let per_batch = crate::gonio::BATCH * crate::gonio::CHUNK;
+    let unit_rays = |r: usize, b: u64| per_batch.min(plan.rays(r) - b * per_batch);
+    // The work left, realization by realization: (r, [(d, batch)]).
+    let mut todo: Vec<(usize, Vec<(usize, u64)>)> = Vec::new();
+    let mut total = 0u64;
+    for (r, d, batches) in plan.cells(units) {
+        for b in batches {
+            if state.has_unit(plan.index(r, d, b)) {
+                continue;
+            }
+            total += unit_rays(r, b);
+            match todo.last_mut() {
+                Some((last, v)) if *last == r => v.push((d, b)),
+                _ => todo.push((r, vec![(d, b)])),
+            }
+        }
+    }
     let build = |r: usize| -> Result<Built> {
         let seed = crate::rng::realization_seed(scene.seed, r);
-        let surface = build_surface(spec, seed)?;
+        let surface = build_surface(&scene.surface, seed)?;
         let (surface_s, mesh_s) = (surface.timing.surface_s, surface.timing.mesh_s);
         let t_accel = Instant::now();
         let grid = Grid::build(&surface.mesh);
@@ -140,64 +180,74 @@ fn run_in_pool(scene: &Scene, report_progress: Progress<'_>, threads: usize) -> 
             accel_s: t_accel.elapsed().as_secs_f64(),
         })
     };
-    let mut next = Some(build(0)?);
-    for r in 0..realizations {
+    let binning = Binning::new(scene.table.theta_bins, scene.table.phi_bins);
+    let mut first_mesh = None;
+    let mut done = 0u64;
+    let mut next = match todo.first() {
+        Some((r, _)) => Some(build(*r)?),
+        None => None,
+    };
+    for k in 0..todo.len() {
+        let (r, ref work) = todo[k];
         let b = next.take().expect("built before its turn");
-        timing.surface_s += b.surface_s;
-        timing.mesh_s += b.mesh_s;
-        timing.accel_s += b.accel_s;
-        let rays = realization_rays(scene.beam.rays, realizations, r);
-        let progress = |done: u64| report_progress(done_before + done, total);
-        let trace_this = || trace_with(scene, b.seed, &b.surface.mesh, &b.grid, rays, &progress);
-        let ((res, trace_s), built) = if r + 1 < realizations {
-            let (traced, built) = rayon::join(trace_this, || build(r + 1));
-            (traced, Some(built?))
-        } else {
-            (trace_this(), None)
+        state.timing.surface_s += b.surface_s;
+        state.timing.mesh_s += b.mesh_s;
+        state.timing.accel_s += b.accel_s;
+        state
+            .add_surface(r, &b.surface.report)
+            .unwrap_or_else(|e| panic!("realization {r}: {e}"));
+        let mut trace_this = |state: &mut PartialRun, done: &mut u64| -> Result<bool> {
+            let gonio = Gonio::new(
+                &b.surface.mesh,
+                &b.grid,
+                scene.effects.clone(),
+                scene.material.fresnel.clone(),
+                scene.material.channels.len(),
+                binning,
+                b.seed,
+            );
+            for &(d, batch) in work {
+                let t = Instant::now();
+                let before = *done;
+                let out = gonio.run_batches(
+                    d,
+                    scene.beam.incident[d],
+                    plan.rays(r),
+                    batch..batch + 1,
+                    &|n| progress(before + n, total),
+                );
+                state.timing.trace_s += t.elapsed().as_secs_f64();
+                *done += unit_rays(r, batch);
+                state
+                    .add_batches(r, d, batch..batch + 1, out.tally, out.segments)
+                    .unwrap_or_else(|e| panic!("realization {r}: {e}"));
+                if after_batch(state)? {
+                    return Ok(true);
+                }
+            }
+            Ok(false)
+        };
+        let (stopped, built) = match todo.get(k + 1) {
+            Some(&(r1, _)) => {
+                let (stopped, built) = rayon::join(|| trace_this(state, &mut done), || build(r1));
+                (stopped?, Some(built?))
+            }
+            None => (trace_this(state, &mut done)?, None),
         };
         next = built;
-        done_before += rays * directions;
-        timing.trace_s += trace_s;
-        segments += res.iter().map(|i| i.segments).sum::<u64>();
-        if incidents.is_empty() {
-            incidents = res;
-        } else {
-            for (acc, x) in incidents.iter_mut().zip(&res) {
-                acc.add_realization(x);
-            }
-        }
-        members.push(RealizationReport {
-            index: r,
-            seed: b.seed,
-            rays,
-            surface: b.surface.report,
-            albedo: Vec::new(),
-        });
         if r == 0 {
             first_mesh = Some(b.surface.mesh);
         }
+        if stopped {
+            return Ok(Executed {
+                first_mesh,
+                stopped: true,
+            });
+        }
     }
-    for (r, m) in members.iter_mut().enumerate() {
-        m.albedo = incidents
-            .iter()
-            .map(|i| i.ensemble.albedo_of[r].clone())
-            .collect();
-    }
-    timing.total_s = start.elapsed().as_secs_f64();
-    timing.rays_per_s = total as f64 / timing.trace_s.max(1e-9);
-    timing.segments_per_s = segments as f64 / timing.trace_s.max(1e-9);
-    let ensemble = EnsembleReport::new(members);
-    let report = RunReport {
-        version: env!("CARGO_PKG_VERSION").to_string(),
-        scene: scene.clone(),
-        surface: ensemble.surface(),
-        ensemble,
-        timing,
-        incidents,
-    };
-    Ok(RunOutput {
-        report,
-        mesh: first_mesh.expect("at least one realization"),
+    Ok(Executed {
+        first_mesh,
+        stopped: false,
     })
 }
 

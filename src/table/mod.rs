@@ -6,6 +6,7 @@
 //! standard error comes from the per-path weights (Σw, Σw²), so it stays right when weights vary.
 
 mod ensemble;
+pub mod exact;
 mod result;
 pub use ensemble::{Ensemble, stderr_dof};
 pub use result::IncidentResult;

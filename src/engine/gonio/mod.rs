@@ -9,6 +9,9 @@
 //! Rays are drawn a batch (64 chunks of 8192) at a time: the batch's starts are an i.i.d. sample,
 //! sorted along a Morton curve (beam origins) or by facet (facets are stored in Morton order),
 //! and cut into chunks, so each chunk works on one patch of the surface and stays in cache.
+//! Each batch is tallied on its own (chunks in order) and the batches are added exactly
+//! ([`crate::table::exact`]), so a run split into batch ranges (shards, a resumed checkpoint)
+//! gives the same table bit for bit.
 
 pub mod alias;
 pub mod exact;
@@ -18,6 +21,7 @@ use crate::fresnel::Fresnel;
 use crate::geometry::Incident;
 use crate::mesh::Mesh;
 use crate::rng;
+use crate::table::exact::ExactTally;
 use crate::table::{Binning, Counters, IncidentResult, Tally};
 use crate::trace::{FacetRef, Grid, Outcome};
 use alias::Alias;
@@ -26,6 +30,7 @@ use path::{End, MAX_CHANNELS, PathContext, PathState, PathStats};
 use rand::RngExt;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::ops::Range;
 
 /// Rays per work item. Fixed, so that the reduction order does not depend on threads.
 pub const CHUNK: u64 = 8192;
@@ -38,6 +43,21 @@ pub const BATCH: u64 = 64;
 pub const WAVE: usize = 16;
 
 pub use crate::geometry::direction;
+
+/// Batches of [`BATCH`] × [`CHUNK`] rays that `rays` rays of one incident direction take (the
+/// last may be short): the units a run is split into for shards and checkpoints.
+pub fn batches(rays: u64) -> u64 {
+    rays.div_ceil(BATCH * CHUNK)
+}
+
+/// What a range of batches contributes to one incident direction.
+#[derive(Debug, Clone)]
+pub struct BatchesOut {
+    /// The exact sums of the batches' tallies.
+    pub tally: ExactTally,
+    /// Ray segments traced.
+    pub segments: u64,
+}
 
 /// Which physical effects are simulated.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -125,6 +145,22 @@ impl<'a> Gonio<'a> {
         rays: u64,
         progress: &(dyn Fn(u64) + Sync),
     ) -> IncidentResult {
+        let part = self.run_batches(index, inc, rays, 0..batches(rays), progress);
+        IncidentResult::single(inc, part.tally.round(), part.segments)
+    }
+
+    /// Traces batches `range` (of [`batches`]`(rays)`) of the `rays` rays from `inc`: the part
+    /// of [`Gonio::run_incident`] those batches contribute. Each batch is tallied on its own and
+    /// added exactly ([`ExactTally`]), so any split of the batches into ranges, merged, gives
+    /// the same table as one range. `progress` is called with the rays of `range` done so far.
+    pub fn run_batches(
+        &self,
+        index: usize,
+        inc: Incident,
+        rays: u64,
+        range: Range<u64>,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> BatchesOut {
         let wi = direction(inc.theta_i_deg.to_radians(), inc.phi_i_deg.to_radians());
         let lit = (!self.effects.shadowing).then(|| self.lit_facets(wi));
         let ctx = PathContext {
@@ -134,11 +170,12 @@ impl<'a> Gonio<'a> {
             fresnel: &self.fresnel,
             binning: self.binning,
         };
-        let mut tally = Tally::new(self.binning, self.channels, self.effects.max_bounces);
+        let empty = Tally::new(self.binning, self.channels, self.effects.max_bounces);
+        let mut exact = ExactTally::empty_like(&empty);
         let mut segments = 0;
         let mut done = 0;
         let per_batch = BATCH * CHUNK;
-        for batch in 0..rays.div_ceil(per_batch) {
+        for batch in range.start..range.end.min(batches(rays)) {
             let n = per_batch.min(rays - batch * per_batch);
             let starts = self.starts(index, batch, n, lit.as_ref());
             let outs: Vec<ChunkOut> = starts
@@ -149,6 +186,7 @@ impl<'a> Gonio<'a> {
                     self.run_chunk(&ctx, index, chunk, s, wi, lit.as_ref())
                 })
                 .collect();
+            let mut tally = empty.clone();
             for o in &outs {
                 for (e, w) in o.escapes.iter().zip(o.weights.chunks_exact(self.channels)) {
                     tally.add_escaped(e.0 as usize, e.1, w);
@@ -163,9 +201,13 @@ impl<'a> Gonio<'a> {
                 segments += o.segments;
                 done += o.counters.launched;
             }
+            exact.add(&tally);
             progress(done);
         }
-        IncidentResult::single(inc, tally, segments)
+        BatchesOut {
+            tally: exact,
+            segments,
+        }
     }
 
     fn lit_facets(&self, wi: DVec3) -> Lit {
