@@ -9,6 +9,7 @@ use microsurf::plot;
 use microsurf::report::RunReport;
 use microsurf::report::RunTable;
 use microsurf::run::pipeline;
+use microsurf::run::sweep::checkpoint_dir;
 use microsurf::scene::Scene;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -554,15 +555,6 @@ impl std::fmt::Display for Interrupted {
 
 impl std::error::Error for Interrupted {}
 
-/// The checkpoint directory of a run into `out`: the sibling `OUT.checkpoint`.
-fn checkpoint_dir(out: &Path) -> PathBuf {
-    let name = out
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "microsurf-out".into());
-    out.with_file_name(format!("{name}.checkpoint"))
-}
-
 /// Runs `scene` into `out`; with `how.lights`, also draws the pictures. Every batch of rays
 /// traced is kept in a state that a checkpoint (every `how.checkpoint_every` seconds, and on
 /// SIGINT or SIGTERM) writes to OUT.checkpoint, and `how.resume` continues from it.
@@ -964,7 +956,12 @@ fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
 
 fn sweep(scene: &Scene, out: &Path, opts: &microsurf::run::sweep::SweepOptions) -> Result<()> {
     let rows = in_pool(opts.threads, || {
-        Ok(microsurf::run::sweep::run_sweep(scene, out, opts).map_err(flags)?)
+        Ok(
+            microsurf::run::sweep::run_sweep_with(scene, out, opts, &|line| {
+                eprintln!("microsurf: sweep: {line}")
+            })
+            .map_err(flags)?,
+        )
     })?;
     for r in &rows {
         warn_cannot_compare(&r.comparison, &r.dir);

@@ -301,12 +301,26 @@ fn an_interrupted_run_leaves_no_staging_directory() {
             .unwrap();
         assert!(kill.success());
         let status = wait_at_most(&mut child, Duration::from_secs(30), "interrupted run");
-        assert_eq!(status.signal(), Some(num), "SIG{sig}: {status:?}");
         assert!(
             !tmp.path().join(&staging).exists(),
             "SIG{sig} left {staging}"
         );
-        assert_eq!(names(tmp.path()), ["endless.toml"], "SIG{sig}");
+        if sig == "HUP" {
+            // Not a request to stop and resume: the process ends as the signal would end it.
+            assert_eq!(status.signal(), Some(num), "SIG{sig}: {status:?}");
+            assert_eq!(names(tmp.path()), ["endless.toml"], "SIG{sig}");
+        } else {
+            // SIGINT and SIGTERM stop a run after its batch in hand, write its checkpoint and
+            // exit 128 + the signal; the output directory is not installed.
+            assert_eq!(status.code(), Some(128 + num), "SIG{sig}: {status:?}");
+            assert_eq!(
+                names(tmp.path()),
+                ["endless.toml", "o.checkpoint"],
+                "SIG{sig}"
+            );
+            assert!(tmp.path().join("o.checkpoint/tallies.bin").exists());
+            fs::remove_dir_all(tmp.path().join("o.checkpoint")).unwrap();
+        }
     }
     // SIGKILL cannot be caught: the next run to the same output removes what it left.
     let mut child = spawn(&["run", &scene, "--out", "o"], tmp.path());

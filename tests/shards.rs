@@ -45,7 +45,7 @@ phi_bins = 36
 ";
 
 /// Seed of the moment the SIGINT test interrupts its run.
-const INTERRUPT_SEED: u64 = 0x51_6e_7001;
+const INTERRUPT_SEED: u64 = 0x516e_7001;
 
 fn ok(args: &[&str], dir: &Path) -> String {
     let (code, out, err) = microsurf(args, dir);
@@ -386,4 +386,73 @@ fn progress_off_a_terminal_is_plain_lines_and_quiet_is_silent() {
     );
     let quiet = run(true);
     assert!(!quiet.contains("microsurf: tracing"), "{quiet}");
+}
+
+#[test]
+fn an_interrupted_sweep_reruns_only_the_alphas_it_had_not_finished() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(
+        d.join("w.toml"),
+        LONG.replace("rays = 8000000", "rays = 1500000"),
+    )
+    .unwrap();
+    let sweep = |out: &str| -> Vec<String> {
+        [
+            "sweep",
+            "w.toml",
+            "--alphas",
+            "0.2,0.5,1.0",
+            "--out",
+            out,
+            "--no-plots",
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let args = sweep("whole");
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>(), d);
+    let args = sweep("s");
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let mut child = spawn(&argv, d);
+    let t = Instant::now();
+    while !d
+        .join("s.checkpoint")
+        .join("alpha_0.2")
+        .join("run.json")
+        .exists()
+    {
+        assert!(t.elapsed() < Duration::from_secs(60), "no α finished");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let code = wait(&mut child, Duration::from_secs(60));
+    if code == 0 {
+        eprintln!("the sweep finished before SIGINT; the resume half is not exercised");
+        return;
+    }
+    assert_eq!(code, 130);
+    assert!(
+        !d.join("s").exists(),
+        "an interrupted sweep installs nothing"
+    );
+    let (code, _, err) = microsurf(&argv, d);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("alpha 0.2 (1 of 3): reusing"), "{err}");
+    assert!(err.contains("alpha 1 (3 of 3): simulating"), "{err}");
+    assert!(!d.join("s.checkpoint").exists());
+    assert_eq!(
+        std::fs::read(d.join("s/sweep.csv")).unwrap(),
+        std::fs::read(d.join("whole/sweep.csv")).unwrap()
+    );
+    for a in ["alpha_0.2", "alpha_0.5", "alpha_1"] {
+        assert_same_run(&d.join("whole").join(a), &d.join("s").join(a));
+    }
 }

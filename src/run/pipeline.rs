@@ -32,8 +32,9 @@ const MESH_BYTES_PER_POINT: u64 = 100;
 /// Rough peak memory of a run, bytes: one realization's triangulation (spade's DCEL and
 /// ghosts), mesh and grid, twice for an ensemble (the next realization is built while one is
 /// traced; each is dropped once traced), the first realization's mesh of an ensemble, and the
-/// tallies: per incident direction the sums over
-/// every realization, the ensemble's means and spreads, and the realization being added.
+/// tallies: per incident direction the sums over every realization, the ensemble's means and
+/// spreads, and the realization being added; and every realization's own tallies, which a run
+/// that can be checkpointed (the command line's) keeps until its end.
 pub fn estimate_memory(scene: &Scene) -> u64 {
     let p = scene.surface.points as u64;
     let bins = (scene.table.theta_bins * scene.table.phi_bins) as u64;
@@ -49,6 +50,7 @@ pub fn estimate_memory(scene: &Scene) -> u64 {
     tiles * p * BYTES_PER_POINT
         + kept_mesh
         + (2 * tally + ensemble) * scene.beam.incident.len() as u64
+        + tally * scene.beam.incident.len() as u64 * scene.surface.realizations.max(1) as u64
         + tally
         + chunk_batch
 }

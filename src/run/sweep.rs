@@ -147,10 +147,38 @@ pub fn overlays(c: &Comparison, table: &RunTable, channel: usize) -> Vec<NamedBr
 
 /// Runs the sweep into `out`. Returns one row per α.
 pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<SweepRow>> {
+    run_sweep_with(scene, out, opts, &|_| {})
+}
+
+/// [`run_sweep`], telling `step` what each α step does (a line for a log).
+///
+/// The whole tree is staged and installed at the end, so `out` is never half-written; each α's
+/// run directory is also kept, as it is finished, in the sibling `OUT.checkpoint` (see
+/// [`checkpoint_dir`]). A sweep that was interrupted is resumed by running it again: an α whose
+/// run directory there reads back complete and verified, with this sweep's scene at that α, is
+/// not simulated again (its table is reused, its comparison made again), and the checkpoint is
+/// removed once the sweep is installed.
+pub fn run_sweep_with(
+    scene: &Scene,
+    out: &Path,
+    opts: &SweepOptions,
+    step: &dyn Fn(&str),
+) -> Result<Vec<SweepRow>> {
     validate_sweep(scene, opts)?;
     // The whole tree is staged and installed at the end: refused before the first ray, and
     // never left half-written.
     let stage = Staging::create(out, DirKind::Sweep, opts.force)?;
+    let ck = checkpoint_dir(out);
+    if ck.join("shard.json").exists() {
+        return Err(Error::OutputDir {
+            path: out.to_path_buf(),
+            message: format!(
+                "{} holds the checkpoint of an interrupted run, not of a sweep: resume that \
+                 run, or sweep into another directory",
+                ck.display()
+            ),
+        });
+    }
     let mut rows = Vec::new();
     let mut data = SweepData {
         error_label: "RMS relative error (Ω⊥-weighted)".into(),
@@ -167,14 +195,39 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
             vec![],
         ),
     ];
-    for &a in &opts.alphas {
+    let n = opts.alphas.len();
+    for (i, &a) in opts.alphas.iter().enumerate() {
         let s = alpha_scene(scene, a, opts.rays)?;
         let sub = alpha_dir_name(a);
         let dir = out.join(&sub);
-        // The sweep runs in the command's thread pool: no pool nested in it.
-        let crate::RunOutput { report, mesh } = pipeline::simulate(&s, &pipeline::no_progress)?;
-        crate::io::write_run_files(&report, None, &stage, &sub)?;
-        let table = RunTable::from_report(&report);
+        let kept = ck.join(&sub);
+        let reused = crate::io::read::read_run_dir(&kept)
+            .ok()
+            .filter(|t| t.scene == s);
+        let (table, mesh) = match reused {
+            Some(table) => {
+                step(&format!(
+                    "alpha {a} ({} of {n}): reusing {}",
+                    i + 1,
+                    kept.display()
+                ));
+                let mesh = pipeline::rebuild_mesh(&table)?;
+                (table, mesh)
+            }
+            None => {
+                step(&format!("alpha {a} ({} of {n}): simulating", i + 1));
+                // The sweep runs in the command's thread pool: no pool nested in it.
+                let crate::RunOutput { report, mesh } =
+                    pipeline::simulate(&s, &pipeline::no_progress)?;
+                let table = RunTable::from_report(&report);
+                std::fs::create_dir_all(&ck).map_err(|e| Error::io("creating", &ck, e))?;
+                let keep = Staging::create(&kept, DirKind::Run, true)?;
+                crate::io::write_table_files(&table, None, &keep, "")?;
+                keep.commit()?;
+                (table, mesh)
+            }
+        };
+        crate::io::write_table_files(&table, None, &stage, &sub)?;
         let c = compare_run(&table, Some(&mesh), &opts.compare)?;
         write_comparison(&c, &stage.path().join(&sub))?;
         // The lobe shown: the first oblique direction (or the first).
@@ -235,7 +288,20 @@ pub fn run_sweep(scene: &Scene, out: &Path, opts: &SweepOptions) -> Result<Vec<S
         )?;
     }
     stage.commit()?;
+    if ck.exists() {
+        std::fs::remove_dir_all(&ck)
+            .map_err(|e| Error::io("removing the sweep's checkpoint", &ck, e))?;
+    }
     Ok(rows)
+}
+
+/// Where a run or a sweep into `out` keeps its checkpoint: the sibling `OUT.checkpoint`.
+pub fn checkpoint_dir(out: &Path) -> PathBuf {
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "microsurf-out".into());
+    out.with_file_name(format!("{name}.checkpoint"))
 }
 
 /// sweep.csv: one row per α. Columns: `alpha_requested` (exact, scientific notation for tiny
