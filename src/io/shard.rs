@@ -209,7 +209,7 @@ fn write_tallies(state: &PartialRun, w: &mut impl Write) -> std::io::Result<()> 
                     for s in v {
                         let p = s.partials();
                         w.write_all(&[p.len() as u8])?;
-                        for x in p {
+                        for x in &p {
                             w.write_all(&x.to_le_bytes())?;
                         }
                     }

@@ -17,11 +17,15 @@ use super::{Counters, Tally};
 /// An exact sum of finite f64 terms, rounded to the nearest f64 by [`ExactSum::value`].
 ///
 /// The partials are non-overlapping and ordered by increasing magnitude; their exact sum is
-/// the exact sum of every term added. Non-finite terms are not allowed (path weights are
-/// finite: a non-finite one ends its path as `invalid`).
+/// the exact sum of every term added. The largest is kept apart (`last`), so a sum of one
+/// term (a cell traced in one batch, the common case) allocates nothing. Non-finite terms are
+/// not allowed (path weights are finite: a non-finite one ends its path as `invalid`).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ExactSum {
-    partials: Vec<f64>,
+    /// The partials below the largest, increasing in magnitude.
+    lower: Vec<f64>,
+    /// The largest partial (0 for an empty sum).
+    last: f64,
 }
 
 impl ExactSum {
@@ -32,9 +36,16 @@ impl ExactSum {
         if x == 0.0 {
             return;
         }
+        if self.last == 0.0 {
+            // Empty (a non-empty sum's largest partial is never 0).
+            self.last = x;
+            return;
+        }
+        let p = &mut self.lower;
+        p.push(self.last);
         let mut i = 0;
-        for j in 0..self.partials.len() {
-            let mut y = self.partials[j];
+        for j in 0..p.len() {
+            let mut y = p[j];
             if x.abs() < y.abs() {
                 std::mem::swap(&mut x, &mut y);
             }
@@ -42,30 +53,33 @@ impl ExactSum {
             let hi = x + y;
             let lo = y - (hi - x);
             if lo != 0.0 {
-                self.partials[i] = lo;
+                p[i] = lo;
                 i += 1;
             }
             x = hi;
         }
-        self.partials.truncate(i);
-        self.partials.push(x);
+        p.truncate(i);
+        if x == 0.0 {
+            // Exact cancellation of the largest: the next partial below becomes the largest.
+            self.last = p.pop().unwrap_or(0.0);
+        } else {
+            self.last = x;
+        }
     }
 
     /// Adds another exact sum exactly.
     pub fn add_sum(&mut self, o: &ExactSum) {
-        for &p in &o.partials {
+        for &p in &o.lower {
             self.add(p);
         }
+        self.add(o.last);
     }
 
     /// The exact total rounded to the nearest f64 (ties to even).
     pub fn value(&self) -> f64 {
-        let p = &self.partials;
-        let Some(&last) = p.last() else {
-            return 0.0;
-        };
-        let mut n = p.len() - 1;
-        let mut hi = last;
+        let p = &self.lower;
+        let mut n = p.len();
+        let mut hi = self.last;
         let mut lo = 0.0;
         while n > 0 {
             let x = hi;
@@ -90,9 +104,13 @@ impl ExactSum {
     }
 
     /// The partials (non-overlapping, increasing magnitude): the exact state, for shard and
-    /// checkpoint files.
-    pub fn partials(&self) -> &[f64] {
-        &self.partials
+    /// checkpoint files. Empty for a sum of nothing.
+    pub fn partials(&self) -> Vec<f64> {
+        let mut v = self.lower.clone();
+        if self.last != 0.0 {
+            v.push(self.last);
+        }
+        v
     }
 
     /// Rebuilds a sum from stored partials (added exactly, so any finite list is accepted).
@@ -318,7 +336,7 @@ mod tests {
             a.add_sum(&b);
             assert_eq!(a.value().to_bits(), want.to_bits(), "permutation {k}");
             assert_eq!(
-                ExactSum::from_partials(a.partials()).value().to_bits(),
+                ExactSum::from_partials(&a.partials()).value().to_bits(),
                 want.to_bits()
             );
         }
