@@ -170,6 +170,8 @@ enum Command {
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: Option<u16>,
         #[command(flatten)]
+        progress: ProgressArgs,
+        #[command(flatten)]
         spheres: SphereArgs,
     },
     /// Redraw the pictures of a run directory from its run.json and table.csv.
@@ -415,18 +417,19 @@ fn real_main_run(cli: Cli) -> Result<()> {
             ply,
             no_plots,
             threads,
+            progress,
             spheres,
         }) => {
             let lights = (!no_plots).then(|| spheres.lights());
-            merge(
-                &shards,
-                &out,
+            let how = RunHow {
                 force,
-                partial,
                 ply,
-                threads.map(usize::from),
+                threads: threads.map(usize::from),
                 lights,
-            )
+                quiet: progress.quiet,
+                ..RunHow::default()
+            };
+            merge(&shards, &out, partial, &how)
         }
         Some(Command::Plot {
             run_dir,
@@ -644,15 +647,7 @@ fn run(scene: &Scene, out: &Path, how: &RunHow) -> Result<()> {
             Ok(pipeline::rebuild_mesh(&RunTable::from_report(&report))?)
         })?,
     };
-    write_run(
-        &report,
-        &mesh,
-        out,
-        stage,
-        how.ply,
-        how.lights.clone(),
-        how.threads,
-    )?;
+    write_run(&report, &mesh, out, stage, how)?;
     if written || how.resume {
         std::fs::remove_dir_all(&ckdir)
             .with_context(|| format!("removing the checkpoint {}", ckdir.display()))?;
@@ -667,24 +662,25 @@ fn write_run(
     mesh: &microsurf::engine::mesh::Mesh,
     out: &Path,
     stage: Staging,
-    ply: bool,
-    lights: Option<plot::spheres::SphereLights>,
-    threads: Option<usize>,
+    how: &RunHow,
 ) -> Result<()> {
-    microsurf::io::write_run_files(report, ply.then_some(mesh), &stage, "")?;
+    let quiet = how.quiet;
+    microsurf::io::write_run_files(report, how.ply.then_some(mesh), &stage, "")?;
     let table = RunTable::from_report(report);
     // The table is the run's result: if the comparison or the pictures fail, the directory is
     // still installed with what is complete (each file is written whole or not at all), and the
     // error is reported after it.
-    let extras = in_pool(threads, || {
+    let extras = in_pool(how.threads, || {
         Ok((|| -> Result<(compare::Comparison, Vec<&str>)> {
+            phase(quiet, "comparing with the reference models");
             let c = compare::compare_run(&table, Some(mesh), &CompareOptions::default())
                 .with_context(|| {
                     format!("comparing {} with the reference models", out.display())
                 })?;
             compare::write_comparison(&c, stage.path())?;
             let mut written = vec!["compare.csv", "compare.json"];
-            if let Some(lights) = lights {
+            if let Some(lights) = how.lights.clone() {
+                phase(quiet, "drawing the pictures");
                 let opts = plot::PlotOptions {
                     models: microsurf::run::sweep::overlays(&c, &table, 0),
                     lights,
@@ -743,15 +739,7 @@ fn run_shard(
 }
 
 /// `merge`: the shards into a run directory, or with `partial` into one shard directory.
-fn merge(
-    shards: &[PathBuf],
-    out: &Path,
-    force: bool,
-    partial: bool,
-    ply: bool,
-    threads: Option<usize>,
-    lights: Option<plot::spheres::SphereLights>,
-) -> Result<()> {
+fn merge(shards: &[PathBuf], out: &Path, partial: bool, how: &RunHow) -> Result<()> {
     use microsurf::run::shard::{Merged, merge as merge_shards, shard_dirs};
     let dirs = shard_dirs(shards)?;
     let kind = if partial {
@@ -759,18 +747,23 @@ fn merge(
     } else {
         DirKind::Run
     };
-    microsurf::io::atomic::check_replaceable(out, kind, force)?;
+    microsurf::io::atomic::check_replaceable(out, kind, how.force)?;
+    phase(
+        how.quiet,
+        &format!("merging {} shard directories", dirs.len()),
+    );
     match merge_shards(&dirs, partial)? {
         Merged::Run(report) => {
-            let stage = Staging::create(out, DirKind::Run, force)?;
-            let mesh = in_pool(threads, || {
+            let stage = Staging::create(out, DirKind::Run, how.force)?;
+            phase(how.quiet, "rebuilding the first realization's mesh");
+            let mesh = in_pool(how.threads, || {
                 Ok(pipeline::rebuild_mesh(&RunTable::from_report(&report))?)
             })?;
-            write_run(&report, &mesh, out, stage, ply, lights, threads)?;
+            write_run(&report, &mesh, out, stage, how)?;
             println!("merged {} shard directories", dirs.len());
         }
         Merged::Partial(state, pieces) => {
-            microsurf::io::shard::write_shard_dir(&state, &pieces, out, force)?;
+            microsurf::io::shard::write_shard_dir(&state, &pieces, out, how.force)?;
             let ks: Vec<String> = pieces.iter().map(|p| p.k.to_string()).collect();
             println!(
                 "wrote a shard directory of shards {} of {} to {}",
@@ -781,6 +774,13 @@ fn merge(
         }
     }
     Ok(())
+}
+
+/// A line on stderr saying what a command is doing, unless `quiet`.
+fn phase(quiet: bool, what: &str) {
+    if !quiet {
+        eprintln!("microsurf: {what}");
+    }
 }
 
 /// A comparison that cannot be made is not an error: a warning on stderr (the reason is also in
