@@ -16,6 +16,36 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 
+/// `print!` and `println!` for the command line: when standard output is a pipe whose reader
+/// has gone (`microsurf run … | head`), the process ends quietly with status 141, as a process
+/// ended by SIGPIPE does, instead of panicking; by then every output directory is installed.
+/// Any other write error ends it with a message and status 2.
+macro_rules! print {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let r = write!(std::io::stdout(), $($t)*);
+        stdout_result(r)
+    }};
+}
+
+macro_rules! println {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let r = writeln!(std::io::stdout(), $($t)*);
+        stdout_result(r)
+    }};
+}
+
+fn stdout_result(r: std::io::Result<()>) {
+    if let Err(e) = r {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(141);
+        }
+        eprintln!("error: writing to standard output: {e}");
+        std::process::exit(2);
+    }
+}
+
 /// microsurf: a virtual gonioreflectometer for rough mirror surfaces.
 ///
 /// With no arguments it runs the embedded default scene into ./microsurf-out.
@@ -697,7 +727,7 @@ fn write_run(
     print_summary(report, out);
     let (c, written) = extras?;
     warn_cannot_compare(&c, out);
-    compare::print_comparison(&c);
+    print!("{}", compare::format_comparison(&c));
     println!("wrote {}", written.join(", "));
     Ok(())
 }
@@ -946,7 +976,7 @@ fn compare(run_dir: &Path, no_mesh: bool, min_rays: u64) -> Result<()> {
     };
     let c = compare::compare_run(&table, mesh.as_ref(), &opts)?;
     warn_cannot_compare(&c, run_dir);
-    compare::print_comparison(&c);
+    print!("{}", compare::format_comparison(&c));
     for p in compare::write_comparison(&c, run_dir)? {
         println!("wrote {}", p.display());
     }

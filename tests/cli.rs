@@ -148,3 +148,23 @@ fn a_scene_runs_into_a_complete_run_directory() {
         "the previous run was not replaced"
     );
 }
+
+#[test]
+fn a_closed_stdout_pipe_ends_the_command_quietly_after_installing_its_output() {
+    // `microsurf run … | head -0`: the reader is gone before the summary is printed.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), SMALL).unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_microsurf"))
+        .args(["run", "s.toml", "--out", "o", "--no-plots", "--quiet"])
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(141), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(dir.path().join("o").join("table.csv").exists());
+}

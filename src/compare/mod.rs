@@ -58,7 +58,7 @@ pub mod fit;
 pub mod write;
 
 pub use bins::{BinSet, FitSet};
-pub use write::{print_comparison, write_comparison};
+pub use write::{format_comparison, print_comparison, write_comparison};
 
 use crate::analytic::{
     BinRule, BlinnPhong, Brdf, G2Form, HistogramSpec, LambdaTableSpec, Lambert, MeasuredNdf,
