@@ -93,6 +93,14 @@ fn parse_vec3(s: &str) -> std::result::Result<DVec3, String> {
     }
 }
 
+/// The formats `export` writes.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum ExportFormat {
+    /// NumPy .npz: brdf, stderr, stderr_ray and rays shaped [incident, θo, φo(, channel)],
+    /// with the bin edges, incident angles, channel names and the scene.
+    Npz,
+}
+
 /// How progress is shown on stderr.
 #[derive(clap::Args, Clone, Debug)]
 struct ProgressArgs {
@@ -203,6 +211,20 @@ enum Command {
         progress: ProgressArgs,
         #[command(flatten)]
         spheres: SphereArgs,
+    },
+    /// Export a run directory's table in a format other tools read.
+    Export {
+        /// The run directory.
+        run_dir: PathBuf,
+        /// The format: npz (NumPy arrays; see docs/run-directory.md#exports).
+        #[arg(long, value_enum)]
+        format: ExportFormat,
+        /// The file to write (atomically).
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace an existing file.
+        #[arg(long)]
+        force: bool,
     },
     /// Redraw the pictures of a run directory from its run.json and table.csv.
     Plot {
@@ -461,6 +483,12 @@ fn real_main_run(cli: Cli) -> Result<()> {
             };
             merge(&shards, &out, partial, &how)
         }
+        Some(Command::Export {
+            run_dir,
+            format,
+            out,
+            force,
+        }) => export(&run_dir, format, &out, force),
         Some(Command::Plot {
             run_dir,
             log,
@@ -803,6 +831,26 @@ fn merge(shards: &[PathBuf], out: &Path, partial: bool, how: &RunHow) -> Result<
             );
         }
     }
+    Ok(())
+}
+
+/// `export`: the run directory's table as `format`, written atomically to `out`.
+fn export(run_dir: &Path, format: ExportFormat, out: &Path, force: bool) -> Result<()> {
+    let table = microsurf::io::read::read_run_dir(run_dir)?;
+    if !force && std::fs::symlink_metadata(out).is_ok() {
+        return Err(microsurf::Error::field(
+            "--out",
+            out.display(),
+            "a file that does not exist yet (export replaces a file only with --force)",
+        )
+        .into());
+    }
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    match format {
+        ExportFormat::Npz => microsurf::io::npz::write_npz(&table, &mut bytes)?,
+    }
+    microsurf::io::atomic::write_file_atomic(out, &bytes.into_inner())?;
+    println!("wrote {}", out.display());
     Ok(())
 }
 

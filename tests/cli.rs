@@ -168,3 +168,40 @@ fn a_closed_stdout_pipe_ends_the_command_quietly_after_installing_its_output() {
     assert!(!err.contains("panicked"), "{err}");
     assert!(dir.path().join("o").join("table.csv").exists());
 }
+
+#[test]
+fn export_writes_an_npz_atomically_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("s.toml"), SMALL).unwrap();
+    let (code, _, err) = microsurf(&["run", "s.toml", "--out", "o", "--no-plots", "--quiet"], d);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = microsurf(&["export", "o", "--format", "npz", "--out", "o.npz"], d);
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(d.join("o.npz")).unwrap();
+    // A zip archive (local file header magic) holding .npy files (their magic, stored).
+    assert_eq!(&bytes[..4], b"PK\x03\x04");
+    assert!(bytes.windows(6).any(|w| w == b"\x93NUMPY"));
+    // An existing file is not replaced without --force; with it, it is.
+    let (code, _, err) = microsurf(&["export", "o", "--format", "npz", "--out", "o.npz"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("--out = o.npz"), "{err}");
+    let (code, _, err) = microsurf(
+        &[
+            "export", "o", "--format", "npz", "--out", "o.npz", "--force",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{err}");
+    // Not a run directory; an unknown format.
+    let (code, _, err) = microsurf(
+        &["export", "nowhere", "--format", "npz", "--out", "x.npz"],
+        d,
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("nowhere"), "{err}");
+    let (code, _, err) = microsurf(&["export", "o", "--format", "csv", "--out", "x"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("possible values: npz"), "{err}");
+    assert!(!d.join("x.npz").exists() && !d.join("x").exists());
+}

@@ -10,6 +10,7 @@ pub mod csv;
 mod digest;
 pub mod exr;
 pub mod json;
+pub mod npz;
 pub mod ply;
 pub mod read;
 pub mod shard;
