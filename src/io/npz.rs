@@ -21,7 +21,7 @@
 
 use crate::report::RunTable;
 use crate::{Error, Result};
-use npyz::WriterBuilder;
+use npyz::{AutoSerialize, WriterBuilder};
 use std::io::{Seek, Write};
 
 const WHAT: &str = "the .npz export";
@@ -87,30 +87,21 @@ pub fn write_npz<W: Write + Seek>(table: &RunTable, w: W) -> Result<()> {
         ),
     ];
     for (name, shape, data) in f64s {
-        zip.start_file(format!("{name}.npy"), opts).map_err(enc)?;
-        let mut a = npyz::WriteOptions::<f64>::new()
-            .default_dtype()
-            .shape(&shape)
-            .writer(&mut zip)
-            .begin_nd()
-            .map_err(enc)?;
-        a.extend(data).map_err(enc)?;
-        a.finish().map_err(enc)?;
+        add_array(&mut zip, opts, name, &shape, f64::default_dtype(), data)?;
     }
     let rays: Vec<u64> = table
         .incidents
         .iter()
         .flat_map(|i| i.rays.iter().copied())
         .collect();
-    zip.start_file("rays.npy", opts).map_err(enc)?;
-    let mut a = npyz::WriteOptions::<u64>::new()
-        .default_dtype()
-        .shape(&[ni, nt, np])
-        .writer(&mut zip)
-        .begin_nd()
-        .map_err(enc)?;
-    a.extend(rays).map_err(enc)?;
-    a.finish().map_err(enc)?;
+    add_array(
+        &mut zip,
+        opts,
+        "rays",
+        &[ni, nt, np],
+        u64::default_dtype(),
+        rays,
+    )?;
     let scene_json = serde_json::to_string(&table.scene).map_err(enc)?;
     let strings: [(&str, Vec<u64>, Vec<String>); 2] = [
         ("channels", vec![nc], table.scene.material.channels.clone()),
@@ -124,18 +115,37 @@ pub fn write_npz<W: Write + Seek>(table: &RunTable, w: W) -> Result<()> {
             .unwrap_or(0)
             .max(1);
         let dtype: npyz::TypeStr = format!("<U{width}").parse().map_err(enc)?;
-        zip.start_file(format!("{name}.npy"), opts).map_err(enc)?;
-        let mut a = npyz::WriteOptions::<String>::new()
-            .dtype(npyz::DType::Plain(dtype))
-            .shape(&shape)
-            .writer(&mut zip)
-            .begin_nd()
-            .map_err(enc)?;
-        a.extend(data).map_err(enc)?;
-        a.finish().map_err(enc)?;
+        add_array(
+            &mut zip,
+            opts,
+            name,
+            &shape,
+            npyz::DType::Plain(dtype),
+            data,
+        )?;
     }
     zip.finish().map_err(enc)?;
     Ok(())
+}
+
+/// Adds `NAME.npy` to the archive: `data` in C order with `shape` and `dtype`.
+fn add_array<W: Write + Seek, T: npyz::Serialize>(
+    zip: &mut zip::ZipWriter<W>,
+    opts: zip::write::SimpleFileOptions,
+    name: &str,
+    shape: &[u64],
+    dtype: npyz::DType,
+    data: Vec<T>,
+) -> Result<()> {
+    zip.start_file(format!("{name}.npy"), opts).map_err(enc)?;
+    let mut a = npyz::WriteOptions::<T>::new()
+        .dtype(dtype)
+        .shape(shape)
+        .writer(&mut *zip)
+        .begin_nd()
+        .map_err(enc)?;
+    a.extend(data).map_err(enc)?;
+    a.finish().map_err(enc)
 }
 
 #[cfg(test)]
