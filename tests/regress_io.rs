@@ -361,7 +361,7 @@ fn channel_names_longer_than_exr_holds_are_refused() {
         assert!(err.len() < 1024, "{len}: message of {} bytes", err.len());
         assert!(!dir.path().join("o").exists());
     }
-    // 24 bytes is the longest: "<name>.stderr" is then 31, and the file reads back.
+    // 24 bytes is the longest: "stderr.<name>" is then 31, and the file reads back.
     let name = "c".repeat(24);
     let out = dir.path().join("ok");
     write_run(

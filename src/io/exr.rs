@@ -1,10 +1,14 @@
 //! table.exr: the table as images, one layer per incident direction.
 //!
-//! A layer is named `theta_i={θi}_phi_i={φi}` (degrees as printed by `{}`), is `phi_bins` wide
-//! and `theta_bins` high (row = θo bin, column = φo bin, so pixel index = bin index), and holds
-//! f32 channels `<channel>.brdf` and `<channel>.stderr` (1/sr) and a u32 channel `rays`: the
-//! values of table.csv's `brdf`, `stderr` and `rays` (its ray-only `stderr_ray` is in
-//! table.csv alone).
+//! A layer is named `theta_i={θi}_phi_i={φi}` (degrees as printed by `{}`, with the decimal
+//! point written `p`, since OpenEXR tools split names at dots: θi = 22.5° is
+//! `theta_i=22p5_phi_i=0`), is `phi_bins` wide and `theta_bins` high (row = θo bin, column =
+//! φo bin, so pixel index = bin index), and holds f32 channels `brdf.<channel>` and
+//! `stderr.<channel>` (1/sr) and a u32 channel `rays`: the values of table.csv's `brdf`,
+//! `stderr` and `rays` (its ray-only `stderr_ray` is in table.csv alone). Channels named `r`,
+//! `g` and `b` are written `R`, `G` and `B` (unless the scene also has a channel of that
+//! upper-case name), the names OpenEXR viewers read as colour, so `brdf` of an RGB scene shows
+//! as an RGB image.
 //! Compression is ZIP (lossless).
 //!
 //! Names: the file is written without OpenEXR's long-names flag (the exr crate never sets it
@@ -35,9 +39,25 @@ pub const MAX_NAME_BYTES: usize = 31;
 /// few large layers (a fine table, few directions) still compress on every core.
 pub const PARALLEL_MAX_LAYERS: usize = 16;
 
-/// The layer name of an incident direction.
+/// The layer name of an incident direction: no dots (`p` for the decimal point).
 pub fn layer_name(theta_i_deg: f64, phi_i_deg: f64) -> String {
-    format!("theta_i={theta_i_deg}_phi_i={phi_i_deg}")
+    format!("theta_i={theta_i_deg}_phi_i={phi_i_deg}").replace('.', "p")
+}
+
+/// The EXR name of channel `name` among `all`: `R`, `G`, `B` for `r`, `g`, `b` (the names
+/// viewers read as colour) unless `all` also holds that upper-case name; otherwise `name`.
+fn colour_name<'a>(name: &'a str, all: &[String]) -> &'a str {
+    let upper = match name {
+        "r" => "R",
+        "g" => "G",
+        "b" => "B",
+        _ => return name,
+    };
+    if all.iter().any(|c| c == upper) {
+        name
+    } else {
+        upper
+    }
 }
 
 /// Writes the table.exr of a fresh run to `w`.
@@ -100,12 +120,13 @@ fn layer(table: &RunTable, r: &IncidentTable) -> Result<Layer<AnyChannels<FlatSa
                 })
             })
             .collect::<Result<Vec<f32>>>()?;
+        let shown = colour_name(name, &table.scene.material.channels);
         channels.push(AnyChannel::new(
-            channel_name(&format!("{name}.brdf"))?,
+            channel_name(&format!("brdf.{shown}"))?,
             FlatSamples::F32(brdf),
         ));
         channels.push(AnyChannel::new(
-            channel_name(&format!("{name}.stderr"))?,
+            channel_name(&format!("stderr.{shown}"))?,
             FlatSamples::F32(stderr),
         ));
     }
@@ -211,9 +232,45 @@ mod tests {
                 .collect();
             assert_eq!(
                 channels,
-                ["g.brdf", "g.stderr", "r.brdf", "r.stderr", "rays"]
+                ["brdf.G", "brdf.R", "rays", "stderr.G", "stderr.R"]
             );
         }
+    }
+
+    #[test]
+    fn names_have_no_dots_in_layers_and_colour_channels_are_r_g_b() {
+        let mut report = crate::fixtures::io::report();
+        report.incidents[0].incident.theta_i_deg = 22.5;
+        let names = |image: &Image<Layers<AnyChannels<FlatSamples>>>| -> Vec<Vec<String>> {
+            image
+                .layer_data
+                .iter()
+                .map(|l| {
+                    let mut v = vec![l.attributes.layer_name.as_ref().unwrap().to_string()];
+                    v.extend(l.channel_data.list.iter().map(|c| c.name.to_string()));
+                    v
+                })
+                .collect()
+        };
+        let image = read_back(&report);
+        assert_eq!(
+            names(&image)[0],
+            [
+                "theta_i=22p5_phi_i=0",
+                "brdf.G",
+                "brdf.R",
+                "rays",
+                "stderr.G",
+                "stderr.R"
+            ]
+        );
+        // A scene with both "r" and "R" keeps the lower-case name as given.
+        report.scene.material.channels = vec!["r".into(), "R".into()];
+        let image = read_back(&report);
+        assert_eq!(
+            names(&image)[0][1..],
+            ["brdf.R", "brdf.r", "rays", "stderr.R", "stderr.r"]
+        );
     }
 
     #[test]
@@ -232,13 +289,13 @@ mod tests {
                 .sample_data
         };
         // Bin 6 is θo row 1, φo column 2: pixel (x = 2, y = 1) at index 1 × 4 + 2.
-        let FlatSamples::F32(brdf) = channel("r.brdf") else {
-            panic!("r.brdf is not f32")
+        let FlatSamples::F32(brdf) = channel("brdf.R") else {
+            panic!("brdf.R is not f32")
         };
         assert!(t.brdf(6, 0) > 0.0);
         assert_eq!(brdf[6], t.brdf(6, 0) as f32);
-        let FlatSamples::F32(stderr) = channel("g.stderr") else {
-            panic!("g.stderr is not f32")
+        let FlatSamples::F32(stderr) = channel("stderr.G") else {
+            panic!("stderr.G is not f32")
         };
         assert_eq!(stderr[6], t.brdf_stderr(6, 1) as f32);
         let FlatSamples::U32(rays) = channel("rays") else {

@@ -65,10 +65,10 @@ pub const MAX_BOUNCES: u64 = 1024;
 /// Most channels in `material.channels`: as many as a path carries
 /// ([`crate::gonio::path::MAX_CHANNELS`], its weights live on the stack).
 pub const MAX_CHANNELS: usize = crate::gonio::path::MAX_CHANNELS;
-/// Longest channel name, in bytes. Each channel `c` becomes the EXR channels `c.brdf` and
-/// `c.stderr`; table.exr is written without OpenEXR's long-names flag, whose channel names hold
-/// at most 31 bytes, so a name may have 31 − `".stderr".len()` = 24 bytes.
-pub const MAX_CHANNEL_NAME_BYTES: usize = 31 - ".stderr".len();
+/// Longest channel name, in bytes. Each channel `c` becomes the EXR channels `brdf.c` and
+/// `stderr.c`; table.exr is written without OpenEXR's long-names flag, whose channel names hold
+/// at most 31 bytes, so a name may have 31 − `"stderr.".len()` = 24 bytes.
+pub const MAX_CHANNEL_NAME_BYTES: usize = 31 - "stderr.".len();
 /// Largest accepted `table.theta_bins`.
 pub const MAX_THETA_BINS: u64 = 1800;
 /// Largest accepted `table.phi_bins`.
