@@ -242,6 +242,15 @@ fn wait(child: &mut std::process::Child, limit: Duration) -> i32 {
     }
 }
 
+/// Waits until `path` exists (a checkpoint, a finished α), at most a minute.
+fn wait_for(path: &Path, what: &str) {
+    let t = Instant::now();
+    while !path.exists() {
+        assert!(t.elapsed() < Duration::from_secs(60), "no {what} appeared");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 fn spawn(args: &[&str], dir: &Path) -> std::process::Child {
     Command::new(env!("CARGO_BIN_EXE_microsurf"))
         .args(args)
@@ -275,14 +284,7 @@ fn interrupted_runs_resume_to_the_uninterrupted_run() {
     // checkpoint and no run directory.
     let delay = 0.2 + (INTERRUPT_SEED % 1000) as f64 / 1000.0;
     let mut child = spawn(&args, d);
-    let t = Instant::now();
-    while !d.join("r.checkpoint").exists() {
-        assert!(
-            t.elapsed() < Duration::from_secs(60),
-            "no checkpoint appeared"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for(&d.join("r.checkpoint"), "checkpoint");
     std::thread::sleep(Duration::from_secs_f64(delay));
     let pid = child.id().to_string();
     let killed = Command::new("kill").args(["-INT", &pid]).status().unwrap();
@@ -322,14 +324,7 @@ fn interrupted_runs_resume_to_the_uninterrupted_run() {
     let mut args_k = args.to_vec();
     args_k[3] = "k";
     let mut child = spawn(&args_k, d);
-    let t = Instant::now();
-    while !d.join("k.checkpoint").exists() {
-        assert!(
-            t.elapsed() < Duration::from_secs(60),
-            "no checkpoint appeared"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for(&d.join("k.checkpoint"), "checkpoint");
     child.kill().unwrap();
     let code = wait(&mut child, Duration::from_secs(60));
     assert_eq!(code, 137);
@@ -415,16 +410,10 @@ fn an_interrupted_sweep_reruns_only_the_alphas_it_had_not_finished() {
     let args = sweep("s");
     let argv: Vec<&str> = args.iter().map(String::as_str).collect();
     let mut child = spawn(&argv, d);
-    let t = Instant::now();
-    while !d
-        .join("s.checkpoint")
-        .join("alpha_0.2")
-        .join("run.json")
-        .exists()
-    {
-        assert!(t.elapsed() < Duration::from_secs(60), "no α finished");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for(
+        &d.join("s.checkpoint").join("alpha_0.2").join("run.json"),
+        "α run",
+    );
     let pid = child.id().to_string();
     assert!(
         Command::new("kill")

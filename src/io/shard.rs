@@ -439,10 +439,9 @@ fn read_tallies(bytes: &[u8], state: &mut PartialRun) -> Result<(), String> {
                 t.rays.iter().sum::<u64>()
             ));
         }
-        let per_batch = crate::gonio::BATCH * crate::gonio::CHUNK;
         let rays_r = state.plan.rays(r);
         let want: u64 = (b0..b1.min(state.plan.batches(r)))
-            .map(|b| per_batch.min(rays_r - b * per_batch))
+            .map(|b| crate::gonio::batch_rays(rays_r, b))
             .sum();
         if counters.launched != want {
             return Err(format!(

@@ -150,8 +150,7 @@ pub fn execute(
 ) -> Result<Executed> {
     let scene = state.scene.clone();
     let plan = state.plan.clone();
-    let per_batch = crate::gonio::BATCH * crate::gonio::CHUNK;
-    let unit_rays = |r: usize, b: u64| per_batch.min(plan.rays(r) - b * per_batch);
+    let unit_rays = |r: usize, b: u64| crate::gonio::batch_rays(plan.rays(r), b);
     // The work left, realization by realization: (r, [(d, batch)]).
     let mut todo: Vec<(usize, Vec<(usize, u64)>)> = Vec::new();
     let mut total = 0u64;

@@ -27,11 +27,7 @@ pub fn parse_shard(text: &str) -> Result<Piece> {
     if n == 0 || k >= n {
         return Err(bad());
     }
-    Ok(piece_checked(k, n))
-}
-
-fn piece_checked(k: u64, n: u64) -> Piece {
-    Piece { k, n }
+    Ok(Piece { k, n })
 }
 
 /// Checks that `scene` can be cut into `piece.n` shards: at least one unit each.
@@ -46,7 +42,7 @@ pub fn check_shard(scene: &Scene, piece: Piece) -> Result<()> {
                  directions x batches of {} rays)",
                 plan.len(),
                 plan.len(),
-                crate::gonio::BATCH * crate::gonio::CHUNK
+                crate::gonio::BATCH_RAYS
             ),
         ));
     }

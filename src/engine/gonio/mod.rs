@@ -47,7 +47,15 @@ pub use crate::geometry::direction;
 /// Batches of [`BATCH`] × [`CHUNK`] rays that `rays` rays of one incident direction take (the
 /// last may be short): the units a run is split into for shards and checkpoints.
 pub fn batches(rays: u64) -> u64 {
-    rays.div_ceil(BATCH * CHUNK)
+    rays.div_ceil(BATCH_RAYS)
+}
+
+/// Rays in one full batch: [`BATCH`] chunks of [`CHUNK`].
+pub const BATCH_RAYS: u64 = BATCH * CHUNK;
+
+/// Rays in batch `batch` of the `rays` rays of one incident direction (the last may be short).
+pub fn batch_rays(rays: u64, batch: u64) -> u64 {
+    BATCH_RAYS.min(rays - batch * BATCH_RAYS)
 }
 
 /// What a range of batches contributes to one incident direction.
@@ -174,9 +182,8 @@ impl<'a> Gonio<'a> {
         let mut exact = ExactTally::empty_like(&empty);
         let mut segments = 0;
         let mut done = 0;
-        let per_batch = BATCH * CHUNK;
         for batch in range.start..range.end.min(batches(rays)) {
-            let n = per_batch.min(rays - batch * per_batch);
+            let n = batch_rays(rays, batch);
             let starts = self.starts(index, batch, n, lit.as_ref());
             let outs: Vec<ChunkOut> = starts
                 .par_chunks(CHUNK as usize)
