@@ -99,6 +99,11 @@ enum ExportFormat {
     /// NumPy .npz: brdf, stderr, stderr_ray and rays shaped [incident, θo, φo(, channel)],
     /// with the bin edges, incident angles, channel names and the scene.
     Npz,
+    /// RGL measured-BSDF tensor file (.bsdf) for Mitsuba 3's and pbrt-v4's `measured`
+    /// material (isotropic surfaces).
+    Rgl,
+    /// MERL .binary: the BRDF on MERL's (θh, θd, φd) grid (isotropic surfaces).
+    Merl,
 }
 
 /// How progress is shown on stderr.
@@ -216,7 +221,8 @@ enum Command {
     Export {
         /// The run directory.
         run_dir: PathBuf,
-        /// The format: npz (NumPy arrays; see docs/run-directory.md#exports).
+        /// The format: npz (NumPy arrays), rgl (Mitsuba 3 / pbrt-v4 `measured`), merl (MERL
+        /// .binary); see docs/run-directory.md#exports.
         #[arg(long, value_enum)]
         format: ExportFormat,
         /// The file to write (atomically).
@@ -845,11 +851,14 @@ fn export(run_dir: &Path, format: ExportFormat, out: &Path, force: bool) -> Resu
         )
         .into());
     }
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    match format {
-        ExportFormat::Npz => microsurf::io::npz::write_npz(&table, &mut bytes)?,
-    }
-    microsurf::io::atomic::write_file_atomic(out, &bytes.into_inner())?;
+    use microsurf::run::export::Format;
+    let format = match format {
+        ExportFormat::Npz => Format::Npz,
+        ExportFormat::Rgl => Format::Rgl,
+        ExportFormat::Merl => Format::Merl,
+    };
+    let bytes = microsurf::run::export::export(&table, format)?;
+    microsurf::io::atomic::write_file_atomic(out, &bytes)?;
     println!("wrote {}", out.display());
     Ok(())
 }

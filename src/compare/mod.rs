@@ -429,16 +429,22 @@ pub fn measured_model(
     fresnel: &Fresnel,
     channel: usize,
 ) -> Result<MicrofacetBrdf<MeasuredNdf>> {
-    let facets: Vec<(DVec3, f64)> = (0..mesh.triangles.len())
+    let facets = mesh_facets(mesh);
+    let spec = HistogramSpec::anisotropic(90, 72);
+    let ndf = MeasuredNdf::new(&facets, spec)?.with_lambda_table(LambdaTableSpec::default());
+    Ok(MicrofacetBrdf::new(ndf, G2Form::HeightCorrelated).with_fresnel(fresnel, channel))
+}
+
+/// The facets of `mesh` as the measured-NDF model takes them: (unit normal, area) per triangle
+/// (a degenerate triangle gets +z and area 0, which the model skips and counts).
+pub fn mesh_facets(mesh: &Mesh) -> Vec<(DVec3, f64)> {
+    (0..mesh.triangles.len())
         .map(|t| {
             let c = mesh.cross(t);
             let len = c.length();
             (if len > 0.0 { c / len } else { DVec3::Z }, len / 2.0)
         })
-        .collect();
-    let spec = HistogramSpec::anisotropic(90, 72);
-    let ndf = MeasuredNdf::new(&facets, spec)?.with_lambda_table(LambdaTableSpec::default());
-    Ok(MicrofacetBrdf::new(ndf, G2Form::HeightCorrelated).with_fresnel(fresnel, channel))
+        .collect()
 }
 
 /// Fits and judges every model against `table`; `mesh` (the run's own) adds the measured-NDF

@@ -10,9 +10,12 @@ pub mod csv;
 mod digest;
 pub mod exr;
 pub mod json;
+pub mod lookup;
+pub mod merl;
 pub mod npz;
 pub mod ply;
 pub mod read;
+pub mod rgl;
 pub mod shard;
 
 use crate::mesh::Mesh;

@@ -6,9 +6,11 @@
 //! - [`accuracy`] — the lobe's error against rays and points.
 //! - [`smith`] — single scattering against Smith–Beckmann across α and θi.
 //! - [`check`] — the validation battery against theory.
+//! - [`export`] — a run's table in the formats other tools read.
 
 pub mod accuracy;
 pub mod check;
+pub mod export;
 pub mod pipeline;
 pub mod shard;
 pub mod smith;
