@@ -1,32 +1,44 @@
 #!/usr/bin/env bash
-# The exports read by real clients. Today: the .npz export read by NumPy
-# (tests/clients/npz_numpy.py), on a small run with an ensemble, two incident directions and
-# three channels.
+# The exports read by real clients, on small runs:
+#
+# - the .npz export read by NumPy (tests/clients/npz_numpy.py), on a run with an ensemble, two
+#   incident directions and three channels;
+# - the RGL .bsdf export read by Mitsuba 3's `measured` plugin (tests/clients/rgl_mitsuba.py:
+#   bsdf.eval at every bin centre against the table, and a rendered sphere), on a gold run with
+#   five incident directions. Mitsuba and NumPy come from the Python package index into a
+#   virtual environment (MICROSURF_CLIENT_VENV, default target/client-venv, kept between runs).
+#
+# The MERL export is read back by a reader written after the MERL reference code in
+# tests/merl.rs, which `cargo test --release` runs.
 #
 #   bash tests/clients/run.sh
 #
-# Needs python3 with numpy (on Debian: apt-get install python3-numpy). Without it the script
-# prints "skipping" and exits 0, or with MICROSURF_REQUIRE_CLIENTS=1 fails (exit 1).
-# MICROSURF names the binary (default: target/release/microsurf, built if missing); PYTHON the
-# interpreter (default: python3).
+# Needs python3 with numpy (on Debian: apt-get install python3-numpy python3-venv) and the
+# package index for the Mitsuba test. Without a client the script prints "skipping" for it and
+# goes on, or with MICROSURF_REQUIRE_CLIENTS=1 fails (exit 1). MICROSURF names the binary
+# (default: target/release/microsurf, built if missing); PYTHON the interpreter (default:
+# python3).
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 py=${PYTHON:-python3}
-if ! "$py" -c 'import numpy' >/dev/null 2>&1; then
-  if [[ ${MICROSURF_REQUIRE_CLIENTS:-0} == 1 ]]; then
-    echo "FAIL: python3 with numpy is not installed (MICROSURF_REQUIRE_CLIENTS=1)" >&2
+require=${MICROSURF_REQUIRE_CLIENTS:-0}
+missing() {
+  if [[ $require == 1 ]]; then
+    echo "FAIL: $1 (MICROSURF_REQUIRE_CLIENTS=1)" >&2
     exit 1
   fi
-  echo "skipping: python3 with numpy is not installed"
-  exit 0
-fi
+  echo "skipping: $1"
+}
 bin=${MICROSURF:-$repo/target/release/microsurf}
 if [[ ! -x $bin ]]; then
   (cd "$repo" && cargo build --release)
 fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-cat >"$tmp/scene.toml" <<'TOML'
+
+# NumPy reads the .npz.
+if "$py" -c 'import numpy' >/dev/null 2>&1; then
+  cat >"$tmp/npz.toml" <<'TOML'
 seed = 21
 [surface]
 alpha = 0.35
@@ -43,6 +55,41 @@ theta_i_deg = [22.5, 60]
 theta_bins = 18
 phi_bins = 36
 TOML
-"$bin" run "$tmp/scene.toml" --out "$tmp/run" --no-plots --quiet >/dev/null
-"$bin" export "$tmp/run" --format npz --out "$tmp/run.npz" >/dev/null
-"$py" "$repo/tests/clients/npz_numpy.py" "$tmp/run" "$tmp/run.npz"
+  "$bin" run "$tmp/npz.toml" --out "$tmp/npz" --no-plots --quiet >/dev/null
+  "$bin" export "$tmp/npz" --format npz --out "$tmp/run.npz" >/dev/null
+  "$py" "$repo/tests/clients/npz_numpy.py" "$tmp/npz" "$tmp/run.npz"
+else
+  missing "python3 with numpy is not installed"
+fi
+
+# Mitsuba 3 reads the .bsdf.
+venv=${MICROSURF_CLIENT_VENV:-$repo/target/client-venv}
+if [[ ! -x $venv/bin/python ]] || ! "$venv/bin/python" -c 'import mitsuba, numpy' >/dev/null 2>&1; then
+  rm -rf "$venv"
+  if ! { "$py" -m venv "$venv" && "$venv/bin/pip" install -q 'mitsuba>=3.9,<4' 'numpy>=1.24'; }; then
+    rm -rf "$venv"
+    missing "Mitsuba 3 could not be installed from the package index into a virtual environment"
+    exit 0
+  fi
+fi
+cat >"$tmp/rgl.toml" <<'TOML'
+seed = 5
+[surface]
+alpha = 0.25
+points = 16384
+correlation_length = 0.1
+[material]
+channels = ["r", "g", "b"]
+fresnel = "conductor"
+preset = "gold"
+[beam]
+rays = 100000
+theta_i_deg = [0, 20, 40, 60, 75]
+[table]
+theta_bins = 30
+phi_bins = 60
+TOML
+"$bin" run "$tmp/rgl.toml" --out "$tmp/rgl" --no-plots --quiet >/dev/null
+"$bin" export "$tmp/rgl" --format rgl --out "$tmp/run.bsdf" >/dev/null
+"$venv/bin/python" "$repo/tests/clients/rgl_mitsuba.py" "$tmp/rgl" "$tmp/run.bsdf"
+echo "clients: OK"
