@@ -205,3 +205,46 @@ fn export_writes_an_npz_atomically_and_refuses_bad_input() {
     assert!(err.contains("possible values: npz"), "{err}");
     assert!(!d.join("x.npz").exists() && !d.join("x").exists());
 }
+
+#[test]
+fn export_rgl_and_merl_write_their_files_and_refuse_what_they_cannot_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("s.toml"), SMALL).unwrap();
+    let (code, _, err) = microsurf(&["run", "s.toml", "--out", "o", "--no-plots", "--quiet"], d);
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = microsurf(&["export", "o", "--format", "rgl", "--out", "o.bsdf"], d);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("wrote o.bsdf"), "{out}");
+    let bytes = std::fs::read(d.join("o.bsdf")).unwrap();
+    assert_eq!(&bytes[..12], b"tensor_file\0");
+    let (code, _, err) = microsurf(&["export", "o", "--format", "merl", "--out", "o.binary"], d);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::metadata(d.join("o.binary")).unwrap().len(),
+        12 + 3 * 90 * 90 * 180 * 8
+    );
+    // An anisotropic surface: both refuse it, naming the field, and write nothing.
+    let aniso = SMALL.replace("alpha = 0.4", "alpha_x = 0.2\nalpha_y = 0.5");
+    std::fs::write(d.join("a.toml"), aniso).unwrap();
+    let (code, _, err) = microsurf(&["run", "a.toml", "--out", "a", "--no-plots", "--quiet"], d);
+    assert_eq!(code, 0, "{err}");
+    for (format, file) in [("rgl", "a.bsdf"), ("merl", "a.binary")] {
+        let (code, _, err) = microsurf(&["export", "a", "--format", format, "--out", file], d);
+        assert_eq!(code, 2, "{format}: {err}");
+        assert!(
+            err.contains("surface.alpha_x") && err.contains("isotropic"),
+            "{format}: {err}"
+        );
+        assert!(!d.join(file).exists(), "{format} left {file}");
+    }
+    // Two incident directions at one θi cannot be an isotropic file's θi axis.
+    let twice = SMALL.replace("theta_i_deg = [0, 45]", "incident = [[45, 0], [45, 90]]");
+    std::fs::write(d.join("t.toml"), twice).unwrap();
+    let (code, _, err) = microsurf(&["run", "t.toml", "--out", "t", "--no-plots", "--quiet"], d);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = microsurf(&["export", "t", "--format", "rgl", "--out", "t.bsdf"], d);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("beam.theta_i_deg = 45"), "{err}");
+    assert!(!d.join("t.bsdf").exists());
+}

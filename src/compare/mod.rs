@@ -55,6 +55,7 @@
 
 pub mod bins;
 pub mod fit;
+pub mod renderers;
 pub mod write;
 
 pub use bins::{BinSet, FitSet};
@@ -404,9 +405,19 @@ pub struct Comparison {
     /// Why no model could be judged (no bin qualifies; see the module notes), or `None` when
     /// the comparison was made. When set, every scope has 0 bins and no fits.
     pub cannot_compare: Option<String>,
+    /// The whole-table microfacet fits as Mitsuba 3, pbrt-v4 and Blender take them
+    /// ([`renderers`]).
+    pub renderers: Vec<renderers::RendererMaterial>,
 }
 
 impl Comparison {
+    /// The comparison with its `renderers` filled from its whole-table fits (`anisotropic`: the
+    /// requested surface is).
+    fn with_renderers(mut self, anisotropic: bool) -> Self {
+        self.renderers = renderers::renderer_materials(&self, anisotropic);
+        self
+    }
+
     /// The whole-table fit of `kind`, if reported.
     pub fn overall_fit(&self, kind: ModelKind) -> Option<&ModelFit> {
         self.overall.fits.iter().find(|f| f.model == kind)
@@ -537,7 +548,9 @@ pub fn compare_run(
         directions,
         overall,
         cannot_compare,
-    })
+        renderers: vec![],
+    }
+    .with_renderers(!table.isotropic()))
 }
 
 /// What a measured α in run.json must be.

@@ -190,6 +190,7 @@ pub fn format_comparison(c: &Comparison) -> String {
             let _ = writeln!(out, "  {:<21} skipped: {}", k.model.name(), k.reason);
         }
     }
+    out.push_str(&super::renderers::format_renderers(&c.renderers));
     out
 }
 

@@ -21,12 +21,17 @@
    solid angle: the albedo Σ (mitsuba - table) Ω⊥ within 2 % of the table's albedo (the
    export keeps energy), and Σ |mitsuba - even table| Ω⊥ within Σ stderr Ω⊥ (the noise that
    interpolation between noisy bins moves around) plus 1 % of the albedo.
-4. Renders a sphere under a directional light with the material (64 x 64 pixels; 256 x 256 when
+4. Mitsuba's own roughconductor, loaded with each Mitsuba entry of compare.json's `renderers`
+   (and the scene's conductor n, k at the compared channel), is evaluated at the same bin
+   centres: its relative RMS error against the table must be the fit's own within 5 % (+0.005),
+   so the parameters mean in Mitsuba what they meant in the fit.
+5. Renders a sphere under a directional light with the material (64 x 64 pixels; 256 x 256 when
    a third argument names the PNG to write) and checks the image is finite and lit.
 
 Exits 1 with the first failure.
 """
 import csv
+import json
 import math
 import sys
 
@@ -38,6 +43,7 @@ ABS = 1e-4
 ALBEDO_REL = 0.02
 L1_REL = 0.01
 NODES = 128
+FIT_REL = 0.05
 
 
 def wavelengths(channels):
@@ -56,6 +62,60 @@ def wavelengths(channels):
 def direction(theta_deg, phi_deg):
     t, p = math.radians(theta_deg), math.radians(phi_deg)
     return [math.sin(t) * math.cos(p), math.sin(t) * math.sin(p), math.cos(t)]
+
+
+def check_renderer_fits(run_dir, channels, waves):
+    """Mitsuba's own roughconductor with compare.json's renderer parameters reproduces the fit."""
+    try:
+        with open(f"{run_dir}/compare.json") as f:
+            comparison = json.load(f)
+    except FileNotFoundError:
+        sys.exit(f"FAIL: {run_dir}/compare.json is missing (the run should compare)")
+    with open(f"{run_dir}/run.json") as f:
+        material = json.load(f)["scene"]["material"]
+    if material["fresnel"] != "conductor":
+        sys.exit("FAIL: the renderer-fit check needs a conductor scene (roughconductor's n, k)")
+    ch = comparison["channel"]
+    c = material["channels"].index(ch)
+    lam = waves[channels.index(ch)]
+    rows = []
+    with open(f"{run_dir}/table.csv", newline="") as f:
+        for r in csv.DictReader(f):
+            if r["channel"] == ch and int(r["rays"]) >= comparison["min_rays"]:
+                rows.append(r)
+    flat = lambda v: {"type": "spectrum", "value": [(360.0, v), (830.0, v)]}
+    fresnel = {"eta": flat(material["eta"][c]), "k": flat(material["k"][c])}
+    ctx = mi.BSDFContext()
+    checked = 0
+    for entry in comparison["renderers"]:
+        if entry["renderer"] != "mitsuba3":
+            continue
+        bsdf = mi.load_dict({"type": "roughconductor", **entry["parameters"], **fresnel})
+        num = den = 0.0
+        for r in rows:
+            t0, t1 = float(r["theta_o_min_deg"]), float(r["theta_o_max_deg"])
+            p0, p1 = float(r["phi_o_min_deg"]), float(r["phi_o_max_deg"])
+            wo = direction((t0 + t1) / 2, (p0 + p1) / 2)
+            si = mi.SurfaceInteraction3f()
+            si.wi = mi.Vector3f(direction(float(r["theta_i_deg"]), float(r["phi_i_deg"])))
+            si.wavelengths = mi.Spectrum([lam] * 4)
+            got = bsdf.eval(ctx, si, mi.Vector3f(wo))[0] / wo[2]
+            sim = float(r["brdf"])
+            omega = math.radians(p1 - p0) * (math.sin(math.radians(t1)) ** 2 - math.sin(math.radians(t0)) ** 2) / 2
+            num += omega * ((got - sim) / sim) ** 2
+            den += omega
+        rms = math.sqrt(num / den)
+        want = entry["rel_rms"]
+        print(f"Mitsuba roughconductor {entry['parameters']}: rel RMS {rms:.4f} against the table, "
+              f"the {entry['from_fit']} fit {want:.4f}")
+        # compare.json's rel RMS averages the model over each bin; here it is evaluated at the
+        # bin centre, which differs by a few per cent of it.
+        if abs(rms - want) > FIT_REL * want + 0.005:
+            sys.exit(f"FAIL: Mitsuba's roughconductor with {entry['parameters']} does not reproduce "
+                     f"the {entry['from_fit']} fit: rel RMS {rms:.4f}, the fit's {want:.4f}")
+        checked += 1
+    if checked < 2:
+        sys.exit(f"FAIL: compare.json names {checked} Mitsuba materials, expected the Beckmann and GGX fits")
 
 
 def main(run_dir, bsdf_path, png=None):
@@ -161,6 +221,8 @@ def main(run_dir, bsdf_path, png=None):
             )
     print(f"{checked} bin values within the interpolation bound")
 
+    check_renderer_fits(run_dir, channels, waves)
+
     # The view and light of the first column of microsurf's spheres.png: camera at (0, 0, 6)
     # with a field of view 6 % wider than the sphere, parallel light from (-1, 1, 1.2) with
     # irradiance 2, and its tone map (Reinhard, then a 1/2.2 power).
@@ -168,7 +230,7 @@ def main(run_dir, bsdf_path, png=None):
     fov = math.degrees(2 * math.asin(1 / 6) * 1.06)
     scene = mi.load_dict({
         "type": "scene",
-        "integrator": {"type": "path", "max_depth": 2},
+        "integrator": {"type": "path", "max_depth": 2, "hide_emitters": True},
         "sensor": {
             "type": "perspective",
             "fov": fov,
@@ -178,6 +240,8 @@ def main(run_dir, bsdf_path, png=None):
         },
         "sphere": {"type": "sphere", "bsdf": {"type": "measured", "filename": bsdf_path}},
         "light": {"type": "directional", "direction": [1.0, -1.0, -1.2], "irradiance": 2.0},
+        # spheres.png adds 0.02 to every radiance; a dim sky does about that here.
+        **({"sky": {"type": "constant", "radiance": 0.02}} if png else {}),
     })
     pixels = np.array(mi.render(scene))
     if not (np.all(np.isfinite(pixels)) and np.all(pixels >= 0)):
