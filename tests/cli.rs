@@ -224,20 +224,36 @@ fn export_rgl_and_merl_write_their_files_and_refuse_what_they_cannot_hold() {
         std::fs::metadata(d.join("o.binary")).unwrap().len(),
         12 + 3 * 90 * 90 * 180 * 8
     );
-    // An anisotropic surface: both refuse it, naming the field, and write nothing.
+    // An anisotropic surface: MERL has no φh axis; an RGL file needs a θi × φi grid with
+    // φi = 180°, which one φi is not. Both refuse, naming the field, and write nothing.
     let aniso = SMALL.replace("alpha = 0.4", "alpha_x = 0.2\nalpha_y = 0.5");
     std::fs::write(d.join("a.toml"), aniso).unwrap();
     let (code, _, err) = microsurf(&["run", "a.toml", "--out", "a", "--no-plots", "--quiet"], d);
     assert_eq!(code, 0, "{err}");
-    for (format, file) in [("rgl", "a.bsdf"), ("merl", "a.binary")] {
+    for (format, file, field) in [
+        ("rgl", "a.bsdf", "beam.phi_i_deg"),
+        ("merl", "a.binary", "surface.alpha_x"),
+    ] {
         let (code, _, err) = microsurf(&["export", "a", "--format", format, "--out", file], d);
         assert_eq!(code, 2, "{format}: {err}");
-        assert!(
-            err.contains("surface.alpha_x") && err.contains("isotropic"),
-            "{format}: {err}"
-        );
+        assert!(err.contains(field), "{format}: {err}");
         assert!(!d.join(file).exists(), "{format} left {file}");
     }
+    // On a θi × φi grid the anisotropic RGL file is written, with its φi axis over a full turn.
+    let grid = SMALL
+        .replace("alpha = 0.4", "alpha_x = 0.2\nalpha_y = 0.5")
+        .replace(
+            "theta_i_deg = [0, 45]",
+            "incident = [[0, 0], [0, 180], [45, 0], [45, 180]]",
+        );
+    std::fs::write(d.join("g.toml"), grid).unwrap();
+    let (code, _, err) = microsurf(&["run", "g.toml", "--out", "g", "--no-plots", "--quiet"], d);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = microsurf(&["export", "g", "--format", "rgl", "--out", "g.bsdf"], d);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = microsurf(&["export", "g", "--format", "merl", "--out", "g.binary"], d);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("isotropic"), "{err}");
     // Two incident directions at one θi cannot be an isotropic file's θi axis.
     let twice = SMALL.replace("theta_i_deg = [0, 45]", "incident = [[45, 0], [45, 90]]");
     std::fs::write(d.join("t.toml"), twice).unwrap();

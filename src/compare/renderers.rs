@@ -3,13 +3,13 @@
 //!
 //! Each renderer's model is matched to the fit with the same distribution *and* the same
 //! masking-shadowing form, so its parameter reproduces the fitted BRDF exactly (single
-//! scattering, the material's own Fresnel):
+//! scattering, the material's own Fresnel), except where noted:
 //!
 //! | renderer | material | parameters | from the fit | its G2 |
 //! |---|---|---|---|---|
 //! | Mitsuba 3 | `roughconductor` | `distribution = "beckmann"`, `alpha` | `beckmann-separable` | G1(wi) G1(wo) |
 //! | Mitsuba 3 | `roughconductor` | `distribution = "ggx"`, `alpha` | `ggx-separable` | G1(wi) G1(wo) |
-//! | Mitsuba 3 | `roughconductor` | `distribution = "beckmann"`, `alpha_u`, `alpha_v` | `beckmann-measured` (surfaces requested anisotropic only: αx, αy measured, not fitted) | G1(wi) G1(wo) |
+//! | Mitsuba 3 | `roughconductor` | `distribution = "beckmann"`, `alpha_u`, `alpha_v` | `beckmann-measured` (surfaces requested anisotropic only: αx, αy measured, not fitted; the prediction's G2 is height-correlated, Mitsuba's separable, the one exception) | G1(wi) G1(wo) |
 //! | pbrt-v4 | `conductor` | `roughness` (or `uroughness`, `vroughness`), `remaproughness false` | `ggx-correlated` | 1/(1 + Λ(wi) + Λ(wo)) |
 //! | Blender (Cycles) | Principled BSDF | `Roughness` = √α | `ggx-correlated` | 1/(1 + Λ(wi) + Λ(wo)) |
 //!
@@ -149,7 +149,7 @@ pub fn format_renderers(materials: &[RendererMaterial]) -> String {
     }
     let _ = writeln!(
         out,
-        "\nrenderer parameters (the whole-table fits; same NDF and masking form; docs/run-directory.md#renderer-parameters):"
+        "\nrenderer parameters (the whole-table fits with the renderer's NDF and masking form; docs/run-directory.md#renderer-parameters):"
     );
     for m in materials {
         let name = match (m.renderer, m.material) {

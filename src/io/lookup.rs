@@ -21,8 +21,9 @@
 //!   (f(wi, wo) = f(wo, wi)) is used when θ(wo) lies inside it; otherwise θi is clamped to the
 //!   nearest simulated θi.
 //!
-//! Only isotropic surfaces (αx = αy) with distinct simulated θi are accepted
-//! ([`BrdfLookup::new`]).
+//! [`BrdfLookup::new`] accepts isotropic surfaces (αx = αy) with distinct simulated θi; an
+//! anisotropic table is looked up per simulated direction only ([`BrdfLookup::any_surface`],
+//! [`BrdfLookup::at_table`]), the RGL export blending its directions itself.
 
 use crate::report::RunTable;
 use crate::{Error, Result};
@@ -44,7 +45,6 @@ impl<'a> BrdfLookup<'a> {
     /// The lookup of `table`. `what` names the export in errors. Refuses an anisotropic surface
     /// (`surface.alpha_x` ≠ `surface.alpha_y`) and two incident directions with the same θi.
     pub fn new(table: &'a RunTable, what: &str) -> Result<Self> {
-        super::check_channels(table, what)?;
         if !table.isotropic() {
             return Err(Error::field(
                 "surface.alpha_x",
@@ -58,6 +58,7 @@ impl<'a> BrdfLookup<'a> {
                 ),
             ));
         }
+        let mut l = Self::any_surface(table, what)?;
         let mut order: Vec<usize> = (0..table.incidents.len()).collect();
         order.sort_by(|&a, &b| {
             let (x, y) = (
@@ -80,9 +81,24 @@ impl<'a> BrdfLookup<'a> {
                 ));
             }
         }
-        let theta_i = order
+        l.theta_i = order
             .iter()
             .map(|&k| table.incidents[k].incident.theta_i_deg.to_radians())
+            .collect();
+        l.order = order;
+        Ok(l)
+    }
+
+    /// The lookup of any surface's table, for [`Self::at_table`] (an anisotropic table is
+    /// looked up per simulated direction only). Its θi list is the table's, in the table's
+    /// order.
+    pub fn any_surface(table: &'a RunTable, what: &str) -> Result<Self> {
+        super::check_channels(table, what)?;
+        let order: Vec<usize> = (0..table.incidents.len()).collect();
+        let theta_i = table
+            .incidents
+            .iter()
+            .map(|r| r.incident.theta_i_deg.to_radians())
             .collect();
         let (np, nc) = (table.binning.phi_bins, table.channels().len());
         let pole = table
@@ -115,7 +131,12 @@ impl<'a> BrdfLookup<'a> {
     /// The BRDF (1/sr) of the `k`-th simulated direction in ascending θi, at outgoing polar
     /// angle `theta_o` and azimuth `dphi` = φo − φi (radians), per channel into `out`.
     pub fn at_incident(&self, k: usize, theta_o: f64, dphi: f64, out: &mut [f64]) {
-        let r = &self.table.incidents[self.order[k]];
+        self.at_table(self.order[k], theta_o, dphi, out);
+    }
+
+    /// [`Self::at_incident`] of the table's own `index`-th incident direction.
+    pub fn at_table(&self, index: usize, theta_o: f64, dphi: f64, out: &mut [f64]) {
+        let r = &self.table.incidents[index];
         let b = self.table.binning;
         let (nt, np, nc) = (b.theta_bins, b.phi_bins, self.channels());
         let (dt, dp) = (FRAC_PI_2 / nt as f64, TAU / np as f64);
@@ -134,7 +155,7 @@ impl<'a> BrdfLookup<'a> {
             *o = if y < 0.0 {
                 // Between the pole (y = -0.5) and the first ring of centres.
                 let t = (y + 0.5) / 0.5;
-                (1.0 - t) * self.pole[self.order[k]][c] + t * value(0, c)
+                (1.0 - t) * self.pole[index][c] + t * value(0, c)
             } else if y >= (nt - 1) as f64 {
                 value(nt - 1, c)
             } else {

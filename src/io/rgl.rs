@@ -9,7 +9,7 @@
 //! to 8 bytes. All little-endian.
 //!
 //! **Fields**, for an isotropic surface (`phi_i` has one entry, so both loaders treat the
-//! material as isotropic and use φm − φi):
+//! material as isotropic and use φm − φi; an anisotropic one below):
 //!
 //! | field | shape | content |
 //! |---|---|---|
@@ -44,17 +44,27 @@
 //! as `550nm` their number; a single channel of any name becomes 550 nm (the loaders hold the
 //! end values beyond the range, so one channel is grey). Any other set is refused.
 //!
-//! Which runs can be exported: an isotropic surface (αx = αy) and one incident direction per
-//! θi (any φi; the tables are rotated to φi = 0). Directions between the simulated θi are
-//! interpolated linearly by the loaders; outside the simulated range they hold the end values,
-//! so a run meant for rendering should span θi from 0 to at least 75°
-//! (`examples/scenes/render.toml`).
+//! **Anisotropic surfaces** (αx ≠ αy) need the φi axis: the incident directions must form a
+//! grid, every θi at every φi, the φi including 180°. The file's `phi_i` runs over a full turn,
+//! from −180° (the 180° tables again) to 180°, as pbrt-v4 requires and Mitsuba 3 reads without
+//! folding, through the simulated φi and every 15°: a slice between two simulated φi blends
+//! their tables in coordinates relative to φi (the loaders blend slices in absolute
+//! half-vector coordinates, which between two far-apart φi would show two lobes). The half
+//! vector's azimuth is absolute; `ndf` and `sigma` have 65 φ rows (D from a histogram of 36
+//! sectors, σ exact per direction); the θi = 0 slices all hold the mean of the run's θi = 0
+//! tables (one direction, whatever its φi).
+//!
+//! Which runs can be exported: an isotropic surface with one incident direction per θi (any
+//! φi; the tables are rotated to φi = 0), or an anisotropic one on a θi × φi grid as above.
+//! Directions between the simulated ones are interpolated linearly by the loaders; outside the
+//! simulated range they hold the end values, so a run meant for rendering should span θi from
+//! 0 to at least 75° (`examples/scenes/render.toml`).
 
 use super::lookup::BrdfLookup;
 use crate::report::RunTable;
 use crate::{Error, Result};
 use glam::DVec3;
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::io::Write;
 
 const WHAT: &str = "the RGL .bsdf export";
@@ -68,13 +78,17 @@ pub const NDF_NODES: usize = 128;
 /// D is stored as max(D, NDF_FLOOR · max D) (see the module notes).
 pub const NDF_FLOOR: f64 = 0.01;
 
-/// The facets' NDF and projected area, as functions of the polar angle (radians) of ωm and of
-/// ωi (isotropic: averaged over the azimuth by the caller).
+/// Nodes of the `ndf` and `sigma` grids along φ for an anisotropic surface (5.6° apart).
+pub const NDF_PHI_NODES: usize = 65;
+
+/// The facets' NDF and projected area, as functions of the polar angle and azimuth (radians)
+/// of ωm and of ωi (for an isotropic surface the caller averages over the azimuth, which is
+/// then ignored).
 pub struct RglFacets<'a> {
-    /// D(θm), normalised so that ∫ D(ωm) cos θm dωm = 1.
-    pub ndf: &'a dyn Fn(f64) -> f64,
-    /// σ(θi) = ∫ D(ωm) max(0, ωi·ωm) dωm (1 at θi = 0).
-    pub sigma: &'a dyn Fn(f64) -> f64,
+    /// D(θm, φm), normalised so that ∫ D(ωm) cos θm dωm = 1.
+    pub ndf: &'a dyn Fn(f64, f64) -> f64,
+    /// σ(θi, φi) = ∫ D(ωm) max(0, ωi·ωm) dωm (1 at θi = 0).
+    pub sigma: &'a dyn Fn(f64, f64) -> f64,
 }
 
 /// The wavelengths (nm) of the channels, in the channels' order; refuses a set that has none.
@@ -183,25 +197,182 @@ fn write_tensor_file(fields: &[Field], w: &mut dyn Write) -> std::io::Result<()>
     w.write_all(&out)
 }
 
+/// The incident grid of the file: θi (ascending, radians), φi (the file's axis, radians) and
+/// for each (φi, θi) slot the table's incident directions it blends, with their weights.
+struct Grid {
+    theta: Vec<f64>,
+    phi: Vec<f64>,
+    /// `slot[p][t]`: (index into `table.incidents`, weight) pairs.
+    slot: Vec<Vec<[(usize, f64); 2]>>,
+}
+
+/// Spacing of the φi slices an anisotropic file has at least (degrees).
+pub const PHI_STEP_DEG: f64 = 15.0;
+
+/// The grid of an isotropic table: its θi, φi = 0.
+fn isotropic_grid(lookup: &BrdfLookup, table: &RunTable) -> Grid {
+    let mut order: Vec<usize> = (0..table.incidents.len()).collect();
+    order.sort_by(|&a, &b| {
+        table.incidents[a]
+            .incident
+            .theta_i_deg
+            .total_cmp(&table.incidents[b].incident.theta_i_deg)
+    });
+    Grid {
+        theta: lookup.theta_i().to_vec(),
+        phi: vec![0.0],
+        slot: vec![order.into_iter().map(|k| [(k, 1.0), (k, 0.0)]).collect()],
+    }
+}
+
+/// The grid of an anisotropic table: every θi at every φi, φi including 180°. The file's φi
+/// axis runs from −180° to 180° (a full turn, which both loaders need) through the simulated
+/// φi and every PHI_STEP_DEG; a slice between two simulated φi blends their tables in
+/// coordinates relative to φi (rotate, then blend: exact for an isotropic lobe, where blending
+/// in the loaders' absolute half-vector coordinates would show two lobes).
+fn anisotropic_grid(table: &RunTable) -> Result<Grid> {
+    let signed = |p: f64| if p > 180.0 { p - 360.0 } else { p };
+    let mut thetas: Vec<f64> = table
+        .incidents
+        .iter()
+        .map(|r| r.incident.theta_i_deg)
+        .collect();
+    let mut phis: Vec<f64> = table
+        .incidents
+        .iter()
+        .map(|r| signed(r.incident.phi_i_deg))
+        .collect();
+    for v in [&mut thetas, &mut phis] {
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+    }
+    let need = || {
+        format!(
+            "for {WHAT} of an anisotropic surface: incident directions on a grid, every \
+             theta_i at every phi_i, the phi_i including 180 (e.g. `incident` = [θ, φ] for θ in \
+             {{0, 30, 60, 80}} and φ in {{0, 90, 180, 270}})"
+        )
+    };
+    if phis.len() < 2 || !phis.contains(&180.0) {
+        return Err(Error::field("beam.phi_i_deg", format!("{phis:?}"), need()));
+    }
+    if table.incidents.len() != thetas.len() * phis.len() {
+        return Err(Error::field(
+            "beam.incident",
+            format!(
+                "{} directions for {} theta_i × {} phi_i",
+                table.incidents.len(),
+                thetas.len(),
+                phis.len()
+            ),
+            need(),
+        ));
+    }
+    let find = |t: f64, p: f64| -> Result<usize> {
+        table
+            .incidents
+            .iter()
+            .position(|r| r.incident.theta_i_deg == t && signed(r.incident.phi_i_deg) == p)
+            .ok_or_else(|| {
+                Error::field(
+                    "beam.incident",
+                    format!("no direction at theta_i = {t}°, phi_i = {p}°"),
+                    need(),
+                )
+            })
+    };
+    // The file's φi: the simulated ones, every PHI_STEP_DEG, and −180°.
+    let steps = (360.0 / PHI_STEP_DEG).round() as usize;
+    let mut axis: Vec<f64> = (0..=steps)
+        .map(|k| -180.0 + 360.0 * k as f64 / steps as f64)
+        .chain(phis.iter().copied())
+        .collect();
+    axis.sort_by(f64::total_cmp);
+    axis.dedup();
+    // The simulated φi around each, periodically (−180° is 180°).
+    let around = |p: f64| -> ((f64, f64), f64) {
+        let k = phis.partition_point(|&q| q <= p);
+        let (a, b) = if k == 0 {
+            (phis[phis.len() - 1] - 360.0, phis[0])
+        } else if k == phis.len() {
+            (phis[k - 1], phis[0] + 360.0)
+        } else {
+            (phis[k - 1], phis[k])
+        };
+        let w = if b > a { (p - a) / (b - a) } else { 0.0 };
+        (
+            (signed(a.rem_euclid(360.0)), signed(b.rem_euclid(360.0))),
+            w,
+        )
+    };
+    let mut slot = Vec::with_capacity(axis.len());
+    for &p in &axis {
+        let ((a, b), w) = around(p);
+        let mut row = Vec::with_capacity(thetas.len());
+        for &t in &thetas {
+            row.push([(find(t, a)?, 1.0 - w), (find(t, b)?, w)]);
+        }
+        slot.push(row);
+    }
+    Ok(Grid {
+        theta: thetas.iter().map(|t| t.to_radians()).collect(),
+        phi: axis.iter().map(|p| p.to_radians()).collect(),
+        slot,
+    })
+}
+
+/// Bilinear interpolation of a `[ny, nx]` grid of float32 node values at (ux, uy) ∈ [0, 1]²,
+/// as the loaders evaluate `ndf` and `sigma`.
+fn interp2(nodes: &[f32], nx: usize, ux: f64, uy: f64) -> f64 {
+    let ny = nodes.len() / nx;
+    let row = |y: usize| interp(&nodes[y * nx..(y + 1) * nx], ux);
+    let y = uy.clamp(0.0, 1.0) * (ny - 1) as f64;
+    let i = (y.floor() as usize).min(ny - 2);
+    let t = y - i as f64;
+    (1.0 - t) * row(i) + t * row(i + 1)
+}
+
+fn phi2u(phi: f64) -> f64 {
+    ((phi + PI) / TAU).rem_euclid(1.0)
+}
+
 /// Writes `table` as an RGL tensor file to `w`, with the facets' D and σ from `facets`.
 pub fn write_rgl(table: &RunTable, facets: &RglFacets, w: &mut dyn Write) -> Result<()> {
-    let lookup = BrdfLookup::new(table, WHAT)?;
+    let isotropic = table.isotropic();
+    let (lookup, grid) = if isotropic {
+        let l = BrdfLookup::new(table, WHAT)?;
+        let g = isotropic_grid(&l, table);
+        (l, g)
+    } else {
+        (
+            BrdfLookup::any_surface(table, WHAT)?,
+            anisotropic_grid(table)?,
+        )
+    };
     let waves = channel_wavelengths(table.channels())?;
     let nc = waves.len();
     // The wavelength axis ascends; `chan[j]` is the channel of the j-th wavelength.
     let mut chan: Vec<usize> = (0..nc).collect();
     chan.sort_by(|&a, &b| waves[a].total_cmp(&waves[b]));
-    let ni = lookup.theta_i().len();
+    let (nt, np) = (grid.theta.len(), grid.phi.len());
     let n = NODES;
 
-    // D and σ on their grids (two equal φ rows each), as float32.
-    let node_theta = |k: usize, count: usize| {
-        let u = k as f64 / (count - 1) as f64;
-        u * u * FRAC_PI_2
+    // D over (θm, φm) and σ over (θi, φi) on their grids, as float32; an isotropic surface's
+    // have two equal φ rows (its D is looked up at φm − φi).
+    let nphi = if isotropic { 2 } else { NDF_PHI_NODES };
+    let node = |k: usize, count: usize| k as f64 / (count - 1) as f64;
+    let on_grid = |f: &dyn Fn(f64, f64) -> f64| -> Vec<f64> {
+        (0..nphi)
+            .flat_map(|j| {
+                (0..NDF_NODES).map(move |k| {
+                    let u = node(k, NDF_NODES);
+                    (u * u * FRAC_PI_2, PI * (2.0 * node(j, nphi) - 1.0))
+                })
+            })
+            .map(|(t, p)| f(t, p))
+            .collect()
     };
-    let d: Vec<f64> = (0..NDF_NODES)
-        .map(|k| (facets.ndf)(node_theta(k, NDF_NODES)))
-        .collect();
+    let d = on_grid(facets.ndf);
     let d_max = d.iter().fold(0.0_f64, |a, &b| a.max(b));
     if !(d_max.is_finite() && d_max > 0.0) {
         return Err(Error::Encode {
@@ -210,9 +381,7 @@ pub fn write_rgl(table: &RunTable, facets: &RglFacets, w: &mut dyn Write) -> Res
         });
     }
     let ndf: Vec<f32> = d.iter().map(|&v| v.max(NDF_FLOOR * d_max) as f32).collect();
-    let sigma: Vec<f32> = (0..NDF_NODES)
-        .map(|k| (facets.sigma)(node_theta(k, NDF_NODES)) as f32)
-        .collect();
+    let sigma: Vec<f32> = on_grid(facets.sigma).iter().map(|&v| v as f32).collect();
     if sigma.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
         return Err(Error::Encode {
             what: WHAT.into(),
@@ -220,46 +389,83 @@ pub fn write_rgl(table: &RunTable, facets: &RglFacets, w: &mut dyn Write) -> Res
         });
     }
 
-    let mut spectra = vec![0.0_f32; ni * nc * n * n];
-    let mut luminance = vec![0.0_f32; ni * n * n];
+    let slices = np * nt;
+    let mut spectra = vec![0.0_f32; slices * nc * n * n];
+    let mut luminance = vec![0.0_f32; slices * n * n];
     let (mut f, mut scratch) = (vec![0.0; nc], vec![0.0; nc]);
-    for (k, &ti) in lookup.theta_i().iter().enumerate() {
-        let wi = crate::geometry::direction(ti, 0.0);
-        let sigma_i = interp(&sigma, theta2u(ti));
-        for y in 0..n {
-            let phi_m = PI * (2.0 * y as f64 / (n - 1) as f64 - 1.0);
-            for x in 0..n {
-                let u = x as f64 / (n - 1) as f64;
-                let theta_m = u * u * FRAC_PI_2;
-                let m = crate::geometry::direction(theta_m, phi_m);
-                let wo: DVec3 = 2.0 * wi.dot(m) * m - wi;
-                if wo.z <= 0.0 || wi.dot(m) <= 0.0 {
-                    continue;
+    for (p, &phi_i) in grid.phi.iter().enumerate() {
+        for (t, &theta_i) in grid.theta.iter().enumerate() {
+            let k = p * nt + t;
+            let wi = crate::geometry::direction(theta_i, phi_i);
+            let sigma_i = interp2(&sigma, NDF_NODES, theta2u(theta_i), phi2u(phi_i));
+            for y in 0..n {
+                // The node's φm: relative to φi for an isotropic file, absolute otherwise.
+                let v = node(y, n);
+                let phi_m = PI * (2.0 * v - 1.0) + if isotropic { phi_i } else { 0.0 };
+                for x in 0..n {
+                    let u = node(x, n);
+                    let theta_m = u * u * FRAC_PI_2;
+                    let m = crate::geometry::direction(theta_m, phi_m);
+                    let wo: DVec3 = 2.0 * wi.dot(m) * m - wi;
+                    if wo.z <= 0.0 || wi.dot(m) <= 0.0 {
+                        continue;
+                    }
+                    let theta_o = wo.z.min(1.0).acos();
+                    let dphi = wo.y.atan2(wo.x) - phi_i;
+                    if isotropic {
+                        lookup.at_incident_even(t, theta_o, dphi, &mut f, &mut scratch);
+                    } else {
+                        // Every φi of θi = 0 is one direction: the mean of its tables.
+                        let blends: Vec<[(usize, f64); 2]> = if theta_i == 0.0 {
+                            grid.slot.iter().map(|row| row[t]).collect()
+                        } else {
+                            vec![grid.slot[p][t]]
+                        };
+                        let scale = 1.0 / blends.len() as f64;
+                        f.fill(0.0);
+                        for pair in blends {
+                            for (index, weight) in pair {
+                                if weight == 0.0 {
+                                    continue;
+                                }
+                                // At θi = 0 the lobe is fixed to the surface's axes: absolute
+                                // φo; elsewhere relative to φi.
+                                let d = if theta_i == 0.0 {
+                                    let phi_table =
+                                        table.incidents[index].incident.phi_i_deg.to_radians();
+                                    wo.y.atan2(wo.x) - phi_table
+                                } else {
+                                    dphi
+                                };
+                                lookup.at_table(index, theta_o, d, &mut scratch);
+                                for (o, v) in f.iter_mut().zip(&scratch) {
+                                    *o += scale * weight * v;
+                                }
+                            }
+                        }
+                    }
+                    let scale = wo.z * 4.0 * sigma_i / interp2(&ndf, NDF_NODES, u, v);
+                    let at = y * n + x;
+                    let mut mean = 0.0;
+                    for (j, &c) in chan.iter().enumerate() {
+                        spectra[((k * nc + j) * n) * n + at] = (f[c].max(0.0) * scale) as f32;
+                        mean += f[c].max(0.0) / nc as f64;
+                    }
+                    // f cos θo |dωo/du|, with dωo/dωm = 4 (ωi·ωm) and dωm/du = 2π² u sin θm.
+                    let jac = 4.0 * wi.dot(m) * 2.0 * PI * PI * u * theta_m.sin();
+                    luminance[k * n * n + at] = (mean * wo.z * jac) as f32;
                 }
-                let theta_o = wo.z.min(1.0).acos();
-                lookup.at_incident_even(k, theta_o, wo.y.atan2(wo.x), &mut f, &mut scratch);
-                let scale = wo.z * 4.0 * sigma_i / interp(&ndf, u);
-                let node = y * n + x;
-                let mut mean = 0.0;
-                for (j, &c) in chan.iter().enumerate() {
-                    let v = f[c].max(0.0) * scale;
-                    spectra[((k * nc + j) * n) * n + node] = v as f32;
-                    mean += f[c].max(0.0) / nc as f64;
+            }
+            // Sampling must reach every node where the BRDF is not zero.
+            let lum = &mut luminance[k * n * n..(k + 1) * n * n];
+            let top = lum.iter().fold(0.0_f32, |a, &b| a.max(b));
+            if top > 0.0 {
+                for v in lum.iter_mut() {
+                    *v = v.max(1e-6 * top);
                 }
-                // f cos θo |dωo/du|, with dωo/dωm = 4 (ωi·ωm) and dωm/du = 2π² u sin θm.
-                let jac = 4.0 * wi.dot(m) * 2.0 * PI * PI * u * theta_m.sin();
-                luminance[k * n * n + node] = (mean * wo.z * jac) as f32;
+            } else {
+                lum.fill(1.0);
             }
-        }
-        // Sampling must reach every node where the BRDF is not zero.
-        let lum = &mut luminance[k * n * n..(k + 1) * n * n];
-        let top = lum.iter().fold(0.0_f32, |a, &b| a.max(b));
-        if top > 0.0 {
-            for v in lum.iter_mut() {
-                *v = v.max(1e-6 * top);
-            }
-        } else {
-            lum.fill(1.0);
         }
     }
     if spectra.iter().any(|v| !v.is_finite()) {
@@ -271,21 +477,21 @@ pub fn write_rgl(table: &RunTable, facets: &RglFacets, w: &mut dyn Write) -> Res
 
     let s = &table.scene.surface;
     let description = format!(
-        "microsurf {}: simulated microfacet surface, alpha = {}, correlation length {}, {} \
-         points, {} realization(s), seed {}, channels {:?}",
+        "microsurf {}: simulated microfacet surface, alpha_x = {}, alpha_y = {}, correlation \
+         length {}, {} points, {} realization(s), seed {}, channels {:?}",
         table.version,
         s.alpha_x,
+        s.alpha_y,
         s.correlation_length,
         s.points,
         s.realizations,
         table.scene.seed,
         table.channels()
     );
-    let ni64 = ni as u64;
-    let (n64, nc64, nd64) = (n as u64, nc as u64, NDF_NODES as u64);
-    let two_rows = |v: &[f32]| [v, v].concat();
-    let mut sorted_waves: Vec<f32> = chan.iter().map(|&c| waves[c] as f32).collect();
-    sorted_waves.dedup();
+    let (nt64, np64) = (nt as u64, np as u64);
+    let (n64, nc64, nd64, nphi64) = (n as u64, nc as u64, NDF_NODES as u64, nphi as u64);
+    let sorted_waves: Vec<f32> = chan.iter().map(|&c| waves[c] as f32).collect();
+    let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<_>>();
     let fields = vec![
         Field {
             name: "description",
@@ -299,22 +505,18 @@ pub fn write_rgl(table: &RunTable, facets: &RglFacets, w: &mut dyn Write) -> Res
             shape: vec![1],
             data: vec![1],
         },
-        f32_field(
-            "theta_i",
-            vec![ni64],
-            &lookup
-                .theta_i()
-                .iter()
-                .map(|&t| t as f32)
-                .collect::<Vec<_>>(),
-        ),
-        f32_field("phi_i", vec![1], &[0.0]),
+        f32_field("theta_i", vec![nt64], &f32s(&grid.theta)),
+        f32_field("phi_i", vec![np64], &f32s(&grid.phi)),
         f32_field("wavelengths", vec![nc64], &sorted_waves),
-        f32_field("ndf", vec![2, nd64], &two_rows(&ndf)),
-        f32_field("sigma", vec![2, nd64], &two_rows(&sigma)),
-        f32_field("vndf", vec![1, ni64, n64, n64], &vec![1.0; ni * n * n]),
-        f32_field("luminance", vec![1, ni64, n64, n64], &luminance),
-        f32_field("spectra", vec![1, ni64, nc64, n64, n64], &spectra),
+        f32_field("ndf", vec![nphi64, nd64], &ndf),
+        f32_field("sigma", vec![nphi64, nd64], &sigma),
+        f32_field(
+            "vndf",
+            vec![np64, nt64, n64, n64],
+            &vec![1.0; slices * n * n],
+        ),
+        f32_field("luminance", vec![np64, nt64, n64, n64], &luminance),
+        f32_field("spectra", vec![np64, nt64, nc64, n64, n64], &spectra),
     ];
     write_tensor_file(&fields, w).map_err(|e| Error::Encode {
         what: WHAT.into(),
@@ -367,8 +569,9 @@ mod tests {
     fn the_file_has_the_loaders_fields_and_a_node_returns_the_table() {
         let t =
             crate::fixtures::tables::synthetic_table(0.3, &[(40.0, 90.0), (0.0, 0.0)], (30, 60));
-        let d = beckmann(0.3);
-        let sigma = |t: f64| t.cos().max(0.05);
+        let b = beckmann(0.3);
+        let d = |t: f64, _: f64| b(t);
+        let sigma = |t: f64, _: f64| t.cos().max(0.05);
         let facets = RglFacets {
             ndf: &d,
             sigma: &sigma,
@@ -425,6 +628,67 @@ mod tests {
             "node gives {got}, the table {}",
             want[0]
         );
+    }
+
+    #[test]
+    fn an_anisotropic_grid_gets_a_full_turn_of_phi_slices_and_blends_relative_to_phi_i() {
+        let incident: Vec<(f64, f64)> = [0.0, 40.0]
+            .iter()
+            .flat_map(|&t| [0.0, 90.0, 180.0, 270.0].map(|p| (t, p)))
+            .collect();
+        let t = crate::fixtures::tables::synthetic_anisotropic(0.2, 0.4, &incident, (30, 60));
+        let b = beckmann(0.3);
+        let d = |t: f64, _: f64| b(t);
+        let sigma = |t: f64, _: f64| t.cos().max(0.05);
+        let facets = RglFacets {
+            ndf: &d,
+            sigma: &sigma,
+        };
+        let mut bytes = Vec::new();
+        write_rgl(&t, &facets, &mut bytes).unwrap();
+        let fields = read(&bytes);
+        let get = |name: &str| fields.iter().find(|f| f.0 == name).unwrap();
+        let phi: Vec<f32> = get("phi_i")
+            .3
+            .chunks(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        assert_eq!(phi.len(), 25, "every 15° from -180° to 180°");
+        assert_eq!(phi[0], -PI as f32);
+        assert_eq!(phi[24], PI as f32);
+        assert_eq!(get("spectra").2, [25, 2, 1, NODES as u64, NODES as u64]);
+        assert_eq!(get("ndf").2, [NDF_PHI_NODES as u64, NDF_NODES as u64]);
+        // The slice at φi = 45° blends the 0° and 90° tables half and half, and holds light.
+        let spectra: Vec<f32> = get("spectra")
+            .3
+            .chunks(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        let slice = |p: usize| &spectra[(p * 2 + 1) * NODES * NODES..(p * 2 + 2) * NODES * NODES];
+        let grid = anisotropic_grid(&t).unwrap();
+        let p45 = grid
+            .phi
+            .iter()
+            .position(|&p| (p - 45f64.to_radians()).abs() < 1e-12)
+            .unwrap();
+        let [(a, wa), (b2, wb)] = grid.slot[p45][1];
+        assert_eq!(
+            (
+                t.incidents[a].incident.phi_i_deg,
+                t.incidents[b2].incident.phi_i_deg
+            ),
+            (0.0, 90.0)
+        );
+        assert!((wa - 0.5).abs() < 1e-12 && (wb - 0.5).abs() < 1e-12);
+        assert!(slice(p45).iter().any(|&v| v > 0.0));
+        // A refused grid: a missing (θi, φi) pair.
+        let mut holes = incident.clone();
+        holes.pop();
+        let t = crate::fixtures::tables::synthetic_anisotropic(0.2, 0.4, &holes, (30, 60));
+        let e = write_rgl(&t, &facets, &mut Vec::new())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("beam.incident") && e.contains("grid"), "{e}");
     }
 
     #[test]

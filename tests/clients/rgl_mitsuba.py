@@ -8,19 +8,24 @@
    the channel's wavelength, with si.wi the run's incident direction, and divides by cos θo.
 3. Checks each value against the table within a derived tolerance. The file holds, at each
    node of its grid (NODES x NODES in half-vector space), the table's bilinear interpolation
-   between bin centres, made even in φo - φi (at θi = 0 the mean over φo); the plugin
+   between bin centres, for an isotropic surface made even in φo - φi (at θi = 0 the mean
+   over φo); the plugin
    interpolates between nodes. So at a bin centre wo it returns a convex combination of table
-   values of bins whose centres lie within R of wo or of its mirror image about the plane of
-   incidence: R = a node cell's diagonal in ωm doubled by the reflection plus a bin's diagonal
+   values of bins whose centres lie within R of wo (isotropic: or of its mirror image about
+   the plane of incidence): R = a node cell's diagonal in ωm doubled by the reflection plus a bin's diagonal
    (10 % margin); near the pole also the first ring (the export blends toward its mean), and at
-   θi = 0 whole rows. On top, float32 storage and the plugin's D/(4σ) factor between nodes,
+   θi = 0 of an isotropic surface whole rows. (An anisotropic file has a φi axis, and its θi = 0
+   slices hold the mean of the run's θi = 0 tables, one direction whatever φi: the envelope
+   spans all of them, checked once, at φi = 0, the slice the plugin takes.) On top, float32 storage and the plugin's D/(4σ) factor between nodes,
    whose overshoot is at most (r + 1/r - 2)/4 for a node-to-node ratio r of the stored D (the
    export's floor on D keeps r near 1 where the BRDF is not single-scattering-shaped): the
    relative slack EPS. A value outside [min (1 - EPS) - ABS, max (1 + EPS) + ABS] fails.
    Two sums over the bins of each incident direction and channel, with Ω⊥ each bin's projected
    solid angle: the albedo Σ (mitsuba - table) Ω⊥ within 2 % of the table's albedo (the
-   export keeps energy), and Σ |mitsuba - even table| Ω⊥ within Σ stderr Ω⊥ (the noise that
-   interpolation between noisy bins moves around) plus 1 % of the albedo.
+   export keeps energy), and Σ |mitsuba - even table| Ω⊥ within (2/√π) Σ stderr Ω⊥ plus 1 % of
+   the albedo: interpolation moves noise between bins, and at worst puts a neighbour's value
+   in place of a bin's, a difference of two independent errors σ whose mean size is
+   (2/√π) σ.
 4. Mitsuba's own roughconductor, loaded with each Mitsuba entry of compare.json's `renderers`
    (and the scene's conductor n, k at the compared channel), is evaluated at the same bin
    centres: its relative RMS error against the table must be the fit's own within 5 % (+0.005),
@@ -140,11 +145,17 @@ def main(run_dir, bsdf_path, png=None):
     nt, np_ = len(rows), len(cols)
     waves = wavelengths(channels)
     ctx = mi.BSDFContext()
+    with open(f"{run_dir}/run.json") as f:
+        surface = json.load(f)["scene"]["surface"]
+    isotropic = surface["alpha_x"] == surface["alpha_y"]
     # Bin centres as unit vectors, row-major, and their polar angles.
     dt, dp = math.radians(90 / nt), math.radians(360 / np_)
     centre_t = np.repeat((np.arange(nt) + 0.5) * dt, np_)
     centre_p = np.tile((np.arange(np_) + 0.5) * dp, nt)
     centres = np.stack([np.sin(centre_t) * np.cos(centre_p), np.sin(centre_t) * np.sin(centre_p), np.cos(centre_t)], 1)
+
+    def pc_of(w):
+        return math.degrees(math.atan2(w[1], w[0]))
 
     def envelope(wi, wo, tc, row):
         """The bins whose values the file's value at (wi, wo) can mix (module notes, step 3)."""
@@ -157,13 +168,14 @@ def main(run_dir, bsdf_path, png=None):
         dm = math.hypot(math.pi * (u + du) * du, math.sin(theta_m + math.pi * (u + du) * du) * 2 * math.pi * du)
         t = math.radians(tc)
         radius = 1.1 * (2 * dm + math.hypot(dt, math.sin(min(t + dt, math.pi / 2)) * dp))
-        if wi[2] > 1 - 1e-12:
+        if isotropic and wi[2] > 1 - 1e-12:
             # θi = 0: the file holds the mean over φo, so whole rows within reach in θo.
             return np.abs(centre_t - t) <= radius + dt
-        mirror = np.array([wo[0], -wo[1], wo[2]]) if abs(wi[1]) < 1e-12 else None
         cos_r = math.cos(radius)
         mask = centres @ wo >= cos_r
-        if mirror is not None:
+        if isotropic:
+            # The mirror image of wo about the plane of incidence.
+            mirror = np.array(direction(tc, 2 * math.degrees(math.atan2(wi[1], wi[0])) - pc_of(wo)))
             mask |= centres @ mirror >= cos_r
         if t - radius < dt / 2:
             # Near the pole the export blends toward the mean of the first ring.
@@ -171,11 +183,22 @@ def main(run_dir, bsdf_path, png=None):
         return mask
     checked = 0
     for (ti, pi), per_channel in table.items():
+        if not isotropic and ti == 0 and pi != 0:
+            # The same direction as θi = 0, φi = 0, the slice the plugin takes for it.
+            continue
         wi = direction(ti, pi)
         for ch, lam in zip(channels, waves):
             vals = per_channel[ch]
             grid = [[vals[(rows[a][0], cols[b][0])] for b in range(np_)] for a in range(nt)]
             grid_arr = np.array(grid).ravel()
+            if not isotropic and ti == 0:
+                # The file's θi = 0 slices hold the mean of every θi = 0 table (one direction):
+                # the envelope spans all of them.
+                same = [
+                    np.array([[table[k][ch][(rows[a][0], cols[b][0])] for b in range(np_)] for a in range(nt)]).ravel()
+                    for k in table if k[0] == 0
+                ]
+                grid_arr = np.stack(same)
             albedo = err = signed = noise = 0.0
             for a in range(nt):
                 for b in range(np_):
@@ -186,20 +209,24 @@ def main(run_dir, bsdf_path, png=None):
                     si.wi = mi.Vector3f(wi)
                     si.wavelengths = mi.Spectrum([lam] * 4)
                     got = bsdf.eval(ctx, si, mi.Vector3f(wo))[0] / wo[2]
-                    near = grid_arr[envelope(wi, wo, tc, a)]
-                    lo, hi = min(near) * (1 - EPS) - ABS, max(near) * (1 + EPS) + ABS
+                    near = grid_arr[..., envelope(wi, wo, tc, a)]
+                    lo, hi = near.min() * (1 - EPS) - ABS, near.max() * (1 + EPS) + ABS
                     if not (lo <= got <= hi) or not math.isfinite(got):
                         sys.exit(
                             f"FAIL: theta_i={ti} phi_i={pi} channel {ch} bin theta_o={tc} "
                             f"phi_o={pc}: Mitsuba gives {got}, the table {grid[a][b]} "
-                            f"(its neighbourhood spans {min(near)} .. {max(near)})"
+                            f"(its neighbourhood spans {near.min()} .. {near.max()})"
                         )
                     t0, t1 = map(math.radians, rows[a])
                     omega = math.radians(cols[b][1] - cols[b][0]) * (math.sin(t1) ** 2 - math.sin(t0) ** 2) / 2
                     # The table made even as the file is: the mean with the mirror bin, or at
                     # θi = 0 over the row.
                     mirror = round((2 * pi - pc) / (360 / np_) - 0.5) % np_
-                    if ti == 0:
+                    if not isotropic and ti == 0:
+                        even = grid_arr[:, a * np_ + b].mean()
+                    elif not isotropic:
+                        even = grid[a][b]
+                    elif ti == 0:
                         even = sum(grid[a]) / np_
                     else:
                         even = (grid[a][b] + grid[a][mirror]) / 2
@@ -208,7 +235,7 @@ def main(run_dir, bsdf_path, png=None):
                     signed += (got - grid[a][b]) * omega
                     err += abs(got - even) * omega
                     checked += 1
-            l1_bound = noise + L1_REL * albedo
+            l1_bound = 2 / math.sqrt(math.pi) * noise + L1_REL * albedo
             if abs(signed) > ALBEDO_REL * albedo or err > l1_bound:
                 sys.exit(
                     f"FAIL: theta_i={ti} channel {ch}: Mitsuba's albedo differs from the "

@@ -4,8 +4,9 @@
 # - the .npz export read by NumPy (tests/clients/npz_numpy.py), on a run with an ensemble, two
 #   incident directions and three channels;
 # - the RGL .bsdf export read by Mitsuba 3's `measured` plugin (tests/clients/rgl_mitsuba.py:
-#   bsdf.eval at every bin centre against the table, and a rendered sphere), on a gold run with
-#   five incident directions. Mitsuba and NumPy come from the Python package index into a
+#   bsdf.eval at every bin centre against the table, the renderer fits, and a rendered sphere),
+#   on an isotropic gold run with five incident directions and an anisotropic one on a
+#   4 x 4 grid of (θi, φi). Mitsuba and NumPy come from the Python package index into a
 #   virtual environment (MICROSURF_CLIENT_VENV, default target/client-venv, kept between runs).
 #
 # The MERL export is read back by a reader written after the MERL reference code in
@@ -92,4 +93,27 @@ TOML
 "$bin" run "$tmp/rgl.toml" --out "$tmp/rgl" --no-plots --quiet >/dev/null
 "$bin" export "$tmp/rgl" --format rgl --out "$tmp/run.bsdf" >/dev/null
 "$venv/bin/python" "$repo/tests/clients/rgl_mitsuba.py" "$tmp/rgl" "$tmp/run.bsdf"
+# An anisotropic surface on a θi × φi grid: the file's φi axis.
+cat >"$tmp/aniso.toml" <<'TOML'
+seed = 9
+[surface]
+alpha_x = 0.15
+alpha_y = 0.35
+points = 16384
+correlation_length = 0.1
+[material]
+channels = ["r", "g", "b"]
+fresnel = "conductor"
+preset = "gold"
+[beam]
+rays = 50000
+incident = [[0, 0], [0, 90], [0, 180], [0, 270], [30, 0], [30, 90], [30, 180], [30, 270],
+            [60, 0], [60, 90], [60, 180], [60, 270], [80, 0], [80, 90], [80, 180], [80, 270]]
+[table]
+theta_bins = 30
+phi_bins = 60
+TOML
+"$bin" run "$tmp/aniso.toml" --out "$tmp/aniso" --no-plots --quiet >/dev/null
+"$bin" export "$tmp/aniso" --format rgl --out "$tmp/aniso.bsdf" >/dev/null
+"$venv/bin/python" "$repo/tests/clients/rgl_mitsuba.py" "$tmp/aniso" "$tmp/aniso.bsdf"
 echo "clients: OK"
