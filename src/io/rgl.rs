@@ -336,6 +336,18 @@ fn phi2u(phi: f64) -> f64 {
     ((phi + PI) / TAU).rem_euclid(1.0)
 }
 
+/// Checks that `table` can be written as an RGL file (the channels, and the incident
+/// directions for the surface's kind), before its facets are built.
+pub fn check_exportable(table: &RunTable) -> Result<()> {
+    channel_wavelengths(table.channels())?;
+    if table.isotropic() {
+        BrdfLookup::new(table, WHAT).map(|_| ())
+    } else {
+        BrdfLookup::any_surface(table, WHAT)?;
+        anisotropic_grid(table).map(|_| ())
+    }
+}
+
 /// Writes `table` as an RGL tensor file to `w`, with the facets' D and σ from `facets`.
 pub fn write_rgl(table: &RunTable, facets: &RglFacets, w: &mut dyn Write) -> Result<()> {
     let isotropic = table.isotropic();
@@ -396,6 +408,14 @@ pub fn write_rgl(table: &RunTable, facets: &RglFacets, w: &mut dyn Write) -> Res
     for (p, &phi_i) in grid.phi.iter().enumerate() {
         for (t, &theta_i) in grid.theta.iter().enumerate() {
             let k = p * nt + t;
+            if !isotropic && theta_i == 0.0 && p > 0 {
+                // Normal incidence is one direction whatever φi (the nodes' φm are absolute):
+                // the first slice's values, computed once.
+                let (from, to) = (t * n * n, k * n * n);
+                luminance.copy_within(from..from + n * n, to);
+                spectra.copy_within(t * nc * n * n..(t + 1) * nc * n * n, k * nc * n * n);
+                continue;
+            }
             let wi = crate::geometry::direction(theta_i, phi_i);
             let sigma_i = interp2(&sigma, NDF_NODES, theta2u(theta_i), phi2u(phi_i));
             for y in 0..n {
@@ -565,10 +585,8 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_file_has_the_loaders_fields_and_a_node_returns_the_table() {
-        let t =
-            crate::fixtures::tables::synthetic_table(0.3, &[(40.0, 90.0), (0.0, 0.0)], (30, 60));
+    /// `t` written with a Beckmann D of α = 0.3 and σ = max(cos θ, 0.05) as the facets'.
+    fn write_with_test_facets(t: &RunTable) -> Result<Vec<u8>> {
         let b = beckmann(0.3);
         let d = |t: f64, _: f64| b(t);
         let sigma = |t: f64, _: f64| t.cos().max(0.05);
@@ -577,8 +595,15 @@ mod tests {
             sigma: &sigma,
         };
         let mut bytes = Vec::new();
-        write_rgl(&t, &facets, &mut bytes).unwrap();
-        let fields = read(&bytes);
+        write_rgl(t, &facets, &mut bytes)?;
+        Ok(bytes)
+    }
+
+    #[test]
+    fn the_file_has_the_loaders_fields_and_a_node_returns_the_table() {
+        let t =
+            crate::fixtures::tables::synthetic_table(0.3, &[(40.0, 90.0), (0.0, 0.0)], (30, 60));
+        let fields = read(&write_with_test_facets(&t).unwrap());
         let names: Vec<&str> = fields.iter().map(|f| f.0.as_str()).collect();
         assert_eq!(
             names,
@@ -637,16 +662,7 @@ mod tests {
             .flat_map(|&t| [0.0, 90.0, 180.0, 270.0].map(|p| (t, p)))
             .collect();
         let t = crate::fixtures::tables::synthetic_anisotropic(0.2, 0.4, &incident, (30, 60));
-        let b = beckmann(0.3);
-        let d = |t: f64, _: f64| b(t);
-        let sigma = |t: f64, _: f64| t.cos().max(0.05);
-        let facets = RglFacets {
-            ndf: &d,
-            sigma: &sigma,
-        };
-        let mut bytes = Vec::new();
-        write_rgl(&t, &facets, &mut bytes).unwrap();
-        let fields = read(&bytes);
+        let fields = read(&write_with_test_facets(&t).unwrap());
         let get = |name: &str| fields.iter().find(|f| f.0 == name).unwrap();
         let phi: Vec<f32> = get("phi_i")
             .3
@@ -685,9 +701,7 @@ mod tests {
         let mut holes = incident.clone();
         holes.pop();
         let t = crate::fixtures::tables::synthetic_anisotropic(0.2, 0.4, &holes, (30, 60));
-        let e = write_rgl(&t, &facets, &mut Vec::new())
-            .unwrap_err()
-            .to_string();
+        let e = write_with_test_facets(&t).unwrap_err().to_string();
         assert!(e.contains("beam.incident") && e.contains("grid"), "{e}");
     }
 

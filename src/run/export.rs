@@ -45,11 +45,8 @@ pub fn export(table: &RunTable, format: Format) -> Result<Vec<u8>> {
         Format::Merl => crate::io::merl::write_merl(table, &mut bytes)?,
         Format::Rgl => {
             // Refuse what the file cannot hold before building any surface.
-            crate::io::rgl::channel_wavelengths(table.channels())?;
+            crate::io::rgl::check_exportable(table)?;
             let isotropic = table.isotropic();
-            if isotropic {
-                crate::io::lookup::BrdfLookup::new(table, "the RGL .bsdf export")?;
-            }
             let ndf = facet_ndf(table, if isotropic { 1 } else { NDF_SECTORS })?;
             let d = |theta: f64, phi: f64| density(&ndf, theta, phi);
             let sigma = |theta: f64, phi: f64| {
