@@ -35,6 +35,7 @@ fn main() {
         points: n,
         pattern: Pattern::Jittered,
         realizations: 1,
+        spectrum: microsurf::scene::Spectrum::Gaussian,
     };
     let mut stages: Vec<[f64; 4]> = Vec::new();
     pool.install(|| {

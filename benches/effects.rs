@@ -34,6 +34,7 @@ fn main() {
         points,
         pattern: Pattern::Jittered,
         realizations: 1,
+        spectrum: microsurf::scene::Spectrum::Gaussian,
     };
     pool.install(|| {
         let t0 = Instant::now();

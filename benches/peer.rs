@@ -69,6 +69,7 @@ fn main() {
         points,
         pattern: Pattern::Jittered,
         realizations: 1,
+        spectrum: microsurf::scene::Spectrum::Gaussian,
     };
     let surface = build_surface(&spec, 1).unwrap();
     let mesh = &surface.mesh;

@@ -41,6 +41,7 @@ pub(crate) mod io {
                 points: 1000,
                 pattern: Pattern::Jittered,
                 realizations: 1,
+                spectrum: crate::surface::Spectrum::Gaussian,
             },
             effects: Effects {
                 shadowing: true,
@@ -227,6 +228,7 @@ pub(crate) mod tables {
                     points: 1024,
                     pattern: Pattern::Jittered,
                     realizations: 1,
+                    spectrum: crate::surface::Spectrum::Gaussian,
                 },
                 effects: Effects {
                     shadowing: true,

@@ -112,6 +112,7 @@ fn field_alpha_is_exact_at_the_axis_limit() {
                 points: 16,
                 pattern: Pattern::Jittered,
                 realizations: 1,
+                spectrum: microsurf::scene::Spectrum::Gaussian,
             };
             let hf = Heightfield::gaussian(&spec, seed).unwrap();
             assert!(
@@ -134,6 +135,7 @@ fn an_axis_without_modes_is_a_typed_error_not_a_nan() {
         points: 16,
         pattern: Pattern::Jittered,
         realizations: 1,
+        spectrum: microsurf::scene::Spectrum::Gaussian,
     };
     match Heightfield::gaussian(&spec, FIELD_SEED) {
         Ok(hf) => panic!("synthesised: {} x {}", hf.alpha_x(), hf.alpha_y()),

@@ -73,8 +73,34 @@ pub const FIELDS: &[FieldDoc] = &[
         "`0.05`",
         "(0, 0.5], and ≤ 0.5·√(αmin/αmax) when anisotropic; at most 4·10⁶ Fourier modes and \
          modes × points ≤ 5·10¹⁰",
-        "Length ℓ of the Gaussian autocorrelation exp(−r²/ℓ²), in torus units (for anisotropic \
-         surfaces the geometric mean √(ℓx ℓy); each axis's length must be ≤ 0.5).",
+        "Length ℓ of the autocorrelation, in torus units: exp(−r²/ℓ²) for the Gaussian \
+         spectrum, exp(−r/ℓ) for the exponential, the roll-off of the power law (for \
+         anisotropic surfaces the geometric mean √(ℓx ℓy); each axis's length must be ≤ 0.5).",
+    ),
+    field(
+        "surface.spectrum",
+        "string",
+        "`\"gaussian\"`",
+        "`\"gaussian\"`, `\"exponential\"`, `\"power_law\"`",
+        "The height spectrum: Gaussian autocorrelation; exponential exp(−r/ℓ) (von Kármán, \
+         Hurst ½); or the von Kármán power law S ∝ (1 + 4π²ℓ²k²)^−(H+1). Every kind is a \
+         Gaussian random field scaled to exactly the requested α.",
+    ),
+    field(
+        "surface.cutoff_length",
+        "float",
+        "ℓ/2",
+        "(0, `correlation_length`], and ≥ 4/√points; only with `exponential` or `power_law`",
+        "Shortest wavelength kept, torus units: these spectra's slope variance grows without \
+         bound with the wave number. The mesh resolves it with √points × cutoff points \
+         (12.8 at the default gives the measured α within 0.4 %).",
+    ),
+    field(
+        "surface.hurst",
+        "float",
+        "0.8",
+        "(0, 1); only with `power_law`",
+        "Hurst exponent H of the power law (roughness exponent; ½ is the exponential).",
     ),
     field(
         "surface.points",

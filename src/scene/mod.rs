@@ -28,7 +28,7 @@ pub use validate::{
 pub use crate::fresnel::Fresnel;
 pub use crate::geometry::Incident;
 pub use crate::gonio::Effects;
-pub use crate::surface::{MAX_CORRELATION_LENGTH, Pattern, SurfaceSpec, axis_lengths};
+pub use crate::surface::{MAX_CORRELATION_LENGTH, Pattern, Spectrum, SurfaceSpec, axis_lengths};
 pub use crate::table::TableSpec;
 
 use crate::{Error, Result};
@@ -354,6 +354,7 @@ mod tests {
                 points: 262_144,
                 pattern: Pattern::Jittered,
                 realizations: 1,
+                spectrum: crate::surface::Spectrum::Gaussian,
             }
         );
         assert_eq!(

@@ -7,7 +7,7 @@
 //! a resolved [`Scene`], are what [`Scene::to_toml_string`] writes.
 
 use super::presets::conductor_preset;
-use super::{Fresnel, Incident, Pattern, Scene};
+use super::{Fresnel, Incident, Pattern, Scene, Spectrum};
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::ser::Serializer;
 use serde::{Deserialize, Serialize};
@@ -49,6 +49,12 @@ pub(crate) struct RawSurface {
     pub pattern: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub realizations: Option<i64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spectrum: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hurst: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cutoff_length: Option<f64>,
 }
 
 /// `[effects]`.
@@ -221,6 +227,23 @@ impl From<&Scene> for RawScene {
                 .to_owned(),
             ),
             realizations: Some(saturating_i64(s.realizations as u64)),
+            spectrum: Some(
+                match s.spectrum {
+                    Spectrum::Gaussian => "gaussian",
+                    Spectrum::Exponential { .. } => "exponential",
+                    Spectrum::PowerLaw { .. } => "power_law",
+                }
+                .to_owned(),
+            ),
+            hurst: match s.spectrum {
+                Spectrum::PowerLaw { hurst, .. } => Some(hurst),
+                _ => None,
+            },
+            cutoff_length: match s.spectrum {
+                Spectrum::Gaussian => None,
+                Spectrum::Exponential { cutoff_length }
+                | Spectrum::PowerLaw { cutoff_length, .. } => Some(cutoff_length),
+            },
         };
         let effects = RawEffects {
             shadowing: Some(scene.effects.shadowing),

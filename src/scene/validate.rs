@@ -8,7 +8,7 @@ pub use super::field::{MAX_INCIDENT, MAX_RAYS, MAX_THETA_I_DEG, MAX_TOTAL_RAYS};
 use super::field::{fmt_num, integer, number};
 use super::presets::{PRESET_NAMES, conductor_preset};
 use super::raw::{NumOrList, RawEffects, RawMaterial, RawScene, RawSeed, RawSurface, RawTable};
-use super::{Effects, Fresnel, Material, Pattern, Scene, SurfaceSpec, TableSpec};
+use super::{Effects, Fresnel, Material, Pattern, Scene, Spectrum, SurfaceSpec, TableSpec};
 use crate::surface::{MAX_CORRELATION_LENGTH, axis_lengths, spectral_modes};
 use crate::{Error, Result};
 
@@ -196,8 +196,23 @@ fn surface(raw: Option<RawSurface>) -> Result<SurfaceSpec> {
         ));
     }
     axis_correlation_lengths(alpha_x, alpha_y, correlation_length)?;
+    let spectrum = spectrum(&raw, correlation_length)?;
     let points = integer("surface.points", raw.points, 1 << 18, 1, MAX_POINTS)? as usize;
-    let modes = spectral_modes(alpha_x, alpha_y, correlation_length);
+    if let Spectrum::Exponential { cutoff_length } | Spectrum::PowerLaw { cutoff_length, .. } =
+        spectrum
+        && cutoff_length * (points as f64).sqrt() < MIN_POINTS_PER_CUTOFF
+    {
+        return Err(Error::field(
+            "surface.cutoff_length",
+            fmt_num(cutoff_length),
+            format!(
+                "a wavelength the mesh of {points} points resolves: at least \
+                 {MIN_POINTS_PER_CUTOFF}/sqrt(points) = {:.4e} (or more surface.points)",
+                MIN_POINTS_PER_CUTOFF / (points as f64).sqrt()
+            ),
+        ));
+    }
+    let modes = spectral_modes(alpha_x, alpha_y, correlation_length, spectrum);
     if modes > MAX_MODES || modes * points as f64 > MAX_SYNTHESIS {
         // Cost ∝ 1/ℓ²: the smallest ℓ that fits both limits.
         let fit = (modes / MAX_MODES).max(modes * points as f64 / MAX_SYNTHESIS);
@@ -255,7 +270,81 @@ fn surface(raw: Option<RawSurface>) -> Result<SurfaceSpec> {
         points,
         pattern,
         realizations: realizations as usize,
+        spectrum,
     })
+}
+
+/// Fewest mesh points per cutoff wavelength (√points × `surface.cutoff_length`): below it the
+/// triangulation misses much of the shortest waves' slope (about 4 % of α at 4; 0.4 % at 12.8).
+pub const MIN_POINTS_PER_CUTOFF: f64 = 4.0;
+
+/// Largest accepted `surface.cutoff_length` relative to `surface.correlation_length`: the
+/// power-law range of the spectrum runs from the roll-off 1/(2πℓ) to 1/cutoff, so a cutoff
+/// longer than ℓ leaves it no range.
+pub const MAX_CUTOFF_RATIO: f64 = 1.0;
+
+/// `surface.spectrum` with its parameters.
+fn spectrum(raw: &RawSurface, correlation_length: f64) -> Result<Spectrum> {
+    let kind = raw.spectrum.as_deref().unwrap_or("gaussian");
+    let only = |key: &str, value: f64, kinds: &str| {
+        Error::field(
+            format!("surface.{key}"),
+            fmt_num(value),
+            format!("only with surface.spectrum = {kinds} (the spectrum is {kind:?})"),
+        )
+    };
+    let cutoff = || -> Result<f64> {
+        match raw.cutoff_length {
+            None => Ok(correlation_length / 2.0),
+            Some(v) => number(
+                "surface.cutoff_length",
+                v,
+                v > 0.0 && v <= MAX_CUTOFF_RATIO * correlation_length && v <= 0.5,
+                &format!(
+                    "a finite number > 0 and <= surface.correlation_length ({correlation_length}),                      torus units: the shortest wavelength kept"
+                ),
+            ),
+        }
+    };
+    match kind {
+        "gaussian" => {
+            if let Some(v) = raw.cutoff_length {
+                return Err(only("cutoff_length", v, "\"exponential\" or \"power_law\""));
+            }
+            if let Some(v) = raw.hurst {
+                return Err(only("hurst", v, "\"power_law\""));
+            }
+            Ok(Spectrum::Gaussian)
+        }
+        "exponential" => {
+            if let Some(v) = raw.hurst {
+                return Err(only("hurst", v, "\"power_law\""));
+            }
+            Ok(Spectrum::Exponential {
+                cutoff_length: cutoff()?,
+            })
+        }
+        "power_law" => {
+            let hurst = match raw.hurst {
+                None => 0.8,
+                Some(h) => number(
+                    "surface.hurst",
+                    h,
+                    h > 0.0 && h < 1.0,
+                    "a finite number > 0 and < 1 (the Hurst exponent)",
+                )?,
+            };
+            Ok(Spectrum::PowerLaw {
+                hurst,
+                cutoff_length: cutoff()?,
+            })
+        }
+        other => Err(Error::field(
+            "surface.spectrum",
+            format!("{other:?}"),
+            "one of \"gaussian\", \"exponential\", \"power_law\"",
+        )),
+    }
 }
 
 fn effects(raw: RawEffects) -> Result<Effects> {

@@ -14,6 +14,7 @@ pub fn spec(alpha: f64, points: usize) -> SurfaceSpec {
         points,
         pattern: Pattern::Jittered,
         realizations: 1,
+        spectrum: microsurf::scene::Spectrum::Gaussian,
     }
 }
 

@@ -393,6 +393,7 @@ mod tests {
             points: 2000,
             pattern: Pattern::Jittered,
             realizations: 1,
+            spectrum: crate::surface::Spectrum::Gaussian,
         };
         let surface = build_surface(&spec, 5).unwrap();
         let mesh = &surface.mesh;
@@ -497,6 +498,7 @@ mod tests {
             points: 500,
             pattern: Pattern::Jittered,
             realizations: 1,
+            spectrum: crate::surface::Spectrum::Gaussian,
         };
         let surface = build_surface(&spec, 2).unwrap();
         let grid = Grid::build(&surface.mesh);

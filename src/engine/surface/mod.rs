@@ -21,12 +21,89 @@
 
 pub mod points;
 
-/// Approximate number of Fourier modes of a heightfield: the half ellipse
-/// π²(ℓx²kx² + ℓy²ky²) ≤ 18 of integer wave vectors (see `surface`).
-pub fn spectral_modes(alpha_x: f64, alpha_y: f64, correlation_length: f64) -> f64 {
-    let (lx, ly) = axis_lengths(alpha_x, alpha_y, correlation_length);
-    let r = 18f64.sqrt() / std::f64::consts::PI;
-    std::f64::consts::FRAC_PI_2 * (r / lx).max(1.0) * (r / ly).max(1.0)
+/// The height spectrum of the random field: which Fourier modes it has and their amplitudes.
+/// Every kind gives a Gaussian random field (so Gaussian slopes, the Beckmann NDF in
+/// expectation); they differ in how height correlates over distance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "spectrum")]
+pub enum Spectrum {
+    /// Autocorrelation exp(−r²/ℓ²): S(k) ∝ exp(−π²ℓ²k²), cut where it falls below 1.5e-8.
+    Gaussian,
+    /// Autocorrelation exp(−r/ℓ): S(k) ∝ (1 + 4π²ℓ²k²)^(−3/2), the von Kármán spectrum of
+    /// Hurst exponent ½. Its slope variance grows without bound with the wave number, so only
+    /// wavelengths ≥ `cutoff_length` are kept (|k| ≤ 1/cutoff_length).
+    Exponential {
+        /// Shortest wavelength kept, torus units.
+        cutoff_length: f64,
+    },
+    /// The von Kármán (self-affine, "fractal") spectrum S(k) ∝ (1 + 4π²ℓ²k²)^(−(H+1)) of Hurst
+    /// exponent H ∈ (0, 1): flat below the roll-off 1/(2πℓ), a power law k^(−2(H+1)) above it,
+    /// and cut at |k| ≤ 1/`cutoff_length` so that α is finite. H = ½ is the exponential.
+    PowerLaw {
+        /// Hurst exponent H, in (0, 1).
+        hurst: f64,
+        /// Shortest wavelength kept, torus units.
+        cutoff_length: f64,
+    },
+}
+
+impl Spectrum {
+    /// Whether the mode of wave vector k (k² = kx² + ky²) with scaled squared wave number
+    /// q² = ℓx²kx² + ℓy²ky² is kept.
+    fn keeps(&self, q2: f64, k2: f64) -> bool {
+        match *self {
+            Spectrum::Gaussian => PI * PI * q2 <= SPECTRAL_CUT,
+            Spectrum::Exponential { cutoff_length } | Spectrum::PowerLaw { cutoff_length, .. } => {
+                k2 * cutoff_length * cutoff_length <= 1.0
+            }
+        }
+    }
+
+    /// The amplitude √S of a kept mode of scaled squared wave number q², relative to k = 0.
+    fn amplitude(&self, q2: f64) -> f64 {
+        match *self {
+            Spectrum::Gaussian => (-PI * PI * q2 / 2.0).exp(),
+            Spectrum::Exponential { .. } => (1.0 + 4.0 * PI * PI * q2).powf(-0.75),
+            Spectrum::PowerLaw { hurst, .. } => {
+                (1.0 + 4.0 * PI * PI * q2).powf(-(hurst + 1.0) / 2.0)
+            }
+        }
+    }
+
+    /// Largest |kx| and |ky| a kept mode can have, for axis correlation lengths (ℓx, ℓy).
+    fn k_max(&self, lx: f64, ly: f64) -> (i32, i32) {
+        match *self {
+            Spectrum::Gaussian => (
+                ((SPECTRAL_CUT.sqrt() / (PI * lx)).floor() as i32).max(1),
+                ((SPECTRAL_CUT.sqrt() / (PI * ly)).floor() as i32).max(1),
+            ),
+            Spectrum::Exponential { cutoff_length } | Spectrum::PowerLaw { cutoff_length, .. } => {
+                let k = ((1.0 / cutoff_length).floor() as i32).max(1);
+                (k, k)
+            }
+        }
+    }
+}
+
+/// Approximate number of Fourier modes of a heightfield (see `surface`): for the Gaussian
+/// spectrum the half ellipse π²(ℓx²kx² + ℓy²ky²) ≤ 18 of integer wave vectors, for the others
+/// the half disk |k| ≤ 1/cutoff_length.
+pub fn spectral_modes(
+    alpha_x: f64,
+    alpha_y: f64,
+    correlation_length: f64,
+    spectrum: Spectrum,
+) -> f64 {
+    match spectrum {
+        Spectrum::Gaussian => {
+            let (lx, ly) = axis_lengths(alpha_x, alpha_y, correlation_length);
+            let r = 18f64.sqrt() / std::f64::consts::PI;
+            std::f64::consts::FRAC_PI_2 * (r / lx).max(1.0) * (r / ly).max(1.0)
+        }
+        Spectrum::Exponential { cutoff_length } | Spectrum::PowerLaw { cutoff_length, .. } => {
+            std::f64::consts::FRAC_PI_2 * (1.0 / cutoff_length).max(1.0).powi(2)
+        }
+    }
 }
 
 /// Largest accepted `surface.correlation_length`, in torus units; for an anisotropic surface,
@@ -70,8 +147,9 @@ pub struct SurfaceSpec {
     pub alpha_x: f64,
     /// Beckmann α along y.
     pub alpha_y: f64,
-    /// Correlation length of the Gaussian autocorrelation exp(−r²/ℓ²), torus units.
-    /// For anisotropic surfaces this is the geometric mean √(ℓx ℓy).
+    /// Correlation length ℓ of the autocorrelation (exp(−r²/ℓ²) for the Gaussian spectrum,
+    /// see [`Spectrum`] for the others), torus units. For anisotropic surfaces this is the
+    /// geometric mean √(ℓx ℓy).
     pub correlation_length: f64,
     /// Number of sample points (vertices before duplicates are merged).
     pub points: usize,
@@ -80,6 +158,10 @@ pub struct SurfaceSpec {
     /// Independent tiles of these statistics simulated and averaged (an ensemble); 1 is a
     /// single tile, whose error bars hold ray noise only.
     pub realizations: usize,
+    /// The height spectrum ([`Spectrum::Gaussian`] unless the scene names another); written
+    /// flat, as the scene's keys `spectrum`, `cutoff_length` and `hurst`.
+    #[serde(flatten)]
+    pub spectrum: Spectrum,
 }
 
 use crate::rng;
@@ -187,23 +269,24 @@ impl Heightfield {
         let (ax, ay) = (spec.alpha_x, spec.alpha_y);
         let l = spec.correlation_length;
         let (lx, ly) = axis_lengths(ax, ay, l);
-        let kx_max = ((SPECTRAL_CUT.sqrt() / (PI * lx)).floor() as i32).max(1);
-        let ky_max = ((SPECTRAL_CUT.sqrt() / (PI * ly)).floor() as i32).max(1);
+        let spectrum = spec.spectrum;
+        let (kx_max, ky_max) = spectrum.k_max(lx, ly);
         let mut rows: Vec<Vec<(i32, f64, f64, f64)>> = vec![Vec::new(); ky_max as usize + 1];
         for ky in 0..=ky_max {
             // One stream per row keeps the realisation independent of the order of evaluation.
             let mut r = rng::stream(seed, rng::tag::SPECTRUM, &[ky as u64]);
             for kx in -kx_max..=kx_max {
-                let e = PI * PI * ((lx * kx as f64).powi(2) + (ly * ky as f64).powi(2));
+                let q2 = (lx * kx as f64).powi(2) + (ly * ky as f64).powi(2);
+                let k2 = (kx as f64).powi(2) + (ky as f64).powi(2);
                 // Half plane: ky > 0, or ky == 0 and kx > 0. Draws are made for every kx so the
                 // stream position does not depend on the cut.
                 let (g1, g2) = (normal(&mut r), normal(&mut r));
                 let in_half = ky > 0 || kx > 0;
-                if !in_half || e > SPECTRAL_CUT {
+                if !in_half || !spectrum.keeps(q2, k2) {
                     continue;
                 }
-                let s = (-e / 2.0).exp();
-                rows[ky as usize].push((kx, s * g1, s * g2, e));
+                let s = spectrum.amplitude(q2);
+                rows[ky as usize].push((kx, s * g1, s * g2, q2));
             }
         }
         // Tilt to match the requested anisotropy exactly, then scale.
@@ -448,6 +531,7 @@ mod tests {
             points: 0,
             pattern: Pattern::Uniform,
             realizations: 1,
+            spectrum: Spectrum::Gaussian,
         }
     }
 
@@ -526,5 +610,87 @@ mod tests {
             hf.sigma()
         );
         assert!(hf.modes() > 800, "{}", hf.modes());
+    }
+    fn with(spectrum: Spectrum, ax: f64, ay: f64, l: f64) -> SurfaceSpec {
+        SurfaceSpec {
+            spectrum,
+            ..spec(ax, ay, l)
+        }
+    }
+
+    /// (|k|, |C_k|²) of every mode.
+    fn mode_powers(hf: &Heightfield) -> Vec<(f64, f64)> {
+        let mut out = Vec::new();
+        for ky in 0..hf.row_start.len() - 1 {
+            for i in hf.row_start[ky]..hf.row_start[ky + 1] {
+                let k = ((hf.kx[i] as f64).powi(2) + (ky as f64).powi(2)).sqrt();
+                out.push((k, hf.c_re[i].powi(2) + hf.c_im[i].powi(2)));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn other_spectra_have_exactly_the_requested_alpha_and_their_cutoff() {
+        for spectrum in [
+            Spectrum::Exponential {
+                cutoff_length: 0.02,
+            },
+            Spectrum::PowerLaw {
+                hurst: 0.3,
+                cutoff_length: 0.02,
+            },
+        ] {
+            for (ax, ay) in [(0.3, 0.3), (0.2, 0.5)] {
+                let hf = Heightfield::gaussian(&with(spectrum, ax, ay, 0.05), 7).unwrap();
+                assert!((hf.alpha_x() / ax - 1.0).abs() < 1e-12, "{spectrum:?}");
+                assert!((hf.alpha_y() / ay - 1.0).abs() < 1e-12, "{spectrum:?}");
+                let powers = mode_powers(&hf);
+                // Every wave vector of the half disk |k| <= 1/0.02 = 50, none beyond.
+                assert!(powers.iter().all(|&(k, _)| k <= 50.0 + 1e-9));
+                let half_disk = (1..=50)
+                    .map(|ky| 2 * ((2500 - ky * ky) as f64).sqrt().floor() as usize + 1)
+                    .sum::<usize>()
+                    + 50;
+                assert_eq!(powers.len(), half_disk, "{spectrum:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn power_law_modes_follow_the_von_karman_spectrum() {
+        // Mean |C|² over two rings of wave numbers, against S ∝ (1 + 4π²ℓ²k²)^−(H+1) averaged
+        // over the same modes. |C|² of one mode is exponentially distributed (two Gaussian
+        // parts), so a ring mean of n modes has relative standard error 1/√n; the log ratio of
+        // two ring means is held to 4 combined standard errors (two-sided p ≈ 6e-5, seed 11).
+        let (l, hurst) = (0.05, 0.7);
+        let spectrum = Spectrum::PowerLaw {
+            hurst,
+            cutoff_length: 0.008,
+        };
+        let hf = Heightfield::gaussian(&with(spectrum, 0.3, 0.3, l), 11).unwrap();
+        let powers = mode_powers(&hf);
+        let s = |k: f64| (1.0 + 4.0 * PI * PI * l * l * k * k).powf(-(hurst + 1.0));
+        let ring = |lo: f64, hi: f64| {
+            let m: Vec<(f64, f64)> = powers
+                .iter()
+                .copied()
+                .filter(|&(k, _)| k >= lo && k < hi)
+                .collect();
+            let n = m.len() as f64;
+            let power = m.iter().map(|p| p.1).sum::<f64>() / n;
+            let model = m.iter().map(|p| s(p.0)).sum::<f64>() / n;
+            (power, model, n)
+        };
+        let (p1, s1, n1) = ring(10.0, 14.0);
+        let (p2, s2, n2) = ring(80.0, 100.0);
+        let gap = ((p1 / p2) / (s1 / s2)).ln();
+        let se = (1.0 / n1 + 1.0 / n2).sqrt();
+        assert!(
+            gap.abs() < 4.0 * se,
+            "log of the observed over the model ratio {gap:.4}, standard error {se:.4}"
+        );
+        // And the Gaussian spectrum's power at k = 80 would be far below: the test can fail.
+        assert!(s2 / s1 > 1e-3);
     }
 }

@@ -396,6 +396,7 @@ mod tests {
             points: 1024,
             pattern: Pattern::Jittered,
             realizations: 1,
+            spectrum: crate::surface::Spectrum::Gaussian,
         };
         let s = crate::tile::build_surface(&spec, 5).unwrap();
         let m = &s.mesh;
