@@ -232,6 +232,22 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Draw the lobes of several run directories in one figure (plane of incidence, first
+    /// channel, log scale), one panel per incident direction they share.
+    Overlay {
+        /// The run directories (two or more).
+        #[arg(num_args = 2.., required = true)]
+        run_dirs: Vec<PathBuf>,
+        /// The PNG to write (atomically).
+        #[arg(long)]
+        out: PathBuf,
+        /// Legend names, comma-separated, one per run (default: each run's surface).
+        #[arg(long, value_delimiter = ',')]
+        names: Vec<String>,
+        /// Replace an existing file.
+        #[arg(long)]
+        force: bool,
+    },
     /// Redraw the pictures of a run directory from its run.json and table.csv.
     Plot {
         /// The run directory.
@@ -495,6 +511,12 @@ fn real_main_run(cli: Cli) -> Result<()> {
             out,
             force,
         }) => export(&run_dir, format, &out, force),
+        Some(Command::Overlay {
+            run_dirs,
+            out,
+            names,
+            force,
+        }) => overlay(&run_dirs, &names, &out, force),
         Some(Command::Plot {
             run_dir,
             log,
@@ -861,6 +883,79 @@ fn export(run_dir: &Path, format: ExportFormat, out: &Path, force: bool) -> Resu
     microsurf::io::atomic::write_file_atomic(out, &bytes)?;
     println!("wrote {}", out.display());
     Ok(())
+}
+
+/// `overlay`: the runs' plane-of-incidence lobes in one figure.
+fn overlay(dirs: &[PathBuf], names: &[String], out: &Path, force: bool) -> Result<()> {
+    if !names.is_empty() && names.len() != dirs.len() {
+        return Err(microsurf::Error::field(
+            "--names",
+            names.join(","),
+            format!("one name per run directory ({} given)", dirs.len()),
+        )
+        .into());
+    }
+    if !force && std::fs::symlink_metadata(out).is_ok() {
+        return Err(microsurf::Error::field(
+            "--out",
+            out.display(),
+            "a file that does not exist yet (overlay replaces a file only with --force)",
+        )
+        .into());
+    }
+    let tables = dirs
+        .iter()
+        .map(|d| microsurf::io::read::read_run_dir(d))
+        .collect::<microsurf::Result<Vec<_>>>()?;
+    let runs: Vec<(String, &microsurf::report::RunTable)> = tables
+        .iter()
+        .enumerate()
+        .map(|(k, t)| {
+            let name = names.get(k).cloned().unwrap_or_else(|| surface_name(t));
+            (name, t)
+        })
+        .collect();
+    let panels = microsurf::plot::overlay::overlay_panels(&runs);
+    if panels.is_empty() {
+        return Err(microsurf::Error::field(
+            "RUN_DIR",
+            dirs.iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(" "),
+            "run directories that share at least one incident direction (θi and φi)",
+        )
+        .into());
+    }
+    let first = tables[0].scene.surface();
+    let title = format!(
+        "Lobes of {} runs (first channel), α = {}",
+        tables.len(),
+        microsurf::engine::tile::rms_alpha(first.alpha_x, first.alpha_y)
+    );
+    microsurf::plot::overlay::render_overlay(&title, &panels, out)?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// A legend name for a run: its surface's spectrum and parameters.
+fn surface_name(t: &microsurf::report::RunTable) -> String {
+    use microsurf::scene::Spectrum;
+    let s = t.scene.surface();
+    let alpha = if s.alpha_x == s.alpha_y {
+        format!("α {}", s.alpha_x)
+    } else {
+        format!("αx {} αy {}", s.alpha_x, s.alpha_y)
+    };
+    let spectrum = match s.spectrum {
+        Spectrum::Gaussian => "Gaussian".to_string(),
+        Spectrum::Exponential { cutoff_length } => format!("exponential, cutoff {cutoff_length}"),
+        Spectrum::PowerLaw {
+            hurst,
+            cutoff_length,
+        } => format!("power law H {hurst}, cutoff {cutoff_length}"),
+    };
+    format!("{spectrum}, ℓ {}, {alpha}", s.correlation_length)
 }
 
 /// A line on stderr saying what a command is doing, unless `quiet`.

@@ -264,3 +264,41 @@ fn export_rgl_and_merl_write_their_files_and_refuse_what_they_cannot_hold() {
     assert!(err.contains("beam.theta_i_deg = 45"), "{err}");
     assert!(!d.join("t.bsdf").exists());
 }
+
+#[test]
+fn overlay_draws_runs_that_share_directions_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("s.toml"), SMALL).unwrap();
+    let exp = SMALL.replace(
+        "alpha = 0.4",
+        "alpha = 0.4\nspectrum = \"exponential\"\ncutoff_length = 0.1",
+    );
+    std::fs::write(d.join("e.toml"), exp).unwrap();
+    let other = SMALL.replace("theta_i_deg = [0, 45]", "theta_i_deg = [30]");
+    std::fs::write(d.join("o.toml"), other).unwrap();
+    for (scene, out) in [("s.toml", "a"), ("e.toml", "b"), ("o.toml", "c")] {
+        let (code, _, err) = microsurf(&["run", scene, "--out", out, "--no-plots", "--quiet"], d);
+        assert_eq!(code, 0, "{err}");
+    }
+    let (code, out, err) = microsurf(&["overlay", "a", "b", "--out", "f.png"], d);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("wrote f.png"), "{out}");
+    assert_eq!(&std::fs::read(d.join("f.png")).unwrap()[1..4], b"PNG");
+    // Not again without --force; names must match the runs; runs must share a direction.
+    let (code, _, err) = microsurf(&["overlay", "a", "b", "--out", "f.png"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("--out = f.png"), "{err}");
+    let (code, _, err) = microsurf(&["overlay", "a", "b", "--out", "g.png", "--names", "x"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("--names"), "{err}");
+    let (code, _, err) = microsurf(&["overlay", "a", "c", "--out", "h.png"], d);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("share at least one incident direction"),
+        "{err}"
+    );
+    let (code, _, _) = microsurf(&["overlay", "a", "--out", "i.png"], d);
+    assert_eq!(code, 2, "one run is not an overlay");
+    assert!(!d.join("g.png").exists() && !d.join("h.png").exists() && !d.join("i.png").exists());
+}

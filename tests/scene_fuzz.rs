@@ -330,30 +330,8 @@ fn clamp(text: &str) -> String {
 
 /// The scene's fields as dotted TOML paths: an exit-2 message that does not point at a line
 /// names one of these (or the `seed`).
-const FIELDS: [&str; 22] = [
-    "surface.alpha",
-    "surface.correlation_length",
-    "surface.points",
-    "surface.pattern",
-    "surface.realizations",
-    "effects.shadowing",
-    "effects.masking",
-    "effects.max_bounces",
-    "material.channels",
-    "material.fresnel",
-    "material.reflectance",
-    "material.preset",
-    "material.eta",
-    "material.k",
-    "beam.rays",
-    "beam.theta_i_deg",
-    "beam.phi_i_deg",
-    "beam.incident",
-    "table.theta_bins",
-    "table.phi_bins",
-    "seed =",
-    "`seed`",
-];
+/// Fragments that name where a scene is wrong besides its documented keys.
+const OTHER_NAMES: [&str; 2] = ["seed =", "`seed`"];
 
 /// Whether `stderr` points at a line (`line N`) or names a field (the scene file's own name,
 /// which every message carries, does not count).
@@ -362,7 +340,11 @@ fn names_field_or_line(stderr: &str) -> bool {
     let line_no = s
         .match_indices("line ")
         .any(|(i, m)| s[i + m.len()..].starts_with(|c: char| c.is_ascii_digit()));
-    line_no || FIELDS.iter().any(|f| s.contains(f))
+    line_no
+        || microsurf::scene::fields::FIELDS
+            .iter()
+            .any(|f| s.contains(f.name))
+        || OTHER_NAMES.iter().any(|f| s.contains(f))
 }
 
 /// Runs the binary with a time limit: (exit code, or None after TIMEOUT; stderr).

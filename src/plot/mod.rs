@@ -20,6 +20,7 @@ mod axes;
 mod canvas;
 pub mod hemisphere;
 pub mod lobes;
+pub mod overlay;
 pub mod slice;
 pub mod smith;
 pub mod spheres;
