@@ -123,7 +123,8 @@ impl<'a> BrdfLookup<'a> {
         self.table.channels().len()
     }
 
-    /// The simulated θi, ascending, radians.
+    /// The simulated θi, radians: ascending for [`Self::new`], in the table's order for
+    /// [`Self::any_surface`].
     pub fn theta_i(&self) -> &[f64] {
         &self.theta_i
     }
