@@ -37,8 +37,36 @@ pub struct BrdfLookup<'a> {
     order: Vec<usize>,
     /// θi of `order`, radians.
     theta_i: Vec<f64>,
-    /// Per incident direction (table order) and channel, the mean of the first θo ring.
-    pole: Vec<Vec<f64>>,
+    /// Per incident direction (table order), the mean over φo of every θo ring, ring-major
+    /// (ring × channels + channel). Ring 0's is also the pole's value.
+    ring_mean: Vec<Vec<f64>>,
+}
+
+/// The value at polar angle `theta_o` of rows interpolated linearly between their centres
+/// (`nt` rows of width π/(2 nt)): toward `pole(c)` below the first centre, the last row's value
+/// above the last. `row(k, c)` is row k's value for channel c.
+fn along_theta(
+    nt: usize,
+    theta_o: f64,
+    pole: impl Fn(usize) -> f64,
+    row: impl Fn(usize, usize) -> f64,
+    out: &mut [f64],
+) {
+    let y = theta_o.clamp(0.0, FRAC_PI_2) / (FRAC_PI_2 / nt as f64) - 0.5;
+    for (c, o) in out.iter_mut().enumerate() {
+        *o = if y < 0.0 {
+            // Between the pole (y = -0.5) and the first ring of centres.
+            let t = (y + 0.5) / 0.5;
+            (1.0 - t) * pole(c) + t * row(0, c)
+        } else if y >= (nt - 1) as f64 {
+            row(nt - 1, c)
+        } else {
+            let y0 = y.floor();
+            let wy = y - y0;
+            let k = y0 as usize;
+            (1.0 - wy) * row(k, c) + wy * row(k + 1, c)
+        };
+    }
 }
 
 impl<'a> BrdfLookup<'a> {
@@ -100,13 +128,20 @@ impl<'a> BrdfLookup<'a> {
             .iter()
             .map(|r| r.incident.theta_i_deg.to_radians())
             .collect();
-        let (np, nc) = (table.binning.phi_bins, table.channels().len());
-        let pole = table
+        let b = table.binning;
+        let (nt, np, nc) = (b.theta_bins, b.phi_bins, table.channels().len());
+        let ring_mean = table
             .incidents
             .iter()
             .map(|r| {
-                (0..nc)
-                    .map(|c| (0..np).map(|p| r.brdf[p * nc + c]).sum::<f64>() / np as f64)
+                (0..nt * nc)
+                    .map(|i| {
+                        let (row, c) = (i / nc, i % nc);
+                        (0..np)
+                            .map(|p| r.brdf[(row * np + p) * nc + c])
+                            .sum::<f64>()
+                            / np as f64
+                    })
                     .collect()
             })
             .collect();
@@ -114,7 +149,7 @@ impl<'a> BrdfLookup<'a> {
             table,
             order,
             theta_i,
-            pole,
+            ring_mean,
         })
     }
 
@@ -140,7 +175,7 @@ impl<'a> BrdfLookup<'a> {
         let r = &self.table.incidents[index];
         let b = self.table.binning;
         let (nt, np, nc) = (b.theta_bins, b.phi_bins, self.channels());
-        let (dt, dp) = (FRAC_PI_2 / nt as f64, TAU / np as f64);
+        let dp = TAU / np as f64;
         let phi = (r.incident.phi_i_deg.to_radians() + dphi).rem_euclid(TAU);
         // Columns: the two φ centres around phi, periodically.
         let x = phi / dp - 0.5;
@@ -151,21 +186,8 @@ impl<'a> BrdfLookup<'a> {
         let value = |row: usize, c: usize| {
             (1.0 - wx) * r.brdf[(row * np + c0) * nc + c] + wx * r.brdf[(row * np + c1) * nc + c]
         };
-        let y = theta_o.clamp(0.0, FRAC_PI_2) / dt - 0.5;
-        for (c, o) in out.iter_mut().enumerate().take(nc) {
-            *o = if y < 0.0 {
-                // Between the pole (y = -0.5) and the first ring of centres.
-                let t = (y + 0.5) / 0.5;
-                (1.0 - t) * self.pole[index][c] + t * value(0, c)
-            } else if y >= (nt - 1) as f64 {
-                value(nt - 1, c)
-            } else {
-                let y0 = y.floor();
-                let wy = y - y0;
-                let row = y0 as usize;
-                (1.0 - wy) * value(row, c) + wy * value(row + 1, c)
-            };
-        }
+        let mean = &self.ring_mean[index];
+        along_theta(nt, theta_o, |c| mean[c], value, &mut out[..nc]);
     }
 
     /// [`Self::at_incident`] made even in `dphi` (the mean at ±`dphi`), and at θi = 0 the mean
@@ -181,15 +203,12 @@ impl<'a> BrdfLookup<'a> {
     ) {
         let nc = self.channels();
         if self.theta_i[k] == 0.0 {
-            let np = self.table.binning.phi_bins;
-            let dp = TAU / np as f64;
-            out[..nc].fill(0.0);
-            for col in 0..np {
-                self.at_incident(k, theta_o, (col as f64 + 0.5) * dp, scratch);
-                for (o, s) in out.iter_mut().zip(scratch.iter()).take(nc) {
-                    *o += s / np as f64;
-                }
-            }
+            // The mean over the ring of the bilinear value is the θ interpolation of the rings'
+            // means.
+            let mean = &self.ring_mean[self.order[k]];
+            let nt = self.table.binning.theta_bins;
+            let row = |row: usize, c: usize| mean[row * nc + c];
+            along_theta(nt, theta_o, |c| mean[c], row, &mut out[..nc]);
             return;
         }
         self.at_incident(k, theta_o, dphi, out);
