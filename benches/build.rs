@@ -36,6 +36,7 @@ fn main() {
         pattern: Pattern::Jittered,
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
+        orientation_deg: 0.0,
     };
     let mut stages: Vec<[f64; 4]> = Vec::new();
     pool.install(|| {

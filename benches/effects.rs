@@ -35,6 +35,7 @@ fn main() {
         pattern: Pattern::Jittered,
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
+        orientation_deg: 0.0,
     };
     pool.install(|| {
         let t0 = Instant::now();

@@ -70,6 +70,7 @@ fn main() {
         pattern: Pattern::Jittered,
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
+        orientation_deg: 0.0,
     };
     let surface = build_surface(&spec, 1).unwrap();
     let mesh = &surface.mesh;

@@ -113,6 +113,7 @@ fn field_alpha_is_exact_at_the_axis_limit() {
                 pattern: Pattern::Jittered,
                 realizations: 1,
                 spectrum: microsurf::scene::Spectrum::Gaussian,
+                orientation_deg: 0.0,
             };
             let hf = Heightfield::gaussian(&spec, seed).unwrap();
             assert!(
@@ -136,6 +137,7 @@ fn an_axis_without_modes_is_a_typed_error_not_a_nan() {
         pattern: Pattern::Jittered,
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
+        orientation_deg: 0.0,
     };
     match Heightfield::gaussian(&spec, FIELD_SEED) {
         Ok(hf) => panic!("synthesised: {} x {}", hf.alpha_x(), hf.alpha_y()),

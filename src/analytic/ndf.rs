@@ -39,6 +39,9 @@ pub struct Ndf {
     /// Beckmann α along the surface's y axis (√2 × RMS slope ∂h/∂y), dimensionless; checked
     /// like [`Ndf::alpha_x`].
     pub alpha_y: f64,
+    /// (cos θ, sin θ) of the angle θ of the `alpha_x` axis from the surface's +x (see
+    /// [`Ndf::with_orientation`]); (1, 0) unless rotated.
+    axes: (f64, f64),
 }
 
 impl Ndf {
@@ -60,7 +63,34 @@ impl Ndf {
             kind,
             alpha_x,
             alpha_y,
+            axes: (1.0, 0.0),
         })
+    }
+
+    /// The same distribution with its axes rotated by `orientation_deg` about the normal:
+    /// `alpha_x` then holds along (cos θ, sin θ) and `alpha_y` along (−sin θ, cos θ), as
+    /// `surface.orientation_deg` rotates a scene's surface. D, Λ and α(φ) are evaluated on the
+    /// direction expressed in those axes.
+    pub fn with_orientation(self, orientation_deg: f64) -> Self {
+        Self {
+            axes: crate::surface::axes(orientation_deg),
+            ..self
+        }
+    }
+
+    /// The angle of the `alpha_x` axis from +x, degrees (0 unless [`Ndf::with_orientation`]).
+    pub fn orientation_deg(&self) -> f64 {
+        self.axes.1.atan2(self.axes.0).to_degrees()
+    }
+
+    /// `w` in the distribution's own axes: (w·u, w·v, w·n).
+    #[inline]
+    pub(crate) fn local(&self, w: DVec3) -> DVec3 {
+        let (c, s) = self.axes;
+        if s == 0.0 && c == 1.0 {
+            return w;
+        }
+        DVec3::new(c * w.x + s * w.y, c * w.y - s * w.x, w.z)
     }
 
     /// Whether αx, αy make a distribution that can be evaluated: both finite and > 0, with
@@ -112,13 +142,15 @@ impl Ndf {
         Self::new(NdfKind::Ggx, alpha_x, alpha_y)
     }
 
-    /// Whether αx = αy exactly (D and Λ then depend on θ only, not on φ).
+    /// Whether αx = αy exactly (D and Λ then depend on θ only, not on φ, whatever the
+    /// orientation).
     pub fn is_isotropic(&self) -> bool {
         self.alpha_x == self.alpha_y
     }
 
     /// α(φ) = √(cos²φ αx² + sin²φ αy²) in the azimuth of `w` (αx when w is along ±z).
     pub fn alpha_at(&self, w: DVec3) -> f64 {
+        let w = self.local(w);
         let r2 = w.x * w.x + w.y * w.y;
         if r2 == 0.0 {
             return self.alpha_x;
@@ -132,6 +164,7 @@ impl Ndf {
         if m.z <= 0.0 {
             return 0.0;
         }
+        let m = self.local(m);
         let (ax, ay) = (self.alpha_x, self.alpha_y);
         let sx = m.x / ax;
         let sy = m.y / ay;

@@ -90,6 +90,7 @@ impl Ndf {
     /// used). 0 along ±z, +∞ for a horizontal ω.
     pub fn lambda(&self, w: DVec3) -> f64 {
         let z = w.z.abs();
+        let w = self.local(w);
         // α(φ)² sin²θ for a unit ω.
         let r2 = w.x * w.x * self.alpha_x * self.alpha_x + w.y * w.y * self.alpha_y * self.alpha_y;
         if r2 == 0.0 {

@@ -175,6 +175,10 @@ pub struct ModelFit {
     pub alpha_x: Option<f64>,
     /// Microfacet roughness αy, as `alpha_x`.
     pub alpha_y: Option<f64>,
+    /// The angle of the `alpha_x` axis from +x, degrees, for `beckmann-measured` on a surface
+    /// whose axes `surface.orientation_deg` rotates; `None` (written as nothing) otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub orientation_deg: Option<f64>,
     /// Parameters fitted to this table (0 for a prediction).
     pub fitted_params: usize,
     /// Bins judged.
@@ -325,7 +329,8 @@ impl ModelFit {
             ModelKind::GgxSeparable => mf(iso(NdfKind::Ggx), G2Form::Separable)?,
             ModelKind::GgxCorrelated => mf(iso(NdfKind::Ggx), G2Form::HeightCorrelated)?,
             ModelKind::BeckmannMeasured => mf(
-                Ndf::try_new(NdfKind::Beckmann, p(self.alpha_x), p(self.alpha_y)),
+                Ndf::try_new(NdfKind::Beckmann, p(self.alpha_x), p(self.alpha_y))
+                    .map(|d| d.with_orientation(self.orientation_deg.unwrap_or(0.0))),
                 G2Form::HeightCorrelated,
             )?,
             ModelKind::MeasuredNdf => return None,
@@ -509,6 +514,7 @@ pub fn compare_run(
         measured: measured.as_ref(),
         measured_skipped,
         alpha: (s.alpha_x_measured, s.alpha_y_measured),
+        orientation_deg: table.scene.surface.orientation_deg,
     };
     // The fits see every bin (as energies); nothing to fit when no bin can be judged.
     let fit_sets: Vec<FitSet> = match cannot_compare {
@@ -624,6 +630,8 @@ struct Ctx<'a> {
     /// Why the measured-NDF model is left out (an ensemble), if it is.
     measured_skipped: Option<String>,
     alpha: (f64, f64),
+    /// `surface.orientation_deg`: the axes of `alpha`.
+    orientation_deg: f64,
 }
 
 impl Ctx<'_> {
@@ -653,6 +661,7 @@ impl Ctx<'_> {
             exponent: None,
             alpha_x: None,
             alpha_y: None,
+            orientation_deg: None,
             fitted_params: model.fitted_params(),
             bins,
             rel_rms: f64::NAN,
@@ -712,6 +721,7 @@ impl Ctx<'_> {
             Ok(()) => fits.push(ModelFit {
                 alpha_x: Some(self.alpha.0),
                 alpha_y: Some(self.alpha.1),
+                orientation_deg: (self.orientation_deg != 0.0).then_some(self.orientation_deg),
                 ..blank(ModelKind::BeckmannMeasured)
             }),
             Err(why) => skipped.push(Skipped {

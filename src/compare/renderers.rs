@@ -95,6 +95,14 @@ pub fn renderer_materials(c: &Comparison, anisotropic: bool) -> Vec<RendererMate
         && anisotropic
     {
         let (ax, ay) = (f.alpha_x.unwrap_or(0.0), f.alpha_y.unwrap_or(0.0));
+        // alpha_u runs along the shading frame's tangent (∂p/∂u), which a rotated surface's
+        // alpha_x axis is not: the snippet says how far to turn it.
+        let turn = f.orientation_deg.map_or(String::new(), |t| {
+            format!(
+                "<!-- alpha_u is along the surface's x axis turned by {t} degrees toward y: \
+                 rotate the tangent (or the texture's u direction) by as much -->"
+            )
+        });
         out.push(RendererMaterial {
             renderer: "mitsuba3",
             material: "roughconductor",
@@ -108,7 +116,7 @@ pub fn renderer_materials(c: &Comparison, anisotropic: bool) -> Vec<RendererMate
             stderr: None,
             flagged: !f.flags.is_empty(),
             snippet: format!(
-                "<bsdf type=\"roughconductor\"><string name=\"distribution\" value=\"beckmann\"/><float name=\"alpha_u\" value=\"{ax:.6}\"/><float name=\"alpha_v\" value=\"{ay:.6}\"/></bsdf>"
+                "<bsdf type=\"roughconductor\"><string name=\"distribution\" value=\"beckmann\"/><float name=\"alpha_u\" value=\"{ax:.6}\"/><float name=\"alpha_v\" value=\"{ay:.6}\"/></bsdf>{turn}"
             ),
         });
     }
@@ -181,6 +189,7 @@ mod tests {
             exponent: None,
             alpha_x: Some(ax),
             alpha_y: Some(ay),
+            orientation_deg: None,
             fitted_params: model.fitted_params(),
             bins: 10,
             rel_rms: 0.1,

@@ -21,10 +21,24 @@ pub struct SurfaceReport {
     pub alpha_x_requested: f64,
     /// Beckmann αy requested (√2 × RMS slope ∂h/∂y), from the scene.
     pub alpha_y_requested: f64,
-    /// αx measured on the mesh: √(2⟨(∂h/∂x)²⟩) over facets, weighted by projected area.
+    /// αx measured on the mesh: √(2⟨(∂h/∂u)²⟩) over facets, weighted by projected area, along
+    /// the scene's `alpha_x` axis u (x itself unless `surface.orientation_deg` rotates it).
     pub alpha_x_measured: f64,
-    /// αy measured on the mesh: √(2⟨(∂h/∂y)²⟩) over facets, weighted by projected area.
+    /// αy measured on the mesh along the `alpha_y` axis v, like `alpha_x_measured`.
     pub alpha_y_measured: f64,
+    /// The scene's `surface.orientation_deg`: the angle of the `alpha_x` axis from +x.
+    #[serde(default)]
+    pub orientation_deg_requested: f64,
+    /// The angle from +x of the mesh's principal slope axis nearest the `alpha_x` axis, degrees
+    /// (the eigenvector of the facets' slope covariance within 45° of it); `None` when the
+    /// mesh's slopes are isotropic, or the
+    /// surface requested is (not written then).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation_deg_measured: Option<f64>,
+    /// The same axis of the continuous field (exact spectral sums): it differs from the request
+    /// by the realisation's random cross moment ⟨∂h/∂u ∂h/∂v⟩.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation_deg_field: Option<f64>,
     /// α of the continuous field (exact spectral sum), before triangulation.
     pub alpha_field: f64,
     /// Mesh vertices (sample points after duplicates were merged).
@@ -99,6 +113,7 @@ pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<Surface> {
     let mesh = Mesh::from_triangulation(tri, &heights);
     let t3 = Instant::now();
     let s = mesh.slope_stats();
+    let (alpha_u, alpha_v, cross_uv) = s.along(spec.axes());
     let (hmin, hmax) = mesh.height_range();
     let n = heights.len() as f64;
     let mean = heights.iter().sum::<f64>() / n;
@@ -117,8 +132,24 @@ pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<Surface> {
         alpha_measured: s.alpha,
         alpha_x_requested: spec.alpha_x,
         alpha_y_requested: spec.alpha_y,
-        alpha_x_measured: s.alpha_x,
-        alpha_y_measured: s.alpha_y,
+        alpha_x_measured: alpha_u,
+        alpha_y_measured: alpha_v,
+        orientation_deg_requested: spec.orientation_deg,
+        orientation_deg_measured: if spec.alpha_x == spec.alpha_y {
+            None
+        } else {
+            crate::surface::principal_axis_deg(
+                alpha_u.powi(2),
+                alpha_v.powi(2),
+                cross_uv,
+                spec.axes(),
+            )
+        },
+        orientation_deg_field: if spec.alpha_x == spec.alpha_y {
+            None
+        } else {
+            field.principal_axis_deg()
+        },
         alpha_field: rms_alpha(field.alpha_x(), field.alpha_y()),
         points: mesh.vertices.len(),
         points_requested: spec.points,

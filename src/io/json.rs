@@ -230,7 +230,8 @@ mod tests {
                 "theta_i_deg"
             ]
         );
-        assert_eq!(keys(&v["surface"]).len(), 16);
+        // 17 always; the measured and field axes only for an anisotropic surface.
+        assert_eq!(keys(&v["surface"]).len(), 17);
         assert_eq!(
             keys(&v["ensemble"]),
             [

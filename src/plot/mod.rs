@@ -156,8 +156,13 @@ fn title(t: &RunTable, channel: usize) -> String {
             s.alpha_measured
         )
     } else {
+        let turned = if s.orientation_deg_requested == 0.0 {
+            String::new()
+        } else {
+            format!(", axes at {}°", canvas::short(s.orientation_deg_requested))
+        };
         format!(
-            "αx = {}, αy = {} (measured {:.4}, {:.4})",
+            "αx = {}, αy = {} (measured {:.4}, {:.4}){turned}",
             canvas::short(s.alpha_x_requested),
             canvas::short(s.alpha_y_requested),
             s.alpha_x_measured,

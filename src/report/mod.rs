@@ -126,7 +126,7 @@ impl EnsembleReport {
 
     /// The ensemble's surface statistics: one tile's for a single realization. For an ensemble,
     /// the measured α's, the field's α and the RMS height are RMS over the realizations (the
-    /// ensemble's own), the height range spans them all, and the requested values and counts
+    /// ensemble's own), the principal axes their mean, the height range spans them all, and the requested values and counts
     /// (points, triangles, modes) are the first realization's: they describe one tile.
     pub fn surface(&self) -> SurfaceReport {
         let m = &self.members;
@@ -137,6 +137,17 @@ impl EnsembleReport {
             s.alpha_y_measured = rms(m.iter().map(|x| x.surface.alpha_y_measured));
             s.alpha_field = rms(m.iter().map(|x| x.surface.alpha_field));
             s.height_rms = rms(m.iter().map(|x| x.surface.height_rms));
+            // Axes are angles modulo 180°: each member's is taken within 90° of the request.
+            let axis = |f: fn(&SurfaceReport) -> Option<f64>| -> Option<f64> {
+                let o = s.orientation_deg_requested;
+                let v: Option<Vec<f64>> = m
+                    .iter()
+                    .map(|x| f(&x.surface).map(|a| o + (a - o + 90.0).rem_euclid(180.0) - 90.0))
+                    .collect();
+                v.map(|v| v.iter().sum::<f64>() / v.len() as f64)
+            };
+            s.orientation_deg_measured = axis(|x| x.orientation_deg_measured);
+            s.orientation_deg_field = axis(|x| x.orientation_deg_field);
             s.height_min = m
                 .iter()
                 .map(|x| x.surface.height_min)

@@ -144,6 +144,8 @@ pub fn study_scene(scene: &Scene, alpha: f64, theta_i: &[f64]) -> Result<Scene> 
     scene.edit(|p| {
         p.surface.alpha_x = alpha;
         p.surface.alpha_y = alpha;
+        // An isotropic surface has no axes to turn.
+        p.surface.orientation_deg = 0.0;
         p.effects = Effects {
             shadowing: true,
             masking: true,

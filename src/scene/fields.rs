@@ -103,6 +103,14 @@ pub const FIELDS: &[FieldDoc] = &[
         "Hurst exponent H of the power law (roughness exponent; ½ is the exponential).",
     ),
     field(
+        "surface.orientation_deg",
+        "float",
+        "`0`",
+        "[−180, 180]; 0 unless anisotropic",
+        "Angle of the anisotropy axes from +x toward +y, degrees: `alpha_x` is the roughness \
+         along (cos θ, sin θ) and `alpha_y` along (−sin θ, cos θ).",
+    ),
+    field(
         "surface.points",
         "integer",
         "`262144` (2¹⁸)",

@@ -355,6 +355,7 @@ mod tests {
                 pattern: Pattern::Jittered,
                 realizations: 1,
                 spectrum: crate::surface::Spectrum::Gaussian,
+                orientation_deg: 0.0,
             }
         );
         assert_eq!(

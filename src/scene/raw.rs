@@ -55,6 +55,8 @@ pub(crate) struct RawSurface {
     pub hurst: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cutoff_length: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation_deg: Option<f64>,
 }
 
 /// `[effects]`.
@@ -244,6 +246,7 @@ impl From<&Scene> for RawScene {
                 Spectrum::Exponential { cutoff_length }
                 | Spectrum::PowerLaw { cutoff_length, .. } => Some(cutoff_length),
             },
+            orientation_deg: Some(s.orientation_deg),
         };
         let effects = RawEffects {
             shadowing: Some(scene.effects.shadowing),

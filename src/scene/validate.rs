@@ -197,6 +197,24 @@ fn surface(raw: Option<RawSurface>) -> Result<SurfaceSpec> {
     }
     axis_correlation_lengths(alpha_x, alpha_y, correlation_length)?;
     let spectrum = spectrum(&raw, correlation_length)?;
+    let orientation_deg = match raw.orientation_deg {
+        None => 0.0,
+        Some(v) => number(
+            "surface.orientation_deg",
+            v,
+            (-180.0..=180.0).contains(&v),
+            "a finite angle in degrees from -180 to 180: the angle of the alpha_x axis from +x \
+             toward +y",
+        )?,
+    };
+    if orientation_deg != 0.0 && alpha_x == alpha_y {
+        return Err(Error::field(
+            "surface.orientation_deg",
+            fmt_num(orientation_deg),
+            "0 for an isotropic surface (it has no axes to rotate): give surface.alpha_x and \
+             surface.alpha_y to rotate an anisotropic one",
+        ));
+    }
     let points = integer("surface.points", raw.points, 1 << 18, 1, MAX_POINTS)? as usize;
     if let Spectrum::Exponential { cutoff_length } | Spectrum::PowerLaw { cutoff_length, .. } =
         spectrum
@@ -271,6 +289,7 @@ fn surface(raw: Option<RawSurface>) -> Result<SurfaceSpec> {
         pattern,
         realizations: realizations as usize,
         spectrum,
+        orientation_deg,
     })
 }
 

@@ -15,6 +15,7 @@ pub fn spec(alpha: f64, points: usize) -> SurfaceSpec {
         pattern: Pattern::Jittered,
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
+        orientation_deg: 0.0,
     }
 }
 

@@ -394,6 +394,7 @@ mod tests {
             pattern: Pattern::Jittered,
             realizations: 1,
             spectrum: crate::surface::Spectrum::Gaussian,
+            orientation_deg: 0.0,
         };
         let surface = build_surface(&spec, 5).unwrap();
         let mesh = &surface.mesh;
@@ -499,6 +500,7 @@ mod tests {
             pattern: Pattern::Jittered,
             realizations: 1,
             spectrum: crate::surface::Spectrum::Gaussian,
+            orientation_deg: 0.0,
         };
         let surface = build_surface(&spec, 2).unwrap();
         let grid = Grid::build(&surface.mesh);

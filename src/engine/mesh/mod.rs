@@ -46,6 +46,23 @@ pub struct SlopeStats {
     pub alpha_y: f64,
     /// √⟨|∇h|²⟩ = √((αx² + αy²)/2).
     pub alpha: f64,
+    /// 2⟨∂h/∂x ∂h/∂y⟩, the off-diagonal of the slope covariance in the units of α².
+    pub alpha_xy: f64,
+}
+
+impl SlopeStats {
+    /// (α_u, α_v, 2⟨∂h/∂u ∂h/∂v⟩) along the axes u = (c, s), v = (−s, c): the covariance
+    /// rotated into that frame. Exactly (αx, αy, cross) for (c, s) = (1, 0).
+    pub fn along(&self, (c, s): (f64, f64)) -> (f64, f64, f64) {
+        if s == 0.0 && c == 1.0 {
+            return (self.alpha_x, self.alpha_y, self.alpha_xy);
+        }
+        let (a, b, x) = (self.alpha_x.powi(2), self.alpha_y.powi(2), self.alpha_xy);
+        let au2 = c * c * a + 2.0 * c * s * x + s * s * b;
+        let av2 = s * s * a - 2.0 * c * s * x + c * c * b;
+        let uv = c * s * (b - a) + (c * c - s * s) * x;
+        (au2.max(0.0).sqrt(), av2.max(0.0).sqrt(), uv)
+    }
 }
 
 impl Mesh {
@@ -91,12 +108,13 @@ impl Mesh {
             alpha_x: s.alpha_x / m,
             alpha_y: s.alpha_y / m,
             alpha: s.alpha / m,
+            alpha_xy: s.alpha_xy / (m * m),
         }
     }
 
     /// [`Mesh::slope_stats`] of the slopes multiplied by `m`, and the largest |slope| (unscaled).
     fn slope_stats_scaled(&self, m: f64) -> (SlopeStats, f64) {
-        let (mut sx, mut sy, mut sa, mut gmax) = (0.0, 0.0, 0.0, 0.0_f64);
+        let (mut sx, mut sy, mut sxy, mut sa, mut gmax) = (0.0, 0.0, 0.0, 0.0, 0.0_f64);
         for t in 0..self.triangles.len() {
             let n = self.cross(t);
             let a = n.z / 2.0;
@@ -105,6 +123,7 @@ impl Mesh {
             let (gx, gy) = (gx * m, gy * m);
             sx += a * gx * gx;
             sy += a * gy * gy;
+            sxy += a * gx * gy;
             sa += a;
         }
         let alpha_x = (2.0 * sx / sa).sqrt();
@@ -113,6 +132,7 @@ impl Mesh {
             alpha_x,
             alpha_y,
             alpha: ((sx + sy) / sa).sqrt(),
+            alpha_xy: 2.0 * sxy / sa,
         };
         (stats, gmax)
     }

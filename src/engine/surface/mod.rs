@@ -70,13 +70,23 @@ impl Spectrum {
         }
     }
 
-    /// Largest |kx| and |ky| a kept mode can have, for axis correlation lengths (ℓx, ℓy).
-    fn k_max(&self, lx: f64, ly: f64) -> (i32, i32) {
+    /// Largest |kx| and |ky| a kept mode can have, for correlation lengths (ℓu, ℓv) along the
+    /// axes u = (c, s), v = (−s, c).
+    fn k_max(&self, lx: f64, ly: f64, (c, s): (f64, f64)) -> (i32, i32) {
         match *self {
-            Spectrum::Gaussian => (
+            Spectrum::Gaussian if s == 0.0 => (
                 ((SPECTRAL_CUT.sqrt() / (PI * lx)).floor() as i32).max(1),
                 ((SPECTRAL_CUT.sqrt() / (PI * ly)).floor() as i32).max(1),
             ),
+            Spectrum::Gaussian => {
+                // The bounding box of the rotated ellipse π²(ℓu² ku² + ℓv² kv²) ≤ cut.
+                let r = SPECTRAL_CUT.sqrt() / PI;
+                let (ex, ey) = (r / lx, r / ly);
+                (
+                    ((c * ex).hypot(s * ey).floor() as i32).max(1),
+                    ((s * ex).hypot(c * ey).floor() as i32).max(1),
+                )
+            }
             Spectrum::Exponential { cutoff_length } | Spectrum::PowerLaw { cutoff_length, .. } => {
                 let k = ((1.0 / cutoff_length).floor() as i32).max(1);
                 (k, k)
@@ -162,6 +172,34 @@ pub struct SurfaceSpec {
     /// flat, as the scene's keys `spectrum`, `cutoff_length` and `hurst`.
     #[serde(flatten)]
     pub spectrum: Spectrum,
+    /// Angle of the anisotropy axes, degrees, from +x toward +y: `alpha_x` is the roughness
+    /// along u = (cos θ, sin θ) and `alpha_y` along v = (−sin θ, cos θ). 0 leaves them on x
+    /// and y.
+    pub orientation_deg: f64,
+}
+
+impl SurfaceSpec {
+    /// (cos θ, sin θ) of [`SurfaceSpec::orientation_deg`]; exactly (1, 0) at 0.
+    pub fn axes(&self) -> (f64, f64) {
+        axes(self.orientation_deg)
+    }
+}
+
+/// (cos θ, sin θ) of an orientation in degrees; exactly (1, 0) at 0, and exact at multiples
+/// of 90° so that a quarter turn maps the wave-vector lattice onto itself.
+pub fn axes(orientation_deg: f64) -> (f64, f64) {
+    let q = orientation_deg / 90.0;
+    if q == q.round() {
+        match (q as i64).rem_euclid(4) {
+            0 => (1.0, 0.0),
+            1 => (0.0, 1.0),
+            2 => (-1.0, 0.0),
+            _ => (0.0, -1.0),
+        }
+    } else {
+        let (s, c) = orientation_deg.to_radians().sin_cos();
+        (c, s)
+    }
 }
 
 use crate::rng;
@@ -169,7 +207,7 @@ use crate::{Error, Result};
 use rand::RngExt;
 use rayon::prelude::*;
 use serde::Serialize;
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_PI_4, PI};
 
 /// Spectral cut: modes with π²(ℓx²kx² + ℓy²ky²) above this are dropped.
 const SPECTRAL_CUT: f64 = 18.0;
@@ -247,7 +285,31 @@ pub struct Heightfield {
     c_im: Vec<f64>,
     alpha_x: f64,
     alpha_y: f64,
+    /// 2⟨∂h/∂u ∂h/∂v⟩ (see [`Heightfield::alpha_cross`]).
+    cross: f64,
+    /// See [`Heightfield::axis_sigma_deg`].
+    axis_sigma_deg: f64,
+    /// (cos θ, sin θ) of the anisotropy axes.
+    axes: (f64, f64),
     sigma: f64,
+}
+
+/// The angle, degrees from +x, of the axis u of a slope covariance given in the frame (u, v) =
+/// ((c, s), (−s, c)) as (α_u², α_v², 2⟨∂u ∂v⟩), after rotating u by the off-diagonal term onto
+/// its principal axis: θ + ½·atan(2·cross/(α_u² − α_v²)), the eigenvector within 45° of u (for α_u < α_v the principal axis of larger variance is the image of v, and u is
+/// the one 90° from it). `None` when the covariance is isotropic (no axes).
+pub fn principal_axis_deg(au2: f64, av2: f64, cross: f64, (c, s): (f64, f64)) -> Option<f64> {
+    let diff = au2 - av2;
+    if diff.abs() <= 1e-12 * (au2 + av2) && cross.abs() <= 1e-12 * (au2 + av2) {
+        return None;
+    }
+    // tan 2δ = 2·cross/(a − b) for either eigenvector; ½·atan gives the one within 45° of u.
+    let delta = if diff == 0.0 {
+        FRAC_PI_4.copysign(cross)
+    } else {
+        0.5 * (2.0 * cross / diff).atan()
+    };
+    Some(s.atan2(c).to_degrees() + delta.to_degrees())
 }
 
 /// One standard normal deviate (Box–Muller; the generator is a deterministic stream).
@@ -270,13 +332,18 @@ impl Heightfield {
         let l = spec.correlation_length;
         let (lx, ly) = axis_lengths(ax, ay, l);
         let spectrum = spec.spectrum;
-        let (kx_max, ky_max) = spectrum.k_max(lx, ly);
+        let (c, s) = spec.axes();
+        // A wave vector's components along the anisotropy axes u = (c, s), v = (−s, c);
+        // exactly (kx, ky) when the axes are x and y.
+        let along = |kx: f64, ky: f64| (kx * c + ky * s, ky * c - kx * s);
+        let (kx_max, ky_max) = spectrum.k_max(lx, ly, (c, s));
         let mut rows: Vec<Vec<(i32, f64, f64, f64)>> = vec![Vec::new(); ky_max as usize + 1];
         for ky in 0..=ky_max {
             // One stream per row keeps the realisation independent of the order of evaluation.
             let mut r = rng::stream(seed, rng::tag::SPECTRUM, &[ky as u64]);
             for kx in -kx_max..=kx_max {
-                let q2 = (lx * kx as f64).powi(2) + (ly * ky as f64).powi(2);
+                let (ku, kv) = along(kx as f64, ky as f64);
+                let q2 = (lx * ku).powi(2) + (ly * kv).powi(2);
                 let k2 = (kx as f64).powi(2) + (ky as f64).powi(2);
                 // Half plane: ky > 0, or ky == 0 and kx > 0. Draws are made for every kx so the
                 // stream position does not depend on the cut.
@@ -295,7 +362,8 @@ impl Heightfield {
             .enumerate()
             .flat_map(|(ky, row)| {
                 row.iter().map(move |&(kx, re, im, _)| {
-                    ((kx as f64).powi(2), (ky as f64).powi(2), re * re + im * im)
+                    let (ku, kv) = along(kx as f64, ky as f64);
+                    (ku.powi(2), kv.powi(2), re * re + im * im)
                 })
             })
             .collect();
@@ -327,7 +395,8 @@ impl Heightfield {
         for (ky, row) in rows.iter().enumerate() {
             row_start.push(kxs.len());
             for &(kx, re, im, _) in row {
-                let e = beta * ((kx as f64).powi(2) - (ky as f64).powi(2)) / scale_k;
+                let (ku, kv) = along(kx as f64, ky as f64);
+                let e = beta * (ku.powi(2) - kv.powi(2)) / scale_k;
                 let f = scale * (e - shift / 2.0).exp();
                 kxs.push(kx);
                 c_re.push(re * f);
@@ -344,6 +413,9 @@ impl Heightfield {
             c_im,
             alpha_x: 0.0,
             alpha_y: 0.0,
+            cross: 0.0,
+            axis_sigma_deg: f64::INFINITY,
+            axes: (c, s),
             sigma: var.sqrt(),
         };
         let m = crate::numeric::pow2_scale(
@@ -352,9 +424,7 @@ impl Heightfield {
                 .chain(&hf.c_im)
                 .fold(0.0_f64, |a, c| a.max(c.abs())),
         );
-        let (fx, fy) = hf.field_alphas(m);
-        hf.alpha_x = fx;
-        hf.alpha_y = fy;
+        hf.field_alphas(m);
         if m != 1.0 {
             // The squares of coefficients this small (α ≲ 1e-150) or large underflow or
             // overflow: the RMS height from the scaled coefficients instead.
@@ -372,16 +442,65 @@ impl Heightfield {
     /// Exact (αx, αy) of the continuous field from its coefficients, each multiplied by the
     /// power of two `m` (so that their squares neither underflow nor overflow; 1 for any
     /// ordinary surface, where the result is bit for bit the unscaled one).
-    fn field_alphas(&self, m: f64) -> (f64, f64) {
-        let (mut sx, mut sy) = (0.0, 0.0);
+    ///
+    /// The slopes are taken along the anisotropy axes u, v, and the cross moment
+    /// 2⟨∂h/∂u ∂h/∂v⟩ = 4π² Σ |C|² ku kv is stored beside them (0 in expectation; nonzero in a
+    /// realisation, whose modes have random powers).
+    fn field_alphas(&mut self, m: f64) {
+        let (c, s) = self.axes;
+        let (mut su, mut sv, mut suv) = (0.0, 0.0, 0.0);
         for ky in 0..self.row_start.len() - 1 {
             for i in self.row_start[ky]..self.row_start[ky + 1] {
                 let p = (self.c_re[i] * m).powi(2) + (self.c_im[i] * m).powi(2);
-                sx += p * (self.kx[i] as f64).powi(2);
-                sy += p * (ky as f64).powi(2);
+                let (kx, kyf) = (self.kx[i] as f64, ky as f64);
+                let (ku, kv) = (kx * c + kyf * s, kyf * c - kx * s);
+                su += p * ku.powi(2);
+                sv += p * kv.powi(2);
+                suv += p * ku * kv;
             }
         }
-        (2.0 * PI * sx.sqrt() / m, 2.0 * PI * sy.sqrt() / m)
+        self.alpha_x = 2.0 * PI * su.sqrt() / m;
+        self.alpha_y = 2.0 * PI * sv.sqrt() / m;
+        self.cross = 4.0 * PI * PI * suv / (m * m);
+        // The cross sum Σ p ku kv has mean 0 and, each mode's power p being exponentially
+        // distributed about its spectrum S (E p² = 2S², so S² ≈ p²/2), variance Σ S² ku² kv²;
+        // the axis turns by δ ≈ cross/(α_u² − α_v²), whose standard deviation this is.
+        let mut var = 0.0;
+        for ky in 0..self.row_start.len() - 1 {
+            for i in self.row_start[ky]..self.row_start[ky + 1] {
+                let p = (self.c_re[i] * m).powi(2) + (self.c_im[i] * m).powi(2);
+                let (kx, kyf) = (self.kx[i] as f64, ky as f64);
+                let (ku, kv) = (kx * c + kyf * s, kyf * c - kx * s);
+                var += 0.5 * (p * ku * kv).powi(2);
+            }
+        }
+        self.axis_sigma_deg = (var.sqrt() / (su - sv).abs()).to_degrees();
+    }
+
+    /// Standard deviation, degrees, of the realised principal slope axis about the requested
+    /// one over realisations of this spectrum (from the cross moment's variance over the
+    /// modes); infinite for an isotropic field.
+    pub fn axis_sigma_deg(&self) -> f64 {
+        self.axis_sigma_deg
+    }
+
+    /// 2⟨∂h/∂u ∂h/∂v⟩ of the continuous field along its anisotropy axes (u, v), the off-diagonal
+    /// of the slope covariance in the units of α².
+    pub fn alpha_cross(&self) -> f64 {
+        self.cross
+    }
+
+    /// The axis of largest slope variance of the continuous field, degrees from +x, reduced to
+    /// within 90° of the requested orientation: where `alpha_x` > `alpha_y` it is u rotated by
+    /// the realisation's small cross term, and where `alpha_x` < `alpha_y` v is that axis, so
+    /// the angle of u is returned (the one 90° from it). `None` for an isotropic field.
+    pub fn principal_axis_deg(&self) -> Option<f64> {
+        principal_axis_deg(
+            self.alpha_x.powi(2),
+            self.alpha_y.powi(2),
+            self.cross,
+            self.axes,
+        )
     }
 
     /// Number of Fourier modes.
@@ -532,6 +651,7 @@ mod tests {
             pattern: Pattern::Uniform,
             realizations: 1,
             spectrum: Spectrum::Gaussian,
+            orientation_deg: 0.0,
         }
     }
 

@@ -397,6 +397,7 @@ mod tests {
             pattern: Pattern::Jittered,
             realizations: 1,
             spectrum: crate::surface::Spectrum::Gaussian,
+            orientation_deg: 0.0,
         };
         let s = crate::tile::build_surface(&spec, 5).unwrap();
         let m = &s.mesh;

@@ -131,7 +131,8 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
     let (ax, ay) = ctx.alpha_measured();
     // Measured α 0 on an axis: the exact visible-fraction test still runs, the comparison with
     // Smith–Beckmann cannot be made.
-    let ndf = Ndf::try_new(NdfKind::Beckmann, ax, ay);
+    let ndf = Ndf::try_new(NdfKind::Beckmann, ax, ay)
+        .map(|d| d.with_orientation(ctx.scene.surface.orientation_deg));
     let level =
         sidak_level(SIGNIFICANCE, THETA.len()).map_err(|e| stats_err("check.masking", e))?;
     let mut lines = Vec::new();

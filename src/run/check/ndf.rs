@@ -122,7 +122,57 @@ pub fn check(ctx: &Context) -> Result<Vec<Line>> {
         None => histogram_line(ctx, NAME),
     }];
     density_lines(ctx, &mut lines)?;
+    if let Some(line) = axes_line(ctx) {
+        lines.push(line);
+    }
     Ok(lines)
+}
+
+/// Allowance, degrees, for the mesh's own error in the principal axis (a linear interpolant's
+/// slopes against the field's), added to the realisation's 4σ.
+pub const AXES_MESH_ALLOWANCE_DEG: f64 = 0.5;
+
+/// For an anisotropic scene: the principal axis of the facets' slope covariance (the one
+/// nearest the `alpha_x` axis) against `surface.orientation_deg`. The realised field's axis
+/// differs from the request by its random cross moment, of standard deviation σ computed from
+/// its modes ([`crate::surface::Heightfield::axis_sigma_deg`]); the mesh is held to 4σ (p ≈ 6e-5
+/// two-sided) plus [`AXES_MESH_ALLOWANCE_DEG`]. Asserted: surfaces whose axes are not where the
+/// scene says fail it.
+fn axes_line(ctx: &Context) -> Option<Line> {
+    const NAME: &str = "ndf principal axes vs orientation_deg";
+    let spec = &ctx.scene.surface;
+    if spec.alpha_x == spec.alpha_y {
+        return None;
+    }
+    let r = &ctx.surface.report;
+    let field = &ctx.surface.field;
+    let Some(measured) = r.orientation_deg_measured else {
+        return Some(Line::skip(NAME, "the mesh's slopes are isotropic"));
+    };
+    // The difference of two axis angles, reduced to (−90°, 90°].
+    let wrap = |d: f64| {
+        let d = (d + 90.0).rem_euclid(180.0) - 90.0;
+        if d == -90.0 { 90.0 } else { d }
+    };
+    let gap = wrap(measured - spec.orientation_deg);
+    let sigma = field.axis_sigma_deg();
+    let bound = 4.0 * sigma + AXES_MESH_ALLOWANCE_DEG;
+    let field_axis = field
+        .principal_axis_deg()
+        .map_or("-".to_owned(), |a| format!("{a:.3}"));
+    Some(Line::assert(
+        NAME,
+        format!(
+            "mesh axis {measured:.3} deg, field {field_axis} deg, requested {} deg: gap {gap:.3} \
+             deg",
+            spec.orientation_deg
+        ),
+        format!(
+            "|gap| <= 4 sigma + {AXES_MESH_ALLOWANCE_DEG} = {bound:.3} deg (sigma {sigma:.3} deg \
+             from the modes)"
+        ),
+        gap.abs() <= bound,
+    ))
 }
 
 fn histogram_line(ctx: &Context, name: &str) -> Line {

@@ -67,7 +67,10 @@ pub struct SingleResult {
 /// the comparison then.
 pub fn compare(ctx: &Context, theta_i: &[f64]) -> Vec<SingleResult> {
     let (ax, ay) = ctx.alpha_measured();
-    let model = MicrofacetBrdf::new(Ndf::beckmann_aniso(ax, ay), G2Form::HeightCorrelated);
+    let model = MicrofacetBrdf::new(
+        Ndf::beckmann_aniso(ax, ay).with_orientation(ctx.scene.surface.orientation_deg),
+        G2Form::HeightCorrelated,
+    );
     let inc: Vec<(f64, f64)> = theta_i.iter().map(|&t| (t, 0.0)).collect();
     let effects = Effects {
         shadowing: true,
