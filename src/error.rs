@@ -77,6 +77,16 @@ pub enum Error {
         /// What is wrong with it, with a line number where there is one.
         message: String,
     },
+    /// A heightmap file named by `surface.heightmap` cannot be used: it is missing, truncated,
+    /// not in the format its name says, holds no pixels or NaN pixels the scene did not ask to
+    /// fill, or carries an implausible pixel size.
+    #[error("heightmap {}: {message}", path.display())]
+    Heightmap {
+        /// The heightmap file as the scene names it (relative to the scene file's directory).
+        path: PathBuf,
+        /// What is wrong with it, naming the header key, offset or pixel where there is one.
+        message: String,
+    },
     /// The output directory cannot be used.
     #[error("output directory {}: {message}", path.display())]
     OutputDir {

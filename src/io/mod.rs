@@ -9,6 +9,7 @@ pub mod atomic;
 pub mod csv;
 mod digest;
 pub mod exr;
+pub mod heightmap;
 pub mod json;
 pub mod lookup;
 pub mod merl;

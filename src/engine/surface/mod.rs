@@ -19,6 +19,7 @@
 //! accept at most 0.5 along each axis ([`MAX_CORRELATION_LENGTH`] explains why),
 //! and an axis with no mode at all (ℓ > √18/π) is an error here, not a NaN.
 
+pub mod measured;
 pub mod points;
 
 /// The height spectrum of the random field: which Fourier modes it has and their amplitudes.
