@@ -37,6 +37,7 @@ fn main() {
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
         orientation_deg: 0.0,
+        heightmap: None,
     };
     let mut stages: Vec<[f64; 4]> = Vec::new();
     pool.install(|| {

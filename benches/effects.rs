@@ -36,6 +36,7 @@ fn main() {
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
         orientation_deg: 0.0,
+        heightmap: None,
     };
     pool.install(|| {
         let t0 = Instant::now();

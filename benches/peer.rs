@@ -71,6 +71,7 @@ fn main() {
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
         orientation_deg: 0.0,
+        heightmap: None,
     };
     let surface = build_surface(&spec, 1).unwrap();
     let mesh = &surface.mesh;

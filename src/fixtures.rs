@@ -43,6 +43,7 @@ pub(crate) mod io {
                 realizations: 1,
                 spectrum: crate::surface::Spectrum::Gaussian,
                 orientation_deg: 0.0,
+                heightmap: None,
             },
             effects: Effects {
                 shadowing: true,
@@ -97,6 +98,7 @@ pub(crate) mod io {
             height_min: -0.1,
             height_max: 0.12,
             height_rms: 0.03,
+            heightmap: None,
         };
         let albedo: Vec<Vec<f64>> = incidents.iter().map(IncidentResult::albedo).collect();
         RunReport {
@@ -223,6 +225,7 @@ pub(crate) mod tables {
             height_min: -0.1,
             height_max: 0.1,
             height_rms: 0.03,
+            heightmap: None,
         };
         RunTable {
             version: "test".into(),
@@ -237,6 +240,7 @@ pub(crate) mod tables {
                     realizations: 1,
                     spectrum: crate::surface::Spectrum::Gaussian,
                     orientation_deg: 0.0,
+                    heightmap: None,
                 },
                 effects: Effects {
                     shadowing: true,

@@ -248,6 +248,26 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Write a scene's surface (its continuous field) as a heightmap: a .gsf or .npy grid of
+    /// N × N heights over the tile, which is one length unit wide. Read back as
+    /// `[surface] heightmap = FILE` with `periodize = "periodic"` and `detrend = "none"` it is
+    /// the same surface.
+    Surface {
+        /// The scene file (default: the embedded default scene).
+        scene: Option<PathBuf>,
+        /// The .gsf or .npy file to write (atomically).
+        #[arg(long)]
+        out: PathBuf,
+        /// Pixels along each side.
+        #[arg(long, default_value_t = 512)]
+        pixels: usize,
+        /// Which realization of an ensemble scene.
+        #[arg(long, default_value_t = 0)]
+        realization: usize,
+        /// Replace an existing file.
+        #[arg(long)]
+        force: bool,
+    },
     /// Redraw the pictures of a run directory from its run.json and table.csv.
     Plot {
         /// The run directory.
@@ -517,6 +537,35 @@ fn real_main_run(cli: Cli) -> Result<()> {
             names,
             force,
         }) => overlay(&run_dirs, &names, &out, force),
+        Some(Command::Surface {
+            scene,
+            out,
+            pixels,
+            realization,
+            force,
+        }) => {
+            if !force && std::fs::symlink_metadata(&out).is_ok() {
+                return Err(microsurf::Error::field(
+                    "--out",
+                    out.display(),
+                    "a file that does not exist yet (surface replaces a file only with --force)",
+                )
+                .into());
+            }
+            let scene = match &scene {
+                Some(p) => Scene::load(p)?,
+                None => Scene::default_scene(),
+            };
+            microsurf::engine::surface::heightmap::write_field(
+                scene.surface(),
+                scene.seed(),
+                realization,
+                pixels,
+                &out,
+            )?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
         Some(Command::Plot {
             run_dir,
             log,

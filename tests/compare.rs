@@ -98,6 +98,7 @@ fn synthetic_table<B: Brdf>(model: &B, seed: u64) -> (RunTable, Vec<Vec<f64>>) {
         height_min: 0.0,
         height_max: 0.0,
         height_rms: 0.0,
+        heightmap: None,
     };
     let ensemble = EnsembleReport::one_tile(
         scene.seed(),

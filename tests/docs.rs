@@ -279,6 +279,7 @@ const WRITER_SCENES: &[&str] = &[
     "surface.alpha = 0.3\nmaterial.fresnel = \"conductor\"\nmaterial.preset = \"gold\"\n\
      beam.incident = [{ theta_i_deg = 0.0, phi_i_deg = 0.0 }, { theta_i_deg = 30.0, phi_i_deg = 90.0 }]\n",
     "surface.alpha = 0.3\nsurface.spectrum = \"power_law\"\nsurface.hurst = 0.6\nsurface.cutoff_length = 0.02\n",
+    "surface.heightmap = \"examples/maps/small-grid.txt\"\nsurface.pixel_size = 12.5\nsurface.z_scale = 1.0\nsurface.periodize = \"mirror\"\n",
 ];
 
 #[test]

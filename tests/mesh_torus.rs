@@ -124,6 +124,7 @@ fn facet_normals_point_up_on_a_rough_surface() {
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
         orientation_deg: 0.0,
+        heightmap: None,
     };
     let hf = microsurf::engine::surface::Heightfield::gaussian(&spec, FIELD_SEED).unwrap();
     let t = triangulate(&generate(Pattern::Jittered, 2000, 8)).unwrap();

@@ -114,6 +114,7 @@ fn field_alpha_is_exact_at_the_axis_limit() {
                 realizations: 1,
                 spectrum: microsurf::scene::Spectrum::Gaussian,
                 orientation_deg: 0.0,
+                heightmap: None,
             };
             let hf = Heightfield::gaussian(&spec, seed).unwrap();
             assert!(
@@ -138,6 +139,7 @@ fn an_axis_without_modes_is_a_typed_error_not_a_nan() {
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
         orientation_deg: 0.0,
+        heightmap: None,
     };
     match Heightfield::gaussian(&spec, FIELD_SEED) {
         Ok(hf) => panic!("synthesised: {} x {}", hf.alpha_x(), hf.alpha_y()),

@@ -138,6 +138,7 @@ fn beam_rays_are_walked_to_their_hit_however_far() {
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
         orientation_deg: 0.0,
+        heightmap: None,
     };
     let hf = Heightfield::gaussian(&spec, FIELD_SEED).unwrap();
     let t = triangulate(&points::generate(spec.pattern, spec.points, 4)).unwrap();

@@ -59,6 +59,11 @@ pub struct SurfaceReport {
     pub height_max: f64,
     /// RMS of the vertex heights about their mean, torus units.
     pub height_rms: f64,
+    /// The measured map the surface was made from (`surface.heightmap`): its size, scale,
+    /// what was removed, its α, RMS height and autocorrelation length (not written for a
+    /// synthesised surface).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heightmap: Option<crate::surface::heightmap::MapReport>,
 }
 
 /// A built surface: the continuous field, its mesh and the statistics of both.
@@ -99,7 +104,10 @@ pub fn rms_alpha(alpha_x: f64, alpha_y: f64) -> f64 {
 pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<Surface> {
     check_surface_memory(spec)?;
     let t0 = Instant::now();
-    let field = Heightfield::gaussian(spec, seed)?;
+    let field = match &spec.heightmap {
+        None => Heightfield::gaussian(spec, seed)?,
+        Some(map) => crate::surface::heightmap::field(spec, map, seed)?,
+    };
     let pts = points::generate(spec.pattern, spec.points, seed);
     let t1 = Instant::now();
     let (distinct, duplicates_merged) = crate::mesh::periodic::distinct_points(&pts)?;
@@ -160,6 +168,10 @@ pub fn build_surface(spec: &SurfaceSpec, seed: u64) -> Result<Surface> {
         height_min: hmin,
         height_max: hmax,
         height_rms: rms,
+        heightmap: match &spec.heightmap {
+            Some(map) => Some(map.prepared()?.report.clone()),
+            None => None,
+        },
     };
     let timing = BuildTiming {
         surface_s: (t1 - t0).as_secs_f64() + (t3 - t2).as_secs_f64(),

@@ -154,14 +154,19 @@ pub struct RawHeightmap {
 /// Reads the heightmap file `path` with the reader its extension names
 /// ([`MapFormat::from_path`]).
 pub fn read_heightmap(path: &Path) -> Result<RawHeightmap> {
-    let format = MapFormat::from_path(path)?;
+    MapFormat::from_path(path)?;
     let bytes = std::fs::read(path).map_err(|e| Error::io("reading", path, e))?;
-    match format {
-        MapFormat::Gsf => parse_gsf(path, &bytes),
-        MapFormat::Npy => parse_npy(path, &bytes),
-        MapFormat::Exr => parse_exr(path, &bytes),
-        MapFormat::Png => parse_png16(path, &bytes),
-        MapFormat::Text => parse_text(path, &bytes),
+    parse_bytes(path, &bytes)
+}
+
+/// Parses `bytes`, the content of `path`, with the reader the path's extension names.
+pub fn parse_bytes(path: &Path, bytes: &[u8]) -> Result<RawHeightmap> {
+    match MapFormat::from_path(path)? {
+        MapFormat::Gsf => parse_gsf(path, bytes),
+        MapFormat::Npy => parse_npy(path, bytes),
+        MapFormat::Exr => parse_exr(path, bytes),
+        MapFormat::Png => parse_png16(path, bytes),
+        MapFormat::Text => parse_text(path, bytes),
     }
 }
 

@@ -7,7 +7,7 @@
 
 pub mod atomic;
 pub mod csv;
-mod digest;
+pub(crate) mod digest;
 pub mod exr;
 pub mod heightmap;
 pub mod json;

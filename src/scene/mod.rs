@@ -188,7 +188,12 @@ impl Scene {
                 ),
             )
         })?;
-        Scene::from_toml_str(&text, &origin)
+        let raw: raw::RawScene = toml::from_str(&text).map_err(|e| Error::SceneSyntax {
+            origin: origin.clone(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
+        // A relative surface.heightmap is the scene file's neighbour.
+        validate::resolve_in(raw, path.parent())
     }
 
     /// The built-in default scene ([`DEFAULT_SCENE_TOML`]).
@@ -356,6 +361,7 @@ mod tests {
                 realizations: 1,
                 spectrum: crate::surface::Spectrum::Gaussian,
                 orientation_deg: 0.0,
+                heightmap: None,
             }
         );
         assert_eq!(

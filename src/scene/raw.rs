@@ -57,6 +57,20 @@ pub(crate) struct RawSurface {
     pub cutoff_length: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub orientation_deg: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heightmap: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heightmap_sha256: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pixel_size: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z_scale: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub periodize: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detrend: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fill_nan: Option<bool>,
 }
 
 /// `[effects]`.
@@ -247,6 +261,26 @@ impl From<&Scene> for RawScene {
                 | Spectrum::PowerLaw { cutoff_length, .. } => Some(cutoff_length),
             },
             orientation_deg: Some(s.orientation_deg),
+            ..RawSurface::default()
+        };
+        let surface = match &s.heightmap {
+            None => surface,
+            // The map's own α and length, with the map named by its resolved path and digest
+            // (so that the scene reads back without reading the map again).
+            Some(m) => RawSurface {
+                spectrum: None,
+                hurst: None,
+                cutoff_length: None,
+                orientation_deg: None,
+                heightmap: Some(m.path.display().to_string()),
+                heightmap_sha256: Some(m.sha256.clone()),
+                pixel_size: m.pixel_size,
+                z_scale: m.z_scale,
+                periodize: Some(m.periodize.name().to_owned()),
+                detrend: Some(m.detrend.name().to_owned()),
+                fill_nan: Some(m.fill_nan),
+                ..surface
+            },
         };
         let effects = RawEffects {
             shadowing: Some(scene.effects.shadowing),

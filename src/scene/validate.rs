@@ -97,8 +97,22 @@ pub fn check_realization_rays(field: &str, rays: u64, realizations: usize) -> Re
 
 /// Validates a parsed scene file and fills in defaults.
 pub(crate) fn resolve(raw: RawScene) -> Result<Scene> {
+    resolve_in(raw, None)
+}
+
+/// [`resolve`] with a relative `surface.heightmap` taken from the directory `base` (the scene
+/// file's).
+pub(crate) fn resolve_in(raw: RawScene, base: Option<&std::path::Path>) -> Result<Scene> {
     let seed = seed(raw.seed)?;
-    let surface = surface(raw.surface)?;
+    let surface = match raw.surface {
+        Some(s) if s.heightmap.is_some() => heightmap_surface(s, base)?,
+        other => {
+            if let Some(s) = &other {
+                map_keys_absent(s)?;
+            }
+            surface(other)?
+        }
+    };
     let effects = effects(raw.effects.unwrap_or_default())?;
     let material = material(raw.material.unwrap_or_default())?;
     let beam = super::incident::beam(raw.beam.unwrap_or_default())?;
@@ -290,6 +304,7 @@ fn surface(raw: Option<RawSurface>) -> Result<SurfaceSpec> {
         realizations: realizations as usize,
         spectrum,
         orientation_deg,
+        heightmap: None,
     })
 }
 
@@ -625,6 +640,253 @@ fn fmt_list(value: &NumOrList) -> String {
         NumOrList::One(v) => fmt_num(*v),
         NumOrList::Many(v) => fmt_values(v),
     }
+}
+
+/// Refuses the keys of `surface.heightmap` on a synthesised surface.
+fn map_keys_absent(raw: &RawSurface) -> Result<()> {
+    let only = |key: &str, value: String| {
+        Err(Error::field(
+            format!("surface.{key}"),
+            value,
+            "only with surface.heightmap (a measured map)",
+        ))
+    };
+    if let Some(v) = &raw.heightmap_sha256 {
+        return only("heightmap_sha256", format!("{v:?}"));
+    }
+    if let Some(v) = raw.pixel_size {
+        return only("pixel_size", fmt_num(v));
+    }
+    if let Some(v) = raw.z_scale {
+        return only("z_scale", fmt_num(v));
+    }
+    if let Some(v) = &raw.periodize {
+        return only("periodize", format!("{v:?}"));
+    }
+    if let Some(v) = &raw.detrend {
+        return only("detrend", format!("{v:?}"));
+    }
+    if let Some(v) = raw.fill_nan {
+        return only("fill_nan", v.to_string());
+    }
+    Ok(())
+}
+
+/// `[surface]` with `heightmap`: the map read and processed (see
+/// [`crate::surface::heightmap`]), its α and correlation length becoming the surface's. A
+/// resolved scene (with `heightmap_sha256`, as run.json holds it) carries the map's α and
+/// length and is not read until a surface is built.
+fn heightmap_surface(raw: RawSurface, base: Option<&std::path::Path>) -> Result<SurfaceSpec> {
+    use crate::surface::heightmap::{self, HeightmapSpec, Periodize};
+    use crate::surface::measured::Detrend;
+    let name = raw.heightmap.clone().unwrap_or_default();
+    if name.is_empty() {
+        return Err(Error::field(
+            "surface.heightmap",
+            "\"\"",
+            "the path of a .gsf, .npy, .exr, .png (16-bit grey) or .txt/.asc/.dat map",
+        ));
+    }
+    if crate::io::heightmap::MapFormat::from_path(std::path::Path::new(&name)).is_err() {
+        return Err(Error::field(
+            "surface.heightmap",
+            format!("{name:?}"),
+            "the path of a map whose name ends .gsf, .npy, .exr, .png, .txt, .asc or .dat",
+        ));
+    }
+    let resolved = raw.heightmap_sha256.clone();
+    if let Some(h) = &resolved
+        && !crate::io::digest::is_sha256_hex(h)
+    {
+        return Err(Error::field(
+            "surface.heightmap_sha256",
+            format!("{h:?}"),
+            "64 lower-case hexadecimal digits (written by microsurf into a resolved scene)",
+        ));
+    }
+    let not_with = |key: &str, value: String| {
+        Err(Error::field(
+            format!("surface.{key}"),
+            value,
+            "not with surface.heightmap: the map gives the surface its statistics",
+        ))
+    };
+    if let Some(v) = &raw.spectrum {
+        return not_with("spectrum", format!("{v:?}"));
+    }
+    if let Some(v) = raw.hurst {
+        return not_with("hurst", fmt_num(v));
+    }
+    if let Some(v) = raw.cutoff_length {
+        return not_with("cutoff_length", fmt_num(v));
+    }
+    if let Some(v) = raw.orientation_deg {
+        return not_with("orientation_deg", fmt_num(v));
+    }
+    if resolved.is_none() {
+        for (key, v) in [
+            ("alpha", raw.alpha),
+            ("alpha_x", raw.alpha_x),
+            ("alpha_y", raw.alpha_y),
+            ("correlation_length", raw.correlation_length),
+        ] {
+            if let Some(v) = v {
+                return not_with(key, fmt_num(v));
+            }
+        }
+    }
+    let positive = |key: &str, v: Option<f64>| -> Result<Option<f64>> {
+        v.map(|v| {
+            number(
+                key,
+                v,
+                v > 0.0 && v < 1e300,
+                "a finite number > 0 (a length per pixel, or per stored height unit)",
+            )
+        })
+        .transpose()
+    };
+    let pixel_size = positive("surface.pixel_size", raw.pixel_size)?;
+    let z_scale = positive("surface.z_scale", raw.z_scale)?;
+    let periodize = match raw.periodize.as_deref() {
+        None | Some("spectrum") => Periodize::Spectrum,
+        Some("periodic") => Periodize::Periodic,
+        Some("mirror") => Periodize::Mirror,
+        Some(other) => {
+            return Err(Error::field(
+                "surface.periodize",
+                format!("{other:?}"),
+                "one of \"spectrum\", \"periodic\", \"mirror\"",
+            ));
+        }
+    };
+    let detrend = match raw.detrend.as_deref() {
+        None | Some("plane") => Detrend::Plane,
+        Some("none") => Detrend::None,
+        Some("mean") => Detrend::Mean,
+        Some("quadratic") => Detrend::Quadratic,
+        Some(other) => {
+            return Err(Error::field(
+                "surface.detrend",
+                format!("{other:?}"),
+                "one of \"none\", \"mean\", \"plane\", \"quadratic\"",
+            ));
+        }
+    };
+    let fill_nan = raw.fill_nan.unwrap_or(false);
+    let points = integer("surface.points", raw.points, 1 << 18, 1, MAX_POINTS)? as usize;
+    let pattern = match raw.pattern.as_deref() {
+        None | Some("jittered") => Pattern::Jittered,
+        Some("uniform") => Pattern::Uniform,
+        Some(other) => {
+            return Err(Error::field(
+                "surface.pattern",
+                format!("{other:?}"),
+                "one of \"uniform\", \"jittered\"",
+            ));
+        }
+    };
+    let realizations = integer(
+        "surface.realizations",
+        raw.realizations,
+        1,
+        1,
+        MAX_REALIZATIONS,
+    )? as usize;
+    if realizations > 1 && periodize != Periodize::Spectrum {
+        return Err(Error::field(
+            "surface.realizations",
+            realizations,
+            format!(
+                "1 with periodize = {:?}: a traced map is one surface; periodize = \"spectrum\" \
+                 draws an ensemble of surfaces with its statistics",
+                periodize.name()
+            ),
+        ));
+    }
+    if realizations as u64 * points as u64 > MAX_POINTS {
+        return Err(Error::field(
+            "surface.realizations",
+            realizations,
+            format!("at most {} for {points} points", MAX_POINTS / points as u64),
+        ));
+    }
+    let path = heightmap::resolve_path(&name, base);
+    let (map, alpha_x, alpha_y, correlation_length) = match resolved {
+        Some(sha) => {
+            let map = HeightmapSpec::deferred(
+                path, sha, pixel_size, z_scale, periodize, detrend, fill_nan,
+            );
+            let (ax, ay) = match (raw.alpha, raw.alpha_x, raw.alpha_y) {
+                (Some(a), None, None) => (a, a),
+                (None, Some(ax), Some(ay)) => (ax, ay),
+                _ => {
+                    return Err(Error::field(
+                        "surface.alpha",
+                        MISSING,
+                        "in a resolved heightmap scene, the map's alpha (or alpha_x and alpha_y)",
+                    ));
+                }
+            };
+            let ax = number(
+                "surface.alpha_x",
+                ax,
+                ax > 0.0 && ax <= MAX_ALPHA,
+                ALPHA_RANGE,
+            )?;
+            let ay = number(
+                "surface.alpha_y",
+                ay,
+                ay > 0.0 && ay <= MAX_ALPHA,
+                ALPHA_RANGE,
+            )?;
+            let l = raw.correlation_length.unwrap_or(MAX_CORRELATION_LENGTH);
+            let l = number(
+                "surface.correlation_length",
+                l,
+                l > 0.0 && l <= MAX_CORRELATION_LENGTH,
+                "a finite number > 0 and <= 0.5 (torus units)",
+            )?;
+            (map, ax, ay, l)
+        }
+        None => {
+            let map = HeightmapSpec::open(
+                path, None, pixel_size, z_scale, periodize, detrend, fill_nan,
+            )?;
+            let p = map.prepared()?;
+            if periodize == Periodize::Spectrum {
+                let modes = heightmap::modes_for_mesh(&p.modes, points).len() as f64;
+                if modes * (points * realizations) as f64 > MAX_SYNTHESIS {
+                    return Err(Error::field(
+                        "surface.points",
+                        points,
+                        format!(
+                            "fewer points for this map: its spectrum keeps {modes} Fourier \
+                             modes at {points} points, and points x realizations x modes may \
+                             be at most {MAX_SYNTHESIS:e}"
+                        ),
+                    ));
+                }
+            }
+            let l = p
+                .stats
+                .correlation_length
+                .unwrap_or(MAX_CORRELATION_LENGTH)
+                .min(MAX_CORRELATION_LENGTH);
+            (map.clone(), p.stats.alpha_x, p.stats.alpha_y, l)
+        }
+    };
+    Ok(SurfaceSpec {
+        alpha_x,
+        alpha_y,
+        correlation_length,
+        points,
+        pattern,
+        realizations,
+        spectrum: Spectrum::Gaussian,
+        orientation_deg: 0.0,
+        heightmap: Some(map),
+    })
 }
 
 #[cfg(test)]

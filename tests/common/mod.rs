@@ -16,6 +16,7 @@ pub fn spec(alpha: f64, points: usize) -> SurfaceSpec {
         realizations: 1,
         spectrum: microsurf::scene::Spectrum::Gaussian,
         orientation_deg: 0.0,
+        heightmap: None,
     }
 }
 

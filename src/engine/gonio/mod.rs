@@ -395,6 +395,7 @@ mod tests {
             realizations: 1,
             spectrum: crate::surface::Spectrum::Gaussian,
             orientation_deg: 0.0,
+            heightmap: None,
         };
         let surface = build_surface(&spec, 5).unwrap();
         let mesh = &surface.mesh;
@@ -501,6 +502,7 @@ mod tests {
             realizations: 1,
             spectrum: crate::surface::Spectrum::Gaussian,
             orientation_deg: 0.0,
+            heightmap: None,
         };
         let surface = build_surface(&spec, 2).unwrap();
         let grid = Grid::build(&surface.mesh);

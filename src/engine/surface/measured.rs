@@ -94,6 +94,18 @@ pub enum Detrend {
     Quadratic,
 }
 
+impl Detrend {
+    /// The scene's name for it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Detrend::None => "none",
+            Detrend::Mean => "mean",
+            Detrend::Plane => "plane",
+            Detrend::Quadratic => "quadratic",
+        }
+    }
+}
+
 /// What was removed, for the run report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Removed {

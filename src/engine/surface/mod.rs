@@ -19,6 +19,7 @@
 //! accept at most 0.5 along each axis ([`MAX_CORRELATION_LENGTH`] explains why),
 //! and an axis with no mode at all (ℓ > √18/π) is an error here, not a NaN.
 
+pub mod heightmap;
 pub mod measured;
 pub mod points;
 
@@ -152,7 +153,10 @@ pub enum Pattern {
 }
 
 /// The random surface.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+///
+/// Serialised with the scene file's keys: the spectrum's and `orientation_deg` for a
+/// synthesised surface, the map's (`heightmap`, `heightmap_sha256`, …) for a measured one.
+#[derive(Debug, Clone, PartialEq)]
 pub struct SurfaceSpec {
     /// Beckmann α along x: √2 × RMS slope ∂h/∂x.
     pub alpha_x: f64,
@@ -171,12 +175,65 @@ pub struct SurfaceSpec {
     pub realizations: usize,
     /// The height spectrum ([`Spectrum::Gaussian`] unless the scene names another); written
     /// flat, as the scene's keys `spectrum`, `cutoff_length` and `hurst`.
-    #[serde(flatten)]
     pub spectrum: Spectrum,
     /// Angle of the anisotropy axes, degrees, from +x toward +y: `alpha_x` is the roughness
     /// along u = (cos θ, sin θ) and `alpha_y` along v = (−sin θ, cos θ). 0 leaves them on x
     /// and y.
     pub orientation_deg: f64,
+    /// A measured map the surface is made from instead of a synthesised spectrum
+    /// (`surface.heightmap`); `alpha_x`, `alpha_y` and `correlation_length` are then the map's.
+    pub heightmap: Option<heightmap::HeightmapSpec>,
+}
+
+impl Serialize for SurfaceSpec {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Synthesised<'a> {
+            alpha_x: f64,
+            alpha_y: f64,
+            correlation_length: f64,
+            points: usize,
+            pattern: Pattern,
+            realizations: usize,
+            #[serde(flatten)]
+            spectrum: &'a Spectrum,
+            orientation_deg: f64,
+        }
+        #[derive(Serialize)]
+        struct Measured<'a> {
+            alpha_x: f64,
+            alpha_y: f64,
+            correlation_length: f64,
+            points: usize,
+            pattern: Pattern,
+            realizations: usize,
+            #[serde(flatten)]
+            map: &'a heightmap::HeightmapSpec,
+        }
+        match &self.heightmap {
+            None => Synthesised {
+                alpha_x: self.alpha_x,
+                alpha_y: self.alpha_y,
+                correlation_length: self.correlation_length,
+                points: self.points,
+                pattern: self.pattern,
+                realizations: self.realizations,
+                spectrum: &self.spectrum,
+                orientation_deg: self.orientation_deg,
+            }
+            .serialize(s),
+            Some(map) => Measured {
+                alpha_x: self.alpha_x,
+                alpha_y: self.alpha_y,
+                correlation_length: self.correlation_length,
+                points: self.points,
+                pattern: self.pattern,
+                realizations: self.realizations,
+                map,
+            }
+            .serialize(s),
+        }
+    }
 }
 
 impl SurfaceSpec {
@@ -293,6 +350,8 @@ pub struct Heightfield {
     /// (cos θ, sin θ) of the anisotropy axes.
     axes: (f64, f64),
     sigma: f64,
+    /// A measured map traced as it is (no modes then): heights by bilinear interpolation.
+    map: Option<std::sync::Arc<(measured::Grid, measured::Wrap)>>,
 }
 
 /// The angle, degrees from +x, of the axis u of a slope covariance given in the frame (u, v) =
@@ -338,23 +397,65 @@ impl Heightfield {
         // exactly (kx, ky) when the axes are x and y.
         let along = |kx: f64, ky: f64| (kx * c + ky * s, ky * c - kx * s);
         let (kx_max, ky_max) = spectrum.k_max(lx, ly, (c, s));
-        let mut rows: Vec<Vec<(i32, f64, f64, f64)>> = vec![Vec::new(); ky_max as usize + 1];
+        let amplitude = |kx: i32, ky: i32| {
+            let (ku, kv) = along(kx as f64, ky as f64);
+            let q2 = (lx * ku).powi(2) + (ly * kv).powi(2);
+            let k2 = (kx as f64).powi(2) + (ky as f64).powi(2);
+            spectrum.keeps(q2, k2).then(|| spectrum.amplitude(q2))
+        };
+        Self::synthesise(spec, seed, (kx_max, ky_max), amplitude)
+    }
+
+    /// A field with the power spectrum of a measured map: wave vectors (mx, my) of the half
+    /// plane with their power (any positive scale), each mode's coefficient a complex Gaussian
+    /// of that variance drawn from `seed` as [`Heightfield::gaussian`] draws them, and the
+    /// result tilted and scaled to exactly (αx, αy) of `spec` along x and y.
+    pub fn from_power(spec: &SurfaceSpec, seed: u64, modes: &[(i32, i32, f64)]) -> Result<Self> {
+        let kx_max = modes.iter().map(|m| m.0.abs()).max().unwrap_or(1).max(1);
+        let ky_max = modes.iter().map(|m| m.1).max().unwrap_or(1).max(1);
+        let width = 2 * kx_max as usize + 1;
+        let mut table = vec![0.0; width * (ky_max as usize + 1)];
+        for &(mx, my, p) in modes {
+            if my >= 0 && p > 0.0 && p.is_finite() {
+                table[my as usize * width + (mx + kx_max) as usize] = p;
+            }
+        }
+        let amplitude = |kx: i32, ky: i32| {
+            let p = table[ky as usize * width + (kx + kx_max) as usize];
+            (p > 0.0).then(|| p.sqrt())
+        };
+        Self::synthesise(spec, seed, (kx_max, ky_max), amplitude)
+    }
+
+    /// The common synthesis: complex Gaussian coefficients of amplitude `amplitude(kx, ky)` (None
+    /// drops the mode) over |kx| ≤ kx_max, 0 ≤ ky ≤ ky_max, tilted to spec's αx/αy and scaled.
+    fn synthesise(
+        spec: &SurfaceSpec,
+        seed: u64,
+        (kx_max, ky_max): (i32, i32),
+        amplitude: impl Fn(i32, i32) -> Option<f64>,
+    ) -> Result<Self> {
+        let (ax, ay) = (spec.alpha_x, spec.alpha_y);
+        let l = spec.correlation_length;
+        let (lx, ly) = axis_lengths(ax, ay, l);
+        let (c, s) = spec.axes();
+        let along = |kx: f64, ky: f64| (kx * c + ky * s, ky * c - kx * s);
+        let mut rows: Vec<Vec<(i32, f64, f64)>> = vec![Vec::new(); ky_max as usize + 1];
         for ky in 0..=ky_max {
             // One stream per row keeps the realisation independent of the order of evaluation.
             let mut r = rng::stream(seed, rng::tag::SPECTRUM, &[ky as u64]);
             for kx in -kx_max..=kx_max {
-                let (ku, kv) = along(kx as f64, ky as f64);
-                let q2 = (lx * ku).powi(2) + (ly * kv).powi(2);
-                let k2 = (kx as f64).powi(2) + (ky as f64).powi(2);
                 // Half plane: ky > 0, or ky == 0 and kx > 0. Draws are made for every kx so the
                 // stream position does not depend on the cut.
                 let (g1, g2) = (normal(&mut r), normal(&mut r));
                 let in_half = ky > 0 || kx > 0;
-                if !in_half || !spectrum.keeps(q2, k2) {
+                if !in_half {
                     continue;
                 }
-                let s = spectrum.amplitude(q2);
-                rows[ky as usize].push((kx, s * g1, s * g2, q2));
+                let Some(s) = amplitude(kx, ky) else {
+                    continue;
+                };
+                rows[ky as usize].push((kx, s * g1, s * g2));
             }
         }
         // Tilt to match the requested anisotropy exactly, then scale.
@@ -362,7 +463,7 @@ impl Heightfield {
             .iter()
             .enumerate()
             .flat_map(|(ky, row)| {
-                row.iter().map(move |&(kx, re, im, _)| {
+                row.iter().map(move |&(kx, re, im)| {
                     let (ku, kv) = along(kx as f64, ky as f64);
                     (ku.powi(2), kv.powi(2), re * re + im * im)
                 })
@@ -395,7 +496,7 @@ impl Heightfield {
         let mut var = 0.0;
         for (ky, row) in rows.iter().enumerate() {
             row_start.push(kxs.len());
-            for &(kx, re, im, _) in row {
+            for &(kx, re, im) in row {
                 let (ku, kv) = along(kx as f64, ky as f64);
                 let e = beta * (ku.powi(2) - kv.powi(2)) / scale_k;
                 let f = scale * (e - shift / 2.0).exp();
@@ -418,6 +519,7 @@ impl Heightfield {
             axis_sigma_deg: f64::INFINITY,
             axes: (c, s),
             sigma: var.sqrt(),
+            map: None,
         };
         let m = crate::numeric::pow2_scale(
             hf.c_re
@@ -504,6 +606,26 @@ impl Heightfield {
         )
     }
 
+    /// A measured map on the unit torus, traced as it is: `grid` in torus units (its period
+    /// under `wrap` is 1 × 1), heights by bilinear interpolation between its pixels. `stats`
+    /// gives the α's, cross moment and RMS height reported for it.
+    pub fn sampled(grid: measured::Grid, wrap: measured::Wrap, stats: &measured::MapStats) -> Self {
+        Self {
+            kx_max: 0,
+            row_start: vec![0],
+            kx: Vec::new(),
+            c_re: Vec::new(),
+            c_im: Vec::new(),
+            alpha_x: stats.alpha_x,
+            alpha_y: stats.alpha_y,
+            cross: 4.0 * stats.slope_covariance_xy,
+            axis_sigma_deg: f64::INFINITY,
+            axes: (1.0, 0.0),
+            sigma: stats.height_rms,
+            map: Some(std::sync::Arc::new((grid, wrap))),
+        }
+    }
+
     /// Number of Fourier modes.
     pub fn modes(&self) -> usize {
         self.kx.len()
@@ -526,6 +648,16 @@ impl Heightfield {
 
     /// Height and gradient (h, ∂h/∂x, ∂h/∂y) at (x, y).
     pub fn eval(&self, x: f64, y: f64) -> (f64, f64, f64) {
+        if let Some(m) = &self.map {
+            // Central differences of the interpolant, one tenth of a pixel wide.
+            let (hx, hy) = (m.0.dx / 10.0, m.0.dy / 10.0);
+            let f = |x: f64, y: f64| measured::sample(&m.0, m.1, x, y);
+            return (
+                f(x, y),
+                (f(x + hx, y) - f(x - hx, y)) / (2.0 * hx),
+                (f(x, y + hy) - f(x, y - hy)) / (2.0 * hy),
+            );
+        }
         let n = self.kx_max as usize;
         // ex[n + k] = e^{2πi k x} for k in −n..=n, by recurrence from e^{2πi x}.
         let mut ex = vec![(0.0, 0.0); 2 * n + 1];
@@ -576,6 +708,9 @@ impl Heightfield {
     /// has grown). The row sums run over contiguous kx ranges in four independent lanes, which
     /// the compiler vectorises; the result differs from [`Heightfield::eval`] only by rounding.
     pub fn height_with(&self, x: f64, y: f64, scratch: &mut Vec<f64>) -> f64 {
+        if let Some(m) = &self.map {
+            return measured::sample(&m.0, m.1, x, y);
+        }
         let n = self.kx_max as usize;
         let len = 2 * n + 1;
         scratch.clear();
@@ -653,6 +788,7 @@ mod tests {
             realizations: 1,
             spectrum: Spectrum::Gaussian,
             orientation_deg: 0.0,
+            heightmap: None,
         }
     }
 

@@ -398,6 +398,7 @@ mod tests {
             realizations: 1,
             spectrum: crate::surface::Spectrum::Gaussian,
             orientation_deg: 0.0,
+            heightmap: None,
         };
         let s = crate::tile::build_surface(&spec, 5).unwrap();
         let m = &s.mesh;

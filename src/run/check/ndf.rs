@@ -141,7 +141,8 @@ pub const AXES_MESH_ALLOWANCE_DEG: f64 = 0.5;
 fn axes_line(ctx: &Context) -> Option<Line> {
     const NAME: &str = "ndf principal axes vs orientation_deg";
     let spec = &ctx.scene.surface;
-    if spec.alpha_x == spec.alpha_y {
+    // A measured map's axes are its own, not a request.
+    if spec.alpha_x == spec.alpha_y || spec.heightmap.is_some() {
         return None;
     }
     let r = &ctx.surface.report;
