@@ -556,7 +556,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
                 Some(p) => Scene::load(p)?,
                 None => Scene::default_scene(),
             };
-            microsurf::engine::surface::heightmap::write_field(
+            microsurf::io::heightmap::write_field(
                 scene.surface(),
                 scene.seed(),
                 realization,

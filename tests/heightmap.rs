@@ -5,8 +5,7 @@
 
 mod common;
 
-use microsurf::engine::surface::heightmap::write_field;
-use microsurf::io::heightmap::{gsf_bytes, npy_bytes, write_heightmap};
+use microsurf::io::heightmap::{gsf_bytes, npy_bytes, write_field, write_heightmap};
 use microsurf::report::{IncidentResult, RunReport};
 use microsurf::run::pipeline::{no_progress, simulate};
 use microsurf::scene::Scene;

@@ -7,7 +7,7 @@
 
 pub mod atomic;
 pub mod csv;
-pub(crate) mod digest;
+mod digest;
 pub mod exr;
 pub mod heightmap;
 pub mod json;

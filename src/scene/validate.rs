@@ -687,7 +687,7 @@ fn heightmap_surface(raw: RawSurface, base: Option<&std::path::Path>) -> Result<
             "the path of a .gsf, .npy, .exr, .png (16-bit grey) or .txt/.asc/.dat map",
         ));
     }
-    if crate::io::heightmap::MapFormat::from_path(std::path::Path::new(&name)).is_err() {
+    if crate::surface::mapfile::MapFormat::from_path(std::path::Path::new(&name)).is_err() {
         return Err(Error::field(
             "surface.heightmap",
             format!("{name:?}"),
@@ -696,7 +696,9 @@ fn heightmap_surface(raw: RawSurface, base: Option<&std::path::Path>) -> Result<
     }
     let resolved = raw.heightmap_sha256.clone();
     if let Some(h) = &resolved
-        && !crate::io::digest::is_sha256_hex(h)
+        && !(h.len() == 64
+            && h.bytes()
+                .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b)))
     {
         return Err(Error::field(
             "surface.heightmap_sha256",

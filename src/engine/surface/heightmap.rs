@@ -1,6 +1,6 @@
 //! Measured heightmaps as surfaces: `[surface] heightmap = "scan.gsf"`.
 //!
-//! A map is read ([`crate::io::heightmap`]), scaled to one length unit (the file's pixel size
+//! A map is read ([`super::mapfile`]), scaled to one length unit (the file's pixel size
 //! and height unit where it carries them, else the scene's `pixel_size` and `z_scale`), its NaN
 //! pixels filled when the scene asks, and a form removed ([`measured::detrend`]: by default the
 //! least-squares plane, as profilometry software levels a scan). It then becomes the unit
@@ -24,9 +24,9 @@
 //! The traced modes interpolate heights bilinearly between pixel centres. A traced map must
 //! make a square tile; a map that does not must use `spectrum`.
 
+use super::mapfile::{MapFormat, parse_bytes};
 use super::measured::{self, Detrend, Grid, MapStats, Wrap};
 use super::{Heightfield, SurfaceSpec};
-use crate::io::heightmap::{MapFormat, parse_bytes};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -273,7 +273,10 @@ impl HeightmapSpec {
         let path = &self.path;
         MapFormat::from_path(path)?;
         let bytes = std::fs::read(path).map_err(|e| Error::io("reading", path, e))?;
-        let sha = crate::io::digest::hex(&sha2::Sha256::digest(&bytes));
+        let sha: String = sha2::Sha256::digest(&bytes)
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
         if !self.sha256.is_empty() && self.sha256 != sha {
             return Err(self.bad(format!(
                 "the file changed since the scene was resolved: its SHA-256 is {sha}, the \
@@ -531,53 +534,4 @@ pub fn resolve_path(name: &str, base: Option<&Path>) -> PathBuf {
         _ => p.to_path_buf(),
     };
     std::path::absolute(&joined).unwrap_or(joined)
-}
-
-/// Largest `--pixels` of [`write_field`]: 8192² float64 values (512 MiB) at most.
-pub const MAX_FIELD_PIXELS: usize = 8192;
-
-/// Writes realization `realization` of `spec`'s continuous field (seed `seed`, the scene's)
-/// as a `pixels` × `pixels` heightmap sampled at (i, j)/pixels, to `out` (.gsf or .npy,
-/// atomically): the tile is one length unit (a .gsf says XReal = YReal = 1 m), heights in the
-/// same unit. Read back with `periodize = "periodic"` and `detrend = "none"` it is the same
-/// surface, to the map's bilinear interpolation.
-pub fn write_field(
-    spec: &SurfaceSpec,
-    seed: u64,
-    realization: usize,
-    pixels: usize,
-    out: &Path,
-) -> Result<()> {
-    if !(2..=MAX_FIELD_PIXELS).contains(&pixels) {
-        return Err(Error::field(
-            "--pixels",
-            pixels,
-            format!("a whole number from 2 to {MAX_FIELD_PIXELS}"),
-        ));
-    }
-    if realization >= spec.realizations {
-        return Err(Error::field(
-            "--realization",
-            realization,
-            format!(
-                "an index below surface.realizations ({})",
-                spec.realizations
-            ),
-        ));
-    }
-    let seed = crate::rng::realization_seed(seed, realization);
-    let field = match &spec.heightmap {
-        None => Heightfield::gaussian(spec, seed)?,
-        Some(map) => field(spec, map, seed)?,
-    };
-    let pts: Vec<[f64; 2]> = (0..pixels * pixels)
-        .map(|k| {
-            [
-                (k % pixels) as f64 / pixels as f64,
-                (k / pixels) as f64 / pixels as f64,
-            ]
-        })
-        .collect();
-    let z = field.heights(&pts);
-    crate::io::heightmap::write_heightmap(out, pixels, pixels, &z, 1.0 / pixels as f64)
 }

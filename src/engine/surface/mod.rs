@@ -20,6 +20,7 @@
 //! and an axis with no mode at all (ℓ > √18/π) is an error here, not a NaN.
 
 pub mod heightmap;
+pub mod mapfile;
 pub mod measured;
 pub mod points;
 
