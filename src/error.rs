@@ -80,7 +80,7 @@ pub enum Error {
     /// A heightmap file named by `surface.heightmap` cannot be used: it is missing, truncated,
     /// not in the format its name says, holds no pixels or NaN pixels the scene did not ask to
     /// fill, or carries an implausible pixel size.
-    #[error("heightmap {}: {message}", path.display())]
+    #[error("surface.heightmap = {}: {message}", path.display())]
     Heightmap {
         /// The heightmap file as the scene names it (relative to the scene file's directory).
         path: PathBuf,

@@ -41,7 +41,12 @@ fn examples() -> Vec<(String, String)> {
         .map(|p| {
             (
                 p.file_name().unwrap().to_string_lossy().into_owned(),
-                std::fs::read_to_string(&p).unwrap(),
+                // The cases run in a temporary directory: a map the scene names beside it is
+                // named by its absolute path instead.
+                std::fs::read_to_string(&p).unwrap().replace(
+                    "\"../maps/",
+                    &format!("\"{}/examples/maps/", env!("CARGO_MANIFEST_DIR")),
+                ),
             )
         })
         .collect();

@@ -272,7 +272,7 @@ impl HeightmapSpec {
         use sha2::Digest;
         let path = &self.path;
         MapFormat::from_path(path)?;
-        let bytes = std::fs::read(path).map_err(|e| Error::io("reading", path, e))?;
+        let bytes = std::fs::read(path).map_err(|e| self.bad(format!("cannot be read: {e}")))?;
         let sha: String = sha2::Sha256::digest(&bytes)
             .iter()
             .map(|b| format!("{b:02x}"))
