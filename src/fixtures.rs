@@ -52,6 +52,7 @@ pub(crate) mod io {
             },
             material: Material {
                 channels: vec!["r".into(), "g".into()],
+                facet: crate::scene::FacetModel::Mirror,
                 fresnel: Fresnel::Schlick { f0: vec![0.9, 0.5] },
             },
             beam: Beam {
@@ -249,6 +250,7 @@ pub(crate) mod tables {
                 },
                 material: Material {
                     channels: vec!["r".into()],
+                    facet: crate::scene::FacetModel::Mirror,
                     fresnel: Fresnel::None {
                         reflectance: vec![1.0],
                     },

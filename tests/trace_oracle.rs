@@ -113,6 +113,7 @@ fn rays_at_vertices_and_shared_edges_never_leak() {
         effects: &effects,
         fresnel: &fresnel,
         binning: Binning::new(9, 36),
+        facet: microsurf::engine::gonio::FacetModel::Mirror,
     };
     let (_, zmax) = mesh.height_range();
     let mut r = rng::stream(2, rng::tag::TEST, &[]);

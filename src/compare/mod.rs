@@ -539,7 +539,7 @@ pub fn compare_run(
     let all: Vec<&BinSet> = sets.iter().collect();
     let all_fit: Vec<&FitSet> = fit_sets.iter().collect();
     let overall = ctx.scope(&all, &all_fit, None)?;
-    Ok(Comparison {
+    let comparison = Comparison {
         channel: channels[opts.channel].clone(),
         min_rays: opts.min_rays,
         alpha_requested: s.alpha_requested,
@@ -555,8 +555,12 @@ pub fn compare_run(
         overall,
         cannot_compare,
         renderers: vec![],
-    }
-    .with_renderers(!table.isotropic()))
+    };
+    // A conductor's parameters describe mirror facets only: a Lambertian-facet table gets none.
+    Ok(match table.scene.material.facet {
+        crate::scene::FacetModel::Mirror => comparison.with_renderers(!table.isotropic()),
+        _ => comparison,
+    })
 }
 
 /// What a measured α in run.json must be.

@@ -19,6 +19,8 @@ pub mod tag {
     pub const CHECK: u64 = 6;
     /// The seed of an ensemble's realization: indices (realization).
     pub const REALIZATION: u64 = 7;
+    /// A path's own numbers (a diffuse facet's directions): keys of (direction, chunk, path).
+    pub const PATH: u64 = 8;
 }
 
 /// The seed of realization `r` of a scene seeded `seed`: `seed` itself for realization 0 (so a
@@ -32,6 +34,23 @@ pub fn realization_seed(seed: u64, r: usize) -> u64 {
     } else {
         stream(seed, tag::REALIZATION, &[r as u64]).random()
     }
+}
+
+/// The key of one path's own random numbers: path `i` of chunk `chunk` of incident direction
+/// `index`, in the beam of `seed` (see [`path_uniforms`]).
+pub fn path_key(seed: u64, index: u64, chunk: u64, i: u64) -> u64 {
+    mix(mix(mix(seed ^ mix(tag::PATH)) ^ index) ^ mix(chunk) ^ i.rotate_left(32))
+}
+
+/// Two uniform numbers in [0, 1) for bounce `bounce` of the path keyed `key`: a counter-based
+/// draw (SplitMix64 of key and bounce), so a path's numbers do not depend on how the paths of a
+/// chunk are interleaved.
+#[inline]
+pub fn path_uniforms(key: u64, bounce: u32) -> (f64, f64) {
+    let a = mix(key ^ mix(u64::from(bounce)));
+    let b = mix(a);
+    let unit = |z: u64| (z >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+    (unit(a), unit(b))
 }
 
 /// SplitMix64 finaliser: a bijective mix of 64 bits.

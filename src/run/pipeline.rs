@@ -206,7 +206,8 @@ pub fn execute(
                 scene.material.channels.len(),
                 binning,
                 b.seed,
-            );
+            )
+            .with_facet(scene.material.facet);
             for &(d, batch) in work {
                 let t = Instant::now();
                 let before = *done;
@@ -297,7 +298,8 @@ pub fn trace_with(
         scene.material.channels.len(),
         binning,
         seed,
-    );
+    )
+    .with_facet(scene.material.facet);
     let t_trace = Instant::now();
     let mut incidents = Vec::with_capacity(scene.beam.incident.len());
     for (k, inc) in scene.beam.incident.iter().enumerate() {

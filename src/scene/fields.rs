@@ -215,6 +215,14 @@ pub const FIELDS: &[FieldDoc] = &[
          channel names) and CSV values.",
     ),
     field(
+        "material.facet",
+        "string",
+        "`\"mirror\"`",
+        "`\"mirror\"`, `\"lambertian\"`; `lambertian` only with `fresnel = \"none\"`",
+        "How a facet reflects: by the mirror law, or into the cosine-weighted hemisphere about \
+         its normal with albedo `reflectance` (Lambertian facets: Oren–Nayar's surfaces).",
+    ),
+    field(
         "material.fresnel",
         "string",
         "`\"none\"`",

@@ -27,7 +27,7 @@ pub use validate::{
 
 pub use crate::fresnel::Fresnel;
 pub use crate::geometry::Incident;
-pub use crate::gonio::Effects;
+pub use crate::gonio::{Effects, FacetModel};
 pub use crate::surface::{MAX_CORRELATION_LENGTH, Pattern, Spectrum, SurfaceSpec, axis_lengths};
 pub use crate::table::TableSpec;
 
@@ -54,6 +54,9 @@ pub struct Material {
     /// The reflectance model; its values have one entry per channel.
     #[serde(flatten)]
     pub fresnel: Fresnel,
+    /// How a facet reflects (`material.facet`): a mirror, or a Lambertian reflector of albedo
+    /// `reflectance`.
+    pub facet: FacetModel,
 }
 
 /// The parallel beam: rays per incident direction and the list of incident directions.

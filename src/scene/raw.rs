@@ -103,6 +103,8 @@ pub(crate) struct RawMaterial {
     pub eta: Option<NumOrList>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k: Option<NumOrList>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub facet: Option<String>,
 }
 
 /// `[beam]`: either the product `theta_i_deg` × `phi_i_deg` or an explicit `incident` list
@@ -289,6 +291,7 @@ impl From<&Scene> for RawScene {
         };
         let mut material = RawMaterial {
             channels: Some(scene.material.channels.clone()),
+            facet: Some(scene.material.facet.name().to_owned()),
             ..RawMaterial::default()
         };
         match &scene.material.fresnel {

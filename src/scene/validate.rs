@@ -8,7 +8,9 @@ pub use super::field::{MAX_INCIDENT, MAX_RAYS, MAX_THETA_I_DEG, MAX_TOTAL_RAYS};
 use super::field::{fmt_num, integer, number};
 use super::presets::{PRESET_NAMES, conductor_preset};
 use super::raw::{NumOrList, RawEffects, RawMaterial, RawScene, RawSeed, RawSurface, RawTable};
-use super::{Effects, Fresnel, Material, Pattern, Scene, Spectrum, SurfaceSpec, TableSpec};
+use super::{
+    Effects, FacetModel, Fresnel, Material, Pattern, Scene, Spectrum, SurfaceSpec, TableSpec,
+};
 use crate::surface::{MAX_CORRELATION_LENGTH, axis_lengths, spectral_modes};
 use crate::{Error, Result};
 
@@ -470,7 +472,32 @@ fn material(raw: RawMaterial) -> Result<Material> {
         }
         _ => conductor(&raw, n)?,
     };
-    Ok(Material { channels, fresnel })
+    let facet = match raw.facet.as_deref() {
+        None | Some("mirror") => FacetModel::Mirror,
+        Some("lambertian") => FacetModel::Lambertian,
+        Some(other) => {
+            return Err(Error::field(
+                "material.facet",
+                format!("{other:?}"),
+                "one of \"mirror\", \"lambertian\"",
+            ));
+        }
+    };
+    if facet == FacetModel::Lambertian && mode != "none" {
+        return Err(Error::field(
+            "material.facet",
+            "\"lambertian\"",
+            format!(
+                "only with material.fresnel = \"none\" (a Lambertian facet's albedo is \
+                 material.reflectance), not with fresnel = \"{mode}\""
+            ),
+        ));
+    }
+    Ok(Material {
+        channels,
+        fresnel,
+        facet,
+    })
 }
 
 fn conductor(raw: &RawMaterial, n: usize) -> Result<Fresnel> {

@@ -59,6 +59,7 @@ pub fn parts(
         effects,
         material: Material {
             channels: vec!["r".into(), "g".into(), "b".into()],
+            facet: microsurf::scene::FacetModel::Mirror,
             fresnel: Fresnel::None {
                 reflectance: vec![1.0; 3],
             },

@@ -53,6 +53,7 @@ impl<'a> Shooter<'a> {
             effects: &self.effects,
             fresnel: &self.fresnel,
             binning: Binning::new(9, 36),
+            facet: microsurf::engine::gonio::FacetModel::Mirror,
         }
     }
 

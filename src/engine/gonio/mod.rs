@@ -26,6 +26,7 @@ use crate::table::{Binning, Counters, IncidentResult, Tally};
 use crate::trace::{FacetRef, Grid, Outcome};
 use alias::Alias;
 use glam::DVec3;
+pub use path::FacetModel;
 use path::{End, MAX_CHANNELS, PathContext, PathState, PathStats};
 use rand::RngExt;
 use rayon::prelude::*;
@@ -88,6 +89,7 @@ pub struct Gonio<'a> {
     channels: usize,
     binning: Binning,
     seed: u64,
+    facet: FacetModel,
 }
 
 /// The facet lighting used when shadowing is off: facets drawn ∝ projected area toward wi.
@@ -141,7 +143,13 @@ impl<'a> Gonio<'a> {
             channels,
             binning,
             seed,
+            facet: FacetModel::Mirror,
         }
+    }
+
+    /// The same gonioreflectometer with facets that reflect by `facet` (mirror unless set).
+    pub fn with_facet(self, facet: FacetModel) -> Self {
+        Self { facet, ..self }
     }
 
     /// Shoots `rays` rays from `inc` (incident direction number `index`, which selects the random
@@ -177,6 +185,7 @@ impl<'a> Gonio<'a> {
             effects: &self.effects,
             fresnel: &self.fresnel,
             binning: self.binning,
+            facet: self.facet,
         };
         let empty = Tally::new(self.binning, self.channels, self.effects.max_bounces);
         let mut exact = ExactTally::empty_like(&empty);
@@ -305,7 +314,7 @@ impl<'a> Gonio<'a> {
         let mut w = vec![0.0f64; WAVE * ch];
         let mut ends: Vec<End> = Vec::with_capacity(WAVE);
         let mut live: Vec<(usize, PathState)> = Vec::with_capacity(WAVE);
-        for wave in starts.chunks(WAVE) {
+        for (wave_no, wave) in starts.chunks(WAVE).enumerate() {
             ends.clear();
             for (i, s) in wave.iter().enumerate() {
                 out.counters.launched += 1;
@@ -339,6 +348,16 @@ impl<'a> Gonio<'a> {
                 };
                 match first {
                     Ok(path) => {
+                        // Only a facet model that draws directions needs the path's key.
+                        let path = match self.facet {
+                            FacetModel::Mirror => path,
+                            _ => path.with_key(rng::path_key(
+                                self.seed,
+                                index as u64,
+                                chunk,
+                                (wave_no * WAVE + i) as u64,
+                            )),
+                        };
                         // Overwritten when the path ends.
                         ends.push(End::Terminated);
                         live.push((i, path));
@@ -429,6 +448,7 @@ mod tests {
                 effects: &gonio.effects,
                 fresnel: &gonio.fresnel,
                 binning,
+                facet: FacetModel::Mirror,
             };
             let mut want = Tally::new(binning, 3, 8);
             let mut segments = 0;

@@ -31,6 +31,44 @@ pub enum End {
     Invalid,
 }
 
+/// How a facet reflects a path (`material.facet`). A further model is one more variant here and
+/// one more arm where [`PathContext::bounce_step`] picks the outgoing direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FacetModel {
+    /// Mirror reflection about the facet normal.
+    #[default]
+    Mirror,
+    /// Lambertian: a direction drawn from the cosine-weighted hemisphere about the facet
+    /// normal, weight the facet albedo (the reflectance per channel; cos/π over its density
+    /// cos/π leaves exactly that).
+    Lambertian,
+}
+
+impl FacetModel {
+    /// The scene's name for it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FacetModel::Mirror => "mirror",
+            FacetModel::Lambertian => "lambertian",
+        }
+    }
+}
+
+/// A unit direction from the cosine-weighted hemisphere about the unit normal `n`, from two
+/// uniform numbers (Malley's method in the branchless orthonormal basis of Duff et al. 2017).
+#[inline]
+pub fn cosine_direction(n: DVec3, u1: f64, u2: f64) -> DVec3 {
+    let sign = 1.0f64.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    let t = DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+    let bt = DVec3::new(b, sign + n.y * n.y * a, -n.y);
+    let r = u1.sqrt();
+    let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+    (t * (r * c) + bt * (r * s) + n * (1.0 - u1).max(0.0).sqrt()).normalize()
+}
+
 /// What a path needs to know about the scene, shared by all paths of a run.
 pub struct PathContext<'a> {
     /// The acceleration grid over the mesh that reflected rays are traced against.
@@ -43,6 +81,8 @@ pub struct PathContext<'a> {
     pub fresnel: &'a Fresnel,
     /// Outgoing-direction bins an escaping path is sorted into.
     pub binning: Binning,
+    /// How a facet reflects.
+    pub facet: FacetModel,
 }
 
 /// Per-path counters the caller accumulates.
@@ -73,6 +113,9 @@ pub struct PathState {
     pub n: DVec3,
     /// Number of the reflection about to be made, from 1.
     pub bounce: u32,
+    /// The key of the path's own random numbers ([`crate::rng::path_uniforms`]), used by
+    /// facet models that draw directions.
+    pub key: u64,
 }
 
 impl PathState {
@@ -85,7 +128,13 @@ impl PathState {
             facet,
             n,
             bounce: 1,
+            key: 0,
         }
+    }
+
+    /// The same path with its random key.
+    pub fn with_key(self, key: u64) -> Self {
+        Self { key, ..self }
     }
 }
 
@@ -124,7 +173,13 @@ impl PathContext<'_> {
         let (mut p, d, n) = (s.p, s.d, s.n);
         let dn = d.dot(n);
         apply_fresnel(self.fresnel, -dn, w);
-        let r = (d - 2.0 * dn * n).normalize();
+        let r = match self.facet {
+            FacetModel::Mirror => (d - 2.0 * dn * n).normalize(),
+            FacetModel::Lambertian => {
+                let (u1, u2) = crate::rng::path_uniforms(s.key, b);
+                cosine_direction(n, u1, u2)
+            }
+        };
         if !(r.is_finite() && p.is_finite() && w.iter().all(|x| x.is_finite())) {
             return Some(End::Invalid);
         }
@@ -163,6 +218,7 @@ impl PathContext<'_> {
                     facet: h.facet,
                     n: h.n,
                     bounce: b + 1,
+                    key: s.key,
                 };
                 None
             }

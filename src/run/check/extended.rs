@@ -71,6 +71,7 @@ pub fn run(
         effects: &effects,
         fresnel: &fresnel,
         binning,
+        facet: crate::gonio::FacetModel::Mirror,
     };
     let (t0, t1) = binning.theta_edges(light_bin / binning.phi_bins);
     let (p0, p1) = binning.phi_edges(light_bin % binning.phi_bins);

@@ -275,6 +275,7 @@ impl<'a> Context<'a> {
             effects,
             material: Material {
                 channels: vec!["r".into()],
+                facet: crate::scene::FacetModel::Mirror,
                 fresnel: Fresnel::None {
                     reflectance: vec![1.0],
                 },
