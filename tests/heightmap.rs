@@ -475,3 +475,22 @@ fn heightmap_keys_are_checked_with_the_field_named() {
         "{e}"
     );
 }
+
+#[test]
+fn a_traced_map_has_its_own_alpha_and_sweep_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("m.npy"), npy_bytes(32, 32, &small(32))).unwrap();
+    let scene = "[surface]\nheightmap = \"m.npy\"\npixel_size = 0.01\nperiodize = \"mirror\"\n\
+                 points = 1024\n[beam]\nrays = 2000\ntheta_i_deg = [30]\n";
+    std::fs::write(dir.path().join("s.toml"), scene).unwrap();
+    let (code, _, err) = common::microsurf(
+        &["sweep", "s.toml", "--alphas", "0.1,0.2", "--out", "sw"],
+        dir.path(),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--alphas") && err.contains("spectrum"),
+        "{err}"
+    );
+    assert!(!dir.path().join("sw").exists());
+}

@@ -144,8 +144,9 @@ pub fn study_scene(scene: &Scene, alpha: f64, theta_i: &[f64]) -> Result<Scene> 
     scene.edit(|p| {
         p.surface.alpha_x = alpha;
         p.surface.alpha_y = alpha;
-        // An isotropic surface has no axes to turn.
+        // An isotropic surface has no axes to turn; Smith's theory is of mirror facets.
         p.surface.orientation_deg = 0.0;
+        p.material.facet = crate::scene::FacetModel::Mirror;
         p.effects = Effects {
             shadowing: true,
             masking: true,

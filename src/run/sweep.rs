@@ -79,6 +79,25 @@ pub fn validate_sweep(scene: &Scene, opts: &SweepOptions) -> Result<()> {
     if opts.alphas.is_empty() {
         return Err(Error::field("alphas", "\"\"", "at least one α"));
     }
+    // A traced map's α is its own; a spectrum-mode map is rescaled to each α like a
+    // synthesised spectrum.
+    if let Some(map) = &scene.surface.heightmap
+        && map.wrap().is_some()
+    {
+        return Err(Error::field(
+            "alphas",
+            opts.alphas
+                .iter()
+                .map(|a| a.to_string())
+                .collect::<Vec<_>>()
+                .join(","),
+            format!(
+                "a scene whose α can be set: its heightmap is traced as it is (periodize = \
+                 {:?}); use periodize = \"spectrum\" to draw its spectrum at other α",
+                map.periodize.name()
+            ),
+        ));
+    }
     if let Some(r) = opts.rays {
         crate::scene::check_rays("rays", r, scene.beam.incident.len())?;
     }
