@@ -238,3 +238,48 @@ fn oren_nayar_predicts_rough_lambertian_surfaces_better_than_lambert() {
         }
     }
 }
+
+#[test]
+fn compare_predicts_oren_nayar_for_lambertian_facets_only() {
+    let s = scene(
+        "alpha = 0.8",
+        "reflectance = 0.9\n[beam]\nrays = 200000\ntheta_i_deg = [60]\n[table]\ntheta_bins = 9\n\
+         phi_bins = 12\n",
+    );
+    let out = microsurf::run::pipeline::simulate(&s, &no_progress).unwrap();
+    let table = microsurf::report::RunTable::from_report(&out.report);
+    let c = microsurf::compare_run(
+        &table,
+        Some(&out.mesh),
+        &microsurf::CompareOptions::default(),
+    )
+    .unwrap();
+    let fit = |k| c.overall_fit(k).unwrap();
+    use microsurf::compare::ModelKind;
+    let (on, lambert) = (fit(ModelKind::OrenNayar), fit(ModelKind::Lambert));
+    assert_eq!(on.kd, Some(0.9));
+    // Even against Lambert's fitted albedo, the prediction with nothing fitted is closer.
+    assert!(
+        on.rel_rms < lambert.rel_rms,
+        "{} {}",
+        on.rel_rms,
+        lambert.rel_rms
+    );
+    assert!(c.renderers.is_empty());
+    // A mirror table has no Oren–Nayar row.
+    let mirror = Scene::from_toml_str(
+        "seed = 12\n[surface]\nalpha = 0.8\npoints = 16384\n[beam]\nrays = 50000\n\
+         theta_i_deg = [60]\n",
+        "<test>",
+    )
+    .unwrap();
+    let out = microsurf::run::pipeline::simulate(&mirror, &no_progress).unwrap();
+    let table = microsurf::report::RunTable::from_report(&out.report);
+    let c = microsurf::compare_run(
+        &table,
+        Some(&out.mesh),
+        &microsurf::CompareOptions::default(),
+    )
+    .unwrap();
+    assert!(c.overall_fit(ModelKind::OrenNayar).is_none());
+}

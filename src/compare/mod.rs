@@ -61,9 +61,10 @@ pub mod write;
 pub use bins::{BinSet, FitSet};
 pub use write::{format_comparison, print_comparison, write_comparison};
 
+use crate::analytic::oren_nayar::sigma_from_alpha;
 use crate::analytic::{
     BinRule, BlinnPhong, Brdf, G2Form, HistogramSpec, LambdaTableSpec, Lambert, MeasuredNdf,
-    MicrofacetBrdf, Ndf, NdfKind, Phong,
+    MicrofacetBrdf, Ndf, NdfKind, OrenNayar, OrenNayarForm, Phong,
 };
 use crate::mesh::Mesh;
 use crate::report::RunTable;
@@ -125,6 +126,11 @@ pub enum ModelKind {
     BeckmannMeasured,
     /// The mesh's facet histogram with its exact Smith Λ, height-correlated: no fit.
     MeasuredNdf,
+    /// Oren–Nayar's full model (direct + interreflection) with the facet albedo and
+    /// σ = atan(α/√2) from the measured α: no fit. Judged for Lambertian-facet tables only.
+    OrenNayar,
+    /// Oren–Nayar's qualitative model at the same ρ and σ: no fit; Lambertian-facet tables.
+    OrenNayarQualitative,
 }
 
 impl ModelKind {
@@ -140,6 +146,8 @@ impl ModelKind {
             ModelKind::GgxCorrelated => "ggx-correlated",
             ModelKind::BeckmannMeasured => "beckmann-measured",
             ModelKind::MeasuredNdf => "measured-ndf",
+            ModelKind::OrenNayar => "oren-nayar",
+            ModelKind::OrenNayarQualitative => "oren-nayar-qual",
         }
     }
 
@@ -152,7 +160,10 @@ impl ModelKind {
             | ModelKind::BeckmannCorrelated
             | ModelKind::GgxSeparable
             | ModelKind::GgxCorrelated => 1,
-            ModelKind::BeckmannMeasured | ModelKind::MeasuredNdf => 0,
+            ModelKind::BeckmannMeasured
+            | ModelKind::MeasuredNdf
+            | ModelKind::OrenNayar
+            | ModelKind::OrenNayarQualitative => 0,
         }
     }
 }
@@ -334,6 +345,18 @@ impl ModelFit {
                 G2Form::HeightCorrelated,
             )?,
             ModelKind::MeasuredNdf => return None,
+            ModelKind::OrenNayar | ModelKind::OrenNayarQualitative => {
+                let form = if self.model == ModelKind::OrenNayar {
+                    OrenNayarForm::Full
+                } else {
+                    OrenNayarForm::Qualitative
+                };
+                Model::OrenNayar(OrenNayar::new(
+                    p(self.kd),
+                    sigma_from_alpha(p(self.alpha_x)),
+                    form,
+                ))
+            }
         })
     }
 }
@@ -350,6 +373,8 @@ pub enum Model {
     /// A microfacet model with an analytic Beckmann or GGX NDF (fitted, or
     /// [`ModelKind::BeckmannMeasured`]), with the material's Fresnel term.
     Microfacet(MicrofacetBrdf<Ndf>),
+    /// Oren–Nayar ([`ModelKind::OrenNayar`], [`ModelKind::OrenNayarQualitative`]).
+    OrenNayar(OrenNayar),
 }
 
 impl Brdf for Model {
@@ -359,6 +384,7 @@ impl Brdf for Model {
             Model::Phong(m) => m.eval(wi, wo),
             Model::Blinn(m) => m.eval(wi, wo),
             Model::Microfacet(m) => m.eval(wi, wo),
+            Model::OrenNayar(m) => m.eval(wi, wo),
         }
     }
 }
@@ -732,6 +758,20 @@ impl Ctx<'_> {
                 model: ModelKind::BeckmannMeasured,
                 reason: format!("the alpha measured on the mesh is not usable: {why}"),
             }),
+        }
+        // Lambertian facets: Oren–Nayar at the facet albedo and the measured α's σ.
+        if self.table.scene.material.facet == crate::scene::FacetModel::Lambertian
+            && let Fresnel::None { reflectance } = self.fresnel
+        {
+            let alpha = crate::tile::rms_alpha(self.alpha.0, self.alpha.1);
+            for kind in [ModelKind::OrenNayar, ModelKind::OrenNayarQualitative] {
+                fits.push(ModelFit {
+                    kd: Some(reflectance[ch]),
+                    alpha_x: Some(alpha),
+                    alpha_y: Some(alpha),
+                    ..blank(kind)
+                });
+            }
         }
         for f in &mut fits {
             if let Some(m) = f.brdf(self.fresnel, ch) {
