@@ -494,3 +494,28 @@ fn a_traced_map_has_its_own_alpha_and_sweep_says_so() {
     );
     assert!(!dir.path().join("sw").exists());
 }
+
+#[test]
+fn a_traced_maps_field_axis_is_its_slopes_axis() {
+    // An anisotropic field turned by 25°, written as a map and traced: the map's principal
+    // slope axis (central differences) and the mesh's agree, both near the turn.
+    let dir = tempfile::tempdir().unwrap();
+    let synth = "seed = 4\n[surface]\nalpha_x = 0.5\nalpha_y = 0.2\norientation_deg = 25\n\
+                 points = 65536\n";
+    let scene = Scene::from_toml_str(synth, "<test>").unwrap();
+    write_field(scene.surface(), 4, 0, 1024, &dir.path().join("t.npy")).unwrap();
+    let text = format!(
+        "seed = 4\n[surface]\nheightmap = \"t.npy\"\npixel_size = 0.0009765625\nperiodize = \
+         \"periodic\"\ndetrend = \"none\"\npoints = 65536\n{TAIL}"
+    );
+    let out = run(&text, dir.path());
+    let s = out.ensemble.surface();
+    let field = s.orientation_deg_field.unwrap();
+    let mesh = s.orientation_deg_measured.unwrap();
+    let map = s.heightmap.as_ref().unwrap().principal_axis_deg;
+    // The same moments, but the map's axis averages over the pixels with both differences,
+    // its α's over every row or column: they differ in the edge pixels only.
+    assert!((field - map).abs() < 0.01, "field {field}, map {map}");
+    assert!((field - mesh).abs() < 0.5, "field {field}, mesh {mesh}");
+    assert!((field - 25.0).abs() < 5.0, "{field}");
+}

@@ -30,9 +30,8 @@ pub struct SurfaceReport {
     #[serde(default)]
     pub orientation_deg_requested: f64,
     /// The angle from +x of the mesh's principal slope axis nearest the `alpha_x` axis, degrees
-    /// (the eigenvector of the facets' slope covariance within 45° of it); `None` when the
-    /// mesh's slopes are isotropic, or the
-    /// surface requested is (not written then).
+    /// (the eigenvector of the facets' slope covariance within 45° of it); `None` (not written)
+    /// when the mesh's slopes or the requested surface are isotropic.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub orientation_deg_measured: Option<f64>,
     /// The same axis of the continuous field (exact spectral sums): it differs from the request

@@ -619,7 +619,8 @@ impl Heightfield {
             c_im: Vec::new(),
             alpha_x: stats.alpha_x,
             alpha_y: stats.alpha_y,
-            cross: 4.0 * stats.slope_covariance_xy,
+            // 2⟨∂h/∂x ∂h/∂y⟩, in the units of α² = 2⟨(∂h/∂x)²⟩.
+            cross: 2.0 * stats.slope_covariance_xy,
             axis_sigma_deg: f64::INFINITY,
             axes: (1.0, 0.0),
             sigma: stats.height_rms,
