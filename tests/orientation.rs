@@ -11,6 +11,7 @@
 //! fixed below; a control with the axes turned the wrong way must be rejected at the same level.
 
 use microsurf::report::IncidentResult;
+use microsurf::run::check::isotropy::split_statistic;
 use microsurf::run::pipeline::{no_progress, simulate};
 use microsurf::scene::Scene;
 use rand::SeedableRng;
@@ -42,32 +43,6 @@ fn ensemble(orientation: f64, phi_i: f64, seed0: u64) -> Vec<IncidentResult> {
             out.report.incidents.remove(0)
         })
         .collect()
-}
-
-/// Σ over `bins` of (m₁ − m₂)²/(v₁/n₁ + v₂/n₂) for the split `group` (true: group 2).
-fn split_statistic(tables: &[Vec<f64>], group: &[bool], bins: &[usize]) -> f64 {
-    bins.iter()
-        .map(|&b| {
-            let (mut n, mut s, mut q) = ([0.0f64; 2], [0.0f64; 2], [0.0f64; 2]);
-            for (t, &g) in tables.iter().zip(group) {
-                let k = usize::from(g);
-                n[k] += 1.0;
-                s[k] += t[b];
-                q[k] += t[b] * t[b];
-            }
-            let m = [s[0] / n[0], s[1] / n[1]];
-            let v = [
-                (q[0] - s[0] * m[0]).max(0.0) / (n[0] - 1.0),
-                (q[1] - s[1] * m[1]).max(0.0) / (n[1] - 1.0),
-            ];
-            let var = v[0] / n[0] + v[1] / n[1];
-            if var > 0.0 {
-                (m[0] - m[1]).powi(2) / var
-            } else {
-                0.0
-            }
-        })
-        .sum()
 }
 
 /// The permutation p-value of `a`'s tables against `b`'s, `b`'s column c + `shift` read as

@@ -263,24 +263,8 @@ fn surface(raw: Option<RawSurface>) -> Result<SurfaceSpec> {
             ),
         ));
     }
-    let pattern = match raw.pattern.as_deref() {
-        None | Some("jittered") => Pattern::Jittered,
-        Some("uniform") => Pattern::Uniform,
-        Some(other) => {
-            return Err(Error::field(
-                "surface.pattern",
-                format!("{other:?}"),
-                "one of \"uniform\", \"jittered\"",
-            ));
-        }
-    };
-    let realizations = integer(
-        "surface.realizations",
-        raw.realizations,
-        1,
-        1,
-        MAX_REALIZATIONS,
-    )?;
+    let pattern = pattern(raw.pattern.as_deref())?;
+    let realizations = realizations(raw.realizations)?;
     let r = realizations as f64;
     if realizations * points as u64 > MAX_POINTS || r * modes * points as f64 > MAX_SYNTHESIS {
         let most = ((MAX_POINTS / points as u64) as f64)
@@ -669,6 +653,24 @@ fn fmt_list(value: &NumOrList) -> String {
     }
 }
 
+/// `surface.pattern`, `"jittered"` when absent.
+fn pattern(raw: Option<&str>) -> Result<Pattern> {
+    match raw {
+        None | Some("jittered") => Ok(Pattern::Jittered),
+        Some("uniform") => Ok(Pattern::Uniform),
+        Some(other) => Err(Error::field(
+            "surface.pattern",
+            format!("{other:?}"),
+            "one of \"uniform\", \"jittered\"",
+        )),
+    }
+}
+
+/// `surface.realizations`, 1 when absent.
+fn realizations(raw: Option<i64>) -> Result<u64> {
+    integer("surface.realizations", raw, 1, 1, MAX_REALIZATIONS)
+}
+
 /// Refuses the keys of `surface.heightmap` on a synthesised surface.
 fn map_keys_absent(raw: &RawSurface) -> Result<()> {
     let only = |key: &str, value: String| {
@@ -804,24 +806,8 @@ fn heightmap_surface(raw: RawSurface, base: Option<&std::path::Path>) -> Result<
     };
     let fill_nan = raw.fill_nan.unwrap_or(false);
     let points = integer("surface.points", raw.points, 1 << 18, 1, MAX_POINTS)? as usize;
-    let pattern = match raw.pattern.as_deref() {
-        None | Some("jittered") => Pattern::Jittered,
-        Some("uniform") => Pattern::Uniform,
-        Some(other) => {
-            return Err(Error::field(
-                "surface.pattern",
-                format!("{other:?}"),
-                "one of \"uniform\", \"jittered\"",
-            ));
-        }
-    };
-    let realizations = integer(
-        "surface.realizations",
-        raw.realizations,
-        1,
-        1,
-        MAX_REALIZATIONS,
-    )? as usize;
+    let pattern = pattern(raw.pattern.as_deref())?;
+    let realizations = realizations(raw.realizations)? as usize;
     if realizations > 1 && periodize != Periodize::Spectrum {
         return Err(Error::field(
             "surface.realizations",

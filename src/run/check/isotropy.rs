@@ -173,7 +173,7 @@ pub struct PermutationTest {
 
 /// Σ over `bins` of (m₁ − m₂)² / (v₁/n₁ + v₂/n₂): the two groups' means and sample variances
 /// of each bin, over the realizations in `group` (true: group 1).
-fn split_statistic(tables: &[Vec<f64>], group: &[bool], bins: &[usize]) -> f64 {
+pub fn split_statistic(tables: &[Vec<f64>], group: &[bool], bins: &[usize]) -> f64 {
     bins.iter()
         .map(|&b| {
             let (mut n, mut s, mut q) = ([0.0f64; 2], [0.0f64; 2], [0.0f64; 2]);
