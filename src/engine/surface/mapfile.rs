@@ -173,6 +173,33 @@ pub fn parse_bytes(path: &Path, bytes: &[u8]) -> Result<RawHeightmap> {
 // ---------------------------------------------------------------------------------------------
 // Shared checks
 
+/// Fails unless exactly `need` data bytes follow the header (`have` do): "truncated" when
+/// fewer, "trailing bytes" when more, each with what the header `declares`.
+fn check_data_len(
+    path: &Path,
+    have: usize,
+    need: usize,
+    declares: impl Fn() -> String,
+) -> Result<()> {
+    if have < need {
+        return Err(bad(
+            path,
+            format!("truncated: {} but {have} bytes follow it", declares()),
+        ));
+    }
+    if have > need {
+        return Err(bad(
+            path,
+            format!(
+                "{} trailing bytes after the data: {} and {have} bytes follow it",
+                have - need,
+                declares()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// An [`Error::Heightmap`] for `path`.
 fn bad(path: &Path, message: impl Into<String>) -> Error {
     Error::Heightmap {
@@ -396,27 +423,7 @@ pub fn parse_gsf(path: &Path, bytes: &[u8]) -> Result<RawHeightmap> {
         ));
     }
     let data = bytes.get(data_start..).unwrap_or_default();
-    if data.len() < need {
-        return Err(bad(
-            path,
-            format!(
-                "truncated: {} but {} bytes follow it",
-                declares(),
-                data.len()
-            ),
-        ));
-    }
-    if data.len() > need {
-        return Err(bad(
-            path,
-            format!(
-                "{} trailing bytes after the data: {} and {} bytes follow it",
-                data.len() - need,
-                declares(),
-                data.len()
-            ),
-        ));
-    }
+    check_data_len(path, data.len(), need, declares)?;
     let z: Vec<f64> = data
         .chunks_exact(4)
         .map(|c| <[u8; 4]>::try_from(c).map_or(f64::NAN, |a| f64::from(f32::from_le_bytes(a))))
@@ -1039,27 +1046,7 @@ pub fn parse_npy(path: &Path, bytes: &[u8]) -> Result<RawHeightmap> {
         .ok_or_else(|| bad(path, "size overflow"))?;
     let data = bytes.get(data_start..).unwrap_or_default();
     let declares = || format!("the header declares shape {shape} of {dtype_name} ({need} bytes)");
-    if data.len() < need {
-        return Err(bad(
-            path,
-            format!(
-                "truncated: {} but {} bytes follow it",
-                declares(),
-                data.len()
-            ),
-        ));
-    }
-    if data.len() > need {
-        return Err(bad(
-            path,
-            format!(
-                "{} trailing bytes after the data: {} and {} bytes follow it",
-                data.len() - need,
-                declares(),
-                data.len()
-            ),
-        ));
-    }
+    check_data_len(path, data.len(), need, declares)?;
     let raw: Vec<f64> = if item == 4 {
         data.chunks_exact(4)
             .map(|c| {
