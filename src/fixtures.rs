@@ -62,6 +62,7 @@ pub(crate) mod io {
             table: TableSpec {
                 theta_bins: 2,
                 phi_bins: 4,
+                orders: false,
             },
         };
         let incidents: Vec<IncidentResult> = incident
@@ -120,6 +121,7 @@ pub(crate) mod io {
                 ..Timing::default()
             },
             incidents,
+            orders: Vec::new(),
         }
     }
 
@@ -262,6 +264,7 @@ pub(crate) mod tables {
                 table: TableSpec {
                     theta_bins: bins.0,
                     phi_bins: bins.1,
+                    orders: false,
                 },
             },
             surface: surface.clone(),
@@ -274,6 +277,7 @@ pub(crate) mod tables {
             timing: Default::default(),
             binning,
             incidents: tables,
+            orders: Vec::new(),
         }
     }
 }

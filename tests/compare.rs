@@ -114,6 +114,7 @@ fn synthetic_table<B: Brdf>(model: &B, seed: u64) -> (RunTable, Vec<Vec<f64>>) {
         timing: Default::default(),
         binning,
         incidents,
+        orders: Vec::new(),
     };
     (t, exact)
 }

@@ -50,6 +50,7 @@ const NAMED_EXTRAS: usize = 10;
 pub const RUN_FILES: &[&str] = &[
     "run.json",
     "table.csv",
+    "orders.csv",
     "table.exr",
     "surface.ply",
     "compare.csv",

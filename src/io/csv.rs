@@ -10,7 +10,8 @@
 //! edge of 30° is printed `30`, never `29.999999999999996`.
 
 use super::{check_channels, finite};
-use crate::report::{RunReport, RunTable};
+use crate::report::{IncidentTable, RunReport, RunTable};
+use crate::table::ORDER_NAMES;
 use crate::{Error, Result};
 use std::borrow::Cow;
 use std::io::Write;
@@ -29,11 +30,47 @@ pub fn write_table_csv<W: Write>(report: &RunReport, w: &mut W) -> Result<()> {
     write_table(&RunTable::from_report(report), w)
 }
 
+/// The header line of orders.csv (without the line break).
+pub const ORDERS_HEADER: &str = "theta_i_deg,phi_i_deg,theta_o_min_deg,theta_o_max_deg,phi_o_min_deg,phi_o_max_deg,order,channel,brdf,stderr,stderr_ray";
+
 /// Writes table.csv of `table` to `w` (which should be buffered): a table read back from a run
 /// directory writes the same bytes it was read from.
 pub fn write_table<W: Write>(table: &RunTable, w: &mut W) -> Result<()> {
     check_channels(table, WHAT)?;
-    let io = |e| Error::io("writing", WHAT, e);
+    writeln!(w, "{HEADER}").map_err(|e| Error::io("writing", WHAT, e))?;
+    for r in &table.incidents {
+        write_rows(table, r, None, WHAT, w)?;
+    }
+    Ok(())
+}
+
+/// Writes orders.csv of a table with scattering orders (`table.orders`) to `w`: per incident
+/// direction, per order (`1`, `2`, `3+`), the rows of table.csv's bins and channels with
+/// `brdf`, `stderr` and `stderr_ray` of the paths that left after that many bounces. The
+/// three orders' `brdf` add up to table.csv's to rounding (each is its own sum of the same
+/// paths' weights).
+pub fn write_orders<W: Write>(table: &RunTable, w: &mut W) -> Result<()> {
+    const WHAT: &str = "orders.csv";
+    check_channels(table, WHAT)?;
+    writeln!(w, "{ORDERS_HEADER}").map_err(|e| Error::io("writing", WHAT, e))?;
+    for orders in &table.orders {
+        for (r, name) in orders.iter().zip(ORDER_NAMES) {
+            write_rows(table, r, Some(name), WHAT, w)?;
+        }
+    }
+    Ok(())
+}
+
+/// The rows of one incident direction's table: table.csv's (`order` None, with `rays`) or
+/// orders.csv's (the order's name after the bin edges, no `rays`).
+fn write_rows<W: Write>(
+    table: &RunTable,
+    r: &IncidentTable,
+    order: Option<&str>,
+    what: &str,
+    w: &mut W,
+) -> Result<()> {
+    let io = |e| Error::io("writing", what, e);
     let names: Vec<Cow<str>> = table
         .scene
         .material
@@ -41,49 +78,58 @@ pub fn write_table<W: Write>(table: &RunTable, w: &mut W) -> Result<()> {
         .iter()
         .map(|c| field(c))
         .collect();
-    writeln!(w, "{HEADER}").map_err(io)?;
     let b = table.binning;
-    for r in &table.incidents {
-        let (theta_i, phi_i) = (r.incident.theta_i_deg, r.incident.phi_i_deg);
-        let incident = format!(
-            "{},{}",
-            number(finite(theta_i, WHAT, || "theta_i_deg".into())?),
-            number(finite(phi_i, WHAT, || "phi_i_deg".into())?)
-        );
-        let theta_edges: Vec<String> = (0..=b.theta_bins)
-            .map(|i| edge(90.0, i, b.theta_bins))
-            .collect();
-        let phi_edges: Vec<String> = (0..=b.phi_bins)
-            .map(|i| edge(360.0, i, b.phi_bins))
-            .collect();
-        for ti in 0..b.theta_bins {
-            for pi in 0..b.phi_bins {
-                let bin = ti * b.phi_bins + pi;
-                for (c, name) in names.iter().enumerate() {
-                    let at = || {
-                        format!(
-                            "the bin ({ti}, {pi}) of channel {name} at theta_i = {theta_i}°, phi_i = {phi_i}°"
-                        )
-                    };
-                    let i = bin * names.len() + c;
-                    let f = finite(r.brdf[i], WHAT, || format!("brdf of {}", at()))?;
-                    let se = finite(r.stderr[i], WHAT, || format!("stderr of {}", at()))?;
-                    let se_ray =
-                        finite(r.stderr_ray[i], WHAT, || format!("stderr_ray of {}", at()))?;
-                    writeln!(
+    let (theta_i, phi_i) = (r.incident.theta_i_deg, r.incident.phi_i_deg);
+    let incident = format!(
+        "{},{}",
+        number(finite(theta_i, what, || "theta_i_deg".into())?),
+        number(finite(phi_i, what, || "phi_i_deg".into())?)
+    );
+    let theta_edges: Vec<String> = (0..=b.theta_bins)
+        .map(|i| edge(90.0, i, b.theta_bins))
+        .collect();
+    let phi_edges: Vec<String> = (0..=b.phi_bins)
+        .map(|i| edge(360.0, i, b.phi_bins))
+        .collect();
+    let of = order.map_or(String::new(), |o| format!(" of order {o}"));
+    for ti in 0..b.theta_bins {
+        for pi in 0..b.phi_bins {
+            let bin = ti * b.phi_bins + pi;
+            for (c, name) in names.iter().enumerate() {
+                let at = || {
+                    format!(
+                        "the bin ({ti}, {pi}) of channel {name}{of} at theta_i = {theta_i}°, phi_i = {phi_i}°"
+                    )
+                };
+                let i = bin * names.len() + c;
+                let f = finite(r.brdf[i], what, || format!("brdf of {}", at()))?;
+                let se = finite(r.stderr[i], what, || format!("stderr of {}", at()))?;
+                let se_ray = finite(r.stderr_ray[i], what, || format!("stderr_ray of {}", at()))?;
+                let edges = format!(
+                    "{},{},{},{}",
+                    theta_edges[ti],
+                    theta_edges[ti + 1],
+                    phi_edges[pi],
+                    phi_edges[pi + 1]
+                );
+                match order {
+                    None => writeln!(
                         w,
-                        "{incident},{},{},{},{},{name},{},{},{},{}",
-                        theta_edges[ti],
-                        theta_edges[ti + 1],
-                        phi_edges[pi],
-                        phi_edges[pi + 1],
+                        "{incident},{edges},{name},{},{},{},{}",
                         number(f),
                         number(se),
                         r.rays[bin],
                         number(se_ray)
-                    )
-                    .map_err(io)?;
+                    ),
+                    Some(o) => writeln!(
+                        w,
+                        "{incident},{edges},{o},{name},{},{},{}",
+                        number(f),
+                        number(se),
+                        number(se_ray)
+                    ),
                 }
+                .map_err(io)?;
             }
         }
     }

@@ -9,7 +9,8 @@
 //! and `incident` (one object per incident direction with `theta_i_deg`, `phi_i_deg`,
 //! `launched`, `escaped`, `terminated`, `leaked`, `invalid` (over every realization),
 //! `albedo`, `albedo_stderr` (with tile variance for an ensemble), `albedo_stderr_ray`
-//! (ray-only), `albedo_by_bounce`, `segments`, `edge_skips`).
+//! (ray-only), `albedo_by_bounce`, `segments`, `edge_skips`, and with `table.orders`
+//! `albedo_by_order` and `albedo_by_order_stderr`: per scattering order 1, 2, ≥ 3, per channel).
 //!
 //! `version` is the version of the microsurf that wrote the file (the crate version);
 //! `table_csv_sha256` is the SHA-256 of table.csv's bytes as written beside it, in lower-case
@@ -60,10 +61,17 @@ pub(crate) struct IncidentJson {
     pub segments: u64,
     #[serde(default)]
     pub edge_skips: u64,
+    /// With `table.orders`: per scattering order (1, 2, ≥ 3), the albedo per channel of the
+    /// paths that left after that many bounces.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub albedo_by_order: Option<Vec<Vec<f64>>>,
+    /// Standard errors of `albedo_by_order` (as `albedo_stderr`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub albedo_by_order_stderr: Option<Vec<Vec<f64>>>,
 }
 
 impl IncidentJson {
-    fn new(r: &IncidentTable) -> Self {
+    fn new(r: &IncidentTable, orders: Option<&Vec<IncidentTable>>) -> Self {
         let c = r.counters;
         Self {
             theta_i_deg: r.incident.theta_i_deg,
@@ -79,6 +87,9 @@ impl IncidentJson {
             albedo_by_bounce: r.albedo_by_bounce.clone(),
             segments: r.segments,
             edge_skips: r.edge_skips,
+            albedo_by_order: orders.map(|o| o.iter().map(|t| t.albedo.clone()).collect()),
+            albedo_by_order_stderr: orders
+                .map(|o| o.iter().map(|t| t.albedo_stderr.clone()).collect()),
         }
     }
 }
@@ -129,7 +140,12 @@ fn document<'a>(t: &'a RunTable, table_csv_sha256: Option<&'a str>) -> RunJson<'
         surface: &t.surface,
         ensemble: &t.ensemble,
         timing: &t.timing,
-        incident: t.incidents.iter().map(IncidentJson::new).collect(),
+        incident: t
+            .incidents
+            .iter()
+            .enumerate()
+            .map(|(k, r)| IncidentJson::new(r, t.orders.get(k)))
+            .collect(),
     }
 }
 

@@ -79,6 +79,9 @@ pub fn write_table_files(
     stage.write_file(&at("run.json"), |w| {
         json::write_table_json(table, Some(&table_csv_sha256), w)
     })?;
+    if table.scene.table.orders {
+        stage.write_file(&at("orders.csv"), |w| csv::write_orders(table, w))?;
+    }
     stage.write_file(&at("table.exr"), |w| exr::write_table(table, w))?;
     if let Some(mesh) = mesh {
         stage.write_file(&at("surface.ply"), |w| ply::write_surface_ply(mesh, w))?;
@@ -101,11 +104,12 @@ pub(crate) fn finite(x: f64, what: &str, name: impl FnOnce() -> String) -> Resul
     }
 }
 
-/// Checks that every tally has one weight per channel name of the scene's material.
+/// Checks that every tally (the orders' too) has one weight per channel name of the scene's
+/// material.
 pub(crate) fn check_channels(table: &RunTable, what: &str) -> Result<()> {
     let names = table.scene.material.channels.len();
     let bins = table.binning.len();
-    for r in &table.incidents {
+    for r in table.incidents.iter().chain(table.orders.iter().flatten()) {
         if r.channels() != names || r.brdf.len() != bins * names || r.rays.len() != bins {
             return Err(Error::Encode {
                 what: what.into(),

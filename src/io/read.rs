@@ -54,7 +54,7 @@ use super::digest::{HashingReader, is_sha256_hex};
 use super::json::IncidentJson;
 use crate::report::{EnsembleReport, IncidentTable, RunTable, SurfaceReport};
 use crate::scene::{MAX_BOUNCES, MAX_CHANNELS, MAX_INCIDENT, MAX_SCENE_BYTES, Scene};
-use crate::table::{Binning, Counters};
+use crate::table::{Binning, Counters, ORDERS};
 use crate::{Error, Result};
 use serde::Deserialize;
 use serde_json::Value;
@@ -148,6 +148,11 @@ pub fn read_run_dir(dir: &Path) -> Result<RunTable> {
     let mut reader = BufReader::new(HashingReader::new(file.take(max_bytes)));
     let tables = read_table_csv(&mut reader, &csv_path, &json)?;
     let binning = Binning::new(json.scene.table.theta_bins, json.scene.table.phi_bins);
+    let orders = if json.scene.table.orders {
+        read_orders_csv(&dir.join("orders.csv"), &json, &tables)?
+    } else {
+        Vec::new()
+    };
     Ok(RunTable {
         version: json.version,
         scene: json.scene,
@@ -156,7 +161,190 @@ pub fn read_run_dir(dir: &Path) -> Result<RunTable> {
         timing: json.timing,
         binning,
         incidents: tables,
+        orders,
     })
+}
+
+/// Reads orders.csv (`table.orders`): the header, every row's incident direction, bin, order
+/// and channel in the order written, finite non-negative values, each order's energy against
+/// run.json's `albedo_by_order`, and the three orders adding up to table.csv's `brdf` (to
+/// rounding: each is its own sum of the same paths' weights, rounded once per batch, so they
+/// agree to a relative (4 · 524 288 + 64) · 2⁻⁵² ≈ 4.7e-10).
+fn read_orders_csv(
+    path: &Path,
+    json: &JsonPart,
+    totals: &[IncidentTable],
+) -> Result<Vec<Vec<IncidentTable>>> {
+    use super::csv::ORDERS_HEADER;
+    use crate::table::ORDER_NAMES;
+    let scene = &json.scene;
+    let b = Binning::new(scene.table.theta_bins, scene.table.phi_bins);
+    let names = &scene.material.channels;
+    let nc = names.len();
+    let per_order = b.len() * nc;
+    let expected = json.expected_rows() * ORDERS;
+    let max_bytes = (expected as u64 + 1).saturating_mul(MAX_CSV_LINE_BYTES as u64);
+    let (file, len) = open_regular(
+        path,
+        "missing: scene.table.orders is true, so the run directory holds orders.csv",
+    )?;
+    if len > max_bytes {
+        return Err(bad(
+            path,
+            format!("is {len} bytes, more than the {expected} rows it needs can hold"),
+        ));
+    }
+    let mut r = BufReader::new(file.take(max_bytes));
+    let mut orders: Vec<Vec<IncidentTable>> = totals
+        .iter()
+        .zip(&json.order_albedo)
+        .map(|(t, by)| {
+            by.iter()
+                .map(|(a, se)| IncidentTable {
+                    albedo: a.clone(),
+                    albedo_stderr: se.clone(),
+                    albedo_stderr_ray: se.clone(),
+                    brdf: Vec::with_capacity(per_order),
+                    stderr: Vec::with_capacity(per_order),
+                    stderr_ray: Vec::with_capacity(per_order),
+                    ..t.clone()
+                })
+                .collect()
+        })
+        .collect();
+    let mut buf = Vec::new();
+    let text = |buf: &[u8], lineno: usize| -> Result<String> {
+        String::from_utf8(buf.to_vec())
+            .map_err(|_| bad(path, format!("line {lineno} is not UTF-8 text")))
+    };
+    if !read_line(&mut r, &mut buf, path, 1)? || text(&buf, 1)? != ORDERS_HEADER {
+        return Err(bad(
+            path,
+            format!("line 1: expected the header {ORDERS_HEADER:?}"),
+        ));
+    }
+    let columns: Vec<&str> = ORDERS_HEADER.split(',').collect();
+    let (mut row, mut lineno) = (0usize, 1usize);
+    while read_line(&mut r, &mut buf, path, lineno + 1)? {
+        lineno += 1;
+        if buf.is_empty() {
+            continue;
+        }
+        let line = text(&buf, lineno)?;
+        let at = |msg: String| bad(path, format!("line {lineno}: {msg}"));
+        if row >= expected {
+            return Err(at(format!(
+                "more rows than the {expected} run.json's scene needs"
+            )));
+        }
+        let fields = split_csv(&line).map_err(|m| at(m.into()))?;
+        if fields.len() != columns.len() {
+            return Err(at(format!(
+                "{} fields, expected {} ({ORDERS_HEADER})",
+                fields.len(),
+                columns.len()
+            )));
+        }
+        let num = |j: usize| -> Result<f64> {
+            match fields[j].parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(at(format!(
+                    "{} = {} is not a finite number",
+                    columns[j],
+                    shown(&fields[j])
+                ))),
+            }
+        };
+        let k = row / (ORDERS * per_order);
+        let o = row / per_order % ORDERS;
+        let rest = row % per_order;
+        let (bin, c) = (rest / nc, rest % nc);
+        let (ti, pi) = (bin / b.phi_bins, bin % b.phi_bins);
+        let inc = totals[k].incident;
+        let (t0, t1) = b.theta_edges(ti);
+        let (p0, p1) = b.phi_edges(pi);
+        let want = [
+            inc.theta_i_deg,
+            inc.phi_i_deg,
+            t0.to_degrees(),
+            t1.to_degrees(),
+            p0.to_degrees(),
+            p1.to_degrees(),
+        ];
+        for (j, w) in want.iter().enumerate() {
+            let v = num(j)?;
+            if (v - w).abs() > 1e-6 {
+                return Err(at(format!(
+                    "{} = {v} but row {} should be incident ({}°, {}°), bin (theta {ti}, phi                      {pi}), order {}, channel {}: expected {w}",
+                    columns[j],
+                    row + 1,
+                    inc.theta_i_deg,
+                    inc.phi_i_deg,
+                    ORDER_NAMES[o],
+                    names[c]
+                )));
+            }
+        }
+        if fields[6] != ORDER_NAMES[o] || fields[7] != names[c] {
+            return Err(at(format!(
+                "order, channel = {}, {} but expected {}, {:?} (orders {} in order, channels {}                  within each)",
+                shown(&fields[6]),
+                shown(&fields[7]),
+                ORDER_NAMES[o],
+                names[c],
+                ORDER_NAMES.join(", "),
+                names.join(", ")
+            )));
+        }
+        let mut vals = [0.0; 3];
+        for (v, j) in vals.iter_mut().zip(8..11) {
+            *v = num(j)?;
+            if *v < 0.0 {
+                return Err(at(format!(
+                    "{} = {}: a BRDF and its errors are at least 0",
+                    columns[j], fields[j]
+                )));
+            }
+        }
+        let t = &mut orders[k][o];
+        t.brdf.push(vals[0]);
+        t.stderr.push(vals[1]);
+        t.stderr_ray.push(vals[2]);
+        row += 1;
+    }
+    if row != expected {
+        return Err(bad(
+            path,
+            format!(
+                "has {row} data rows but run.json's scene needs {expected} ({} incident \
+                 directions × {ORDERS} orders × {} bins × {nc} channels)",
+                totals.len(),
+                b.len()
+            ),
+        ));
+    }
+    for (k, (total, by)) in totals.iter().zip(&orders).enumerate() {
+        for i in 0..per_order {
+            let parts: f64 = by.iter().map(|t| t.brdf[i]).sum();
+            // Each is rounded once per batch of at most BATCH_RAYS paths.
+            let tol = tolerance(crate::gonio::BATCH_RAYS) * total.brdf[i].max(parts);
+            if (parts - total.brdf[i]).abs() > tol {
+                let (bin, c) = (i / nc, i % nc);
+                return Err(bad(
+                    path,
+                    format!(
+                        "the orders of incident direction {k}, bin {bin}, channel {} add up to \
+                         {} but table.csv's brdf is {}",
+                        names[c],
+                        number(parts),
+                        number(total.brdf[i])
+                    ),
+                ));
+            }
+        }
+        check_sums(by, &b, path)?;
+    }
+    Ok(orders)
 }
 
 /// Opens `path` for reading if it is a regular file (following symbolic links); returns the
@@ -199,6 +387,9 @@ struct JsonPart {
     ensemble: EnsembleReport,
     timing: crate::report::Timing,
     incidents: Vec<IncidentTable>,
+    /// With `table.orders`: per incident direction, per order, its albedo and standard error
+    /// per channel.
+    order_albedo: Vec<Vec<(Vec<f64>, Vec<f64>)>>,
     /// Largest path weight per incident direction (module doc, "Energy bounds").
     w_max: Vec<f64>,
     table_csv_sha256: Option<String>,
@@ -340,6 +531,7 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
         .fold(0.0, f64::max);
     let mut incidents = Vec::with_capacity(want.len());
     let mut w_max = Vec::with_capacity(want.len());
+    let mut order_albedo = Vec::with_capacity(want.len());
     for (k, (r, w)) in raw.incident.into_iter().zip(want).enumerate() {
         if r.theta_i_deg != w.theta_i_deg || r.phi_i_deg != w.phi_i_deg {
             return Err(bad(
@@ -463,6 +655,51 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
                 format!("incident[{k}].albedo is not 0 but no ray escaped (escaped = 0)"),
             ));
         }
+        let by_order = match (
+            scene.table.orders,
+            r.albedo_by_order,
+            r.albedo_by_order_stderr,
+        ) {
+            (false, None, None) => Vec::new(),
+            (true, Some(a), Some(se)) => {
+                let shape_ok =
+                    |v: &Vec<Vec<f64>>| v.len() == ORDERS && v.iter().all(|o| o.len() == channels);
+                if !(shape_ok(&a) && shape_ok(&se)) {
+                    return Err(bad(
+                        path,
+                        format!(
+                            "incident[{k}].albedo_by_order and albedo_by_order_stderr need                              {ORDERS} lists (orders 1, 2, 3+) of {channels} values (one per                              channel)"
+                        ),
+                    ));
+                }
+                for (name, v) in [("albedo_by_order", &a), ("albedo_by_order_stderr", &se)] {
+                    for (o, vals) in v.iter().enumerate() {
+                        for (c, &x) in vals.iter().enumerate() {
+                            if !(x.is_finite() && (0.0..=limit).contains(&x)) {
+                                return Err(bad(
+                                    path,
+                                    format!(
+                                        "incident[{k}].{name}[{o}][{c}] = {}: a fraction of the                                          launched energy, from 0 to {}",
+                                        number(x),
+                                        number(wm)
+                                    ),
+                                ));
+                            }
+                        }
+                    }
+                }
+                a.into_iter().zip(se).collect()
+            }
+            (orders, _, _) => {
+                return Err(bad(
+                    path,
+                    format!(
+                        "incident[{k}]: albedo_by_order and albedo_by_order_stderr are written                          exactly when scene.table.orders is true (it is {orders})"
+                    ),
+                ));
+            }
+        };
+        order_albedo.push(by_order);
         w_max.push(wm);
         incidents.push(IncidentTable {
             incident: *w,
@@ -486,6 +723,7 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
         ensemble,
         timing: raw.timing,
         incidents,
+        order_albedo,
         w_max,
         table_csv_sha256: raw.table_csv_sha256,
         path: path.to_path_buf(),

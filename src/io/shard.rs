@@ -406,7 +406,7 @@ fn read_tallies(bytes: &[u8], state: &mut PartialRun) -> Result<(), String> {
     }
     let cells = c.u32()?;
     let binning = state.binning();
-    let channels = state.scene.channel_count();
+    let channels = state.scene.tally_channels();
     let bounces = state.scene.effects.max_bounces;
     let shape = Tally::new(binning, channels, bounces);
     for _ in 0..cells {

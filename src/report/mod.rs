@@ -176,4 +176,7 @@ pub struct RunReport {
     pub timing: Timing,
     /// One result per incident direction, in the scene's order.
     pub incidents: Vec<IncidentResult>,
+    /// With `table.orders`: per incident direction, the results of the paths that left after
+    /// exactly 1, 2 and ≥ 3 bounces ([`crate::table::ORDERS`]); empty otherwise.
+    pub orders: Vec<Vec<IncidentResult>>,
 }

@@ -19,7 +19,7 @@ use super::{EnsembleReport, RealizationReport, RunReport, Timing};
 use crate::report::realization_rays;
 use crate::scene::Scene;
 use crate::table::exact::ExactTally;
-use crate::table::{Binning, IncidentResult, Tally};
+use crate::table::{Binning, IncidentResult, ORDERS, Tally};
 use crate::tile::SurfaceReport;
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -434,15 +434,30 @@ impl PartialRun {
         if !self.fold || self.folded < self.plan.realizations() {
             return None;
         }
-        for (r, m) in self.members.iter_mut().enumerate() {
-            m.albedo = self
+        let (incidents, orders) = if self.scene.table.orders {
+            let c = self.scene.channel_count();
+            let total = self
                 .incidents
+                .iter()
+                .map(|i| i.channel_group(0, c))
+                .collect();
+            let orders = self
+                .incidents
+                .iter()
+                .map(|i| (1..=ORDERS).map(|k| i.channel_group(k, c)).collect())
+                .collect();
+            (total, orders)
+        } else {
+            (self.incidents, Vec::new())
+        };
+        for (r, m) in self.members.iter_mut().enumerate() {
+            m.albedo = incidents
                 .iter()
                 .map(|i| i.ensemble.albedo_of[r].clone())
                 .collect();
         }
         let total: u64 = self.plan.rays.iter().sum::<u64>() * self.plan.directions;
-        let segments: u64 = self.incidents.iter().map(|i| i.segments).sum();
+        let segments: u64 = incidents.iter().map(|i| i.segments).sum();
         let mut timing = self.timing;
         timing.total_s = total_s;
         timing.rays_per_s = total as f64 / timing.trace_s.max(1e-9);
@@ -454,7 +469,8 @@ impl PartialRun {
             surface: ensemble.surface(),
             ensemble,
             timing,
-            incidents: self.incidents,
+            incidents,
+            orders,
         })
     }
 

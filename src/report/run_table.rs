@@ -109,6 +109,9 @@ pub struct RunTable {
     pub binning: Binning,
     /// One table per incident direction, in the scene's order.
     pub incidents: Vec<IncidentTable>,
+    /// With `table.orders`: per incident direction, the tables of the paths that left after
+    /// exactly 1, 2 and ≥ 3 bounces; empty otherwise.
+    pub orders: Vec<Vec<IncidentTable>>,
 }
 
 impl RunTable {
@@ -122,6 +125,11 @@ impl RunTable {
             timing: r.timing.clone(),
             binning: Binning::new(r.scene.table.theta_bins, r.scene.table.phi_bins),
             incidents: r.incidents.iter().map(IncidentTable::from_result).collect(),
+            orders: r
+                .orders
+                .iter()
+                .map(|o| o.iter().map(IncidentTable::from_result).collect())
+                .collect(),
         }
     }
 

@@ -38,7 +38,7 @@ const MESH_BYTES_PER_POINT: u64 = 100;
 pub fn estimate_memory(scene: &Scene) -> u64 {
     let p = scene.surface.points as u64;
     let bins = (scene.table.theta_bins * scene.table.phi_bins) as u64;
-    let ch = scene.material.channels.len() as u64;
+    let ch = scene.tally_channels() as u64;
     let tally = bins * (ch * 16 + 8);
     let ensemble = bins * ch * 24;
     let (tiles, kept_mesh) = if scene.surface.realizations > 1 {
@@ -207,7 +207,8 @@ pub fn execute(
                 binning,
                 b.seed,
             )
-            .with_facet(scene.material.facet);
+            .with_facet(scene.material.facet)
+            .with_orders(scene.table.orders);
             for &(d, batch) in work {
                 let t = Instant::now();
                 let before = *done;
@@ -280,7 +281,8 @@ pub fn trace(scene: &Scene, mesh: &Mesh, grid: &Grid, rays: u64) -> (Vec<Inciden
 }
 
 /// [`trace`] with the beam's streams drawn from `seed` (a realization's), calling `progress`
-/// with the rays finished so far over every direction.
+/// with the rays finished so far over every direction. The results hold the material's
+/// channels only (`table.orders` is for the run's own tables).
 pub fn trace_with(
     scene: &Scene,
     seed: u64,

@@ -325,4 +325,12 @@ pub const FIELDS: &[FieldDoc] = &[
         "1 to 3600",
         "Uniform bins in φo over [0°, 360°).",
     ),
+    field(
+        "table.orders",
+        "bool",
+        "`false`",
+        "`true`, `false`",
+        "Also write `orders.csv`: the table of the paths that left after exactly 1, 2 and ≥ 3 \
+         bounces, each with its standard errors; the three add up to table.csv.",
+    ),
 ];

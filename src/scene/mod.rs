@@ -298,6 +298,18 @@ impl Scene {
         self.material.channels.len()
     }
 
+    /// Channels of the run's tallies: the material's, followed (with `table.orders`) by the
+    /// material's again for each scattering order ([`crate::table::ORDERS`]), so a tally's
+    /// channel `(1 + k) · C + c` holds channel c of the paths of order k + 1.
+    pub fn tally_channels(&self) -> usize {
+        let c = self.channel_count();
+        if self.table.orders {
+            c * (1 + crate::table::ORDERS)
+        } else {
+            c
+        }
+    }
+
     /// The scene as TOML that [`Scene::from_toml_str`] reads back to an equal scene: every
     /// value explicit, `alpha` when isotropic, a conductor preset by name, and the incident
     /// directions as `theta_i_deg` × `phi_i_deg` when they form that product (otherwise as
@@ -344,7 +356,8 @@ mod tests {
             scene.table,
             TableSpec {
                 theta_bins: 45,
-                phi_bins: 90
+                phi_bins: 90,
+                orders: false,
             }
         );
     }
@@ -390,7 +403,8 @@ mod tests {
             scene.table,
             TableSpec {
                 theta_bins: 45,
-                phi_bins: 90
+                phi_bins: 90,
+                orders: false,
             }
         );
     }

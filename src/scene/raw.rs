@@ -138,6 +138,8 @@ pub(crate) struct RawTable {
     pub theta_bins: Option<i64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phi_bins: Option<i64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orders: Option<bool>,
 }
 
 /// `seed`: a TOML integer, or a decimal string for seeds above `i64::MAX` (TOML integers are
@@ -342,6 +344,7 @@ impl From<&Scene> for RawScene {
         let table = RawTable {
             theta_bins: Some(saturating_i64(scene.table.theta_bins as u64)),
             phi_bins: Some(saturating_i64(scene.table.phi_bins as u64)),
+            orders: Some(scene.table.orders),
         };
         RawScene {
             seed: Some(

@@ -606,6 +606,7 @@ fn table(raw: RawTable) -> Result<TableSpec> {
     Ok(TableSpec {
         theta_bins: integer("table.theta_bins", raw.theta_bins, 45, 1, MAX_THETA_BINS)? as usize,
         phi_bins: integer("table.phi_bins", raw.phi_bins, 90, 1, MAX_PHI_BINS)? as usize,
+        orders: raw.orders.unwrap_or(false),
     })
 }
 

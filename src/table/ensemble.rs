@@ -115,6 +115,32 @@ impl Ensemble {
         self.albedo_of.push(a);
     }
 
+    /// The ensemble of channels `k·c .. (k+1)·c` alone (as [`Tally::channel_group`]).
+    pub fn channel_group(&self, k: usize, c: usize) -> Ensemble {
+        assert!(
+            c > 0 && self.channels % c == 0 && k < self.channels / c,
+            "channel group"
+        );
+        let n = self.channels;
+        let pick = |v: &[f64]| -> Vec<f64> {
+            v.chunks_exact(n)
+                .flat_map(|b| b[k * c..(k + 1) * c].iter().copied())
+                .collect()
+        };
+        Ensemble {
+            realizations: self.realizations,
+            channels: c,
+            mean: pick(&self.mean),
+            m2: pick(&self.m2),
+            var_ray: pick(&self.var_ray),
+            albedo_mean: pick(&self.albedo_mean),
+            albedo_m2: pick(&self.albedo_m2),
+            albedo_var_ray: pick(&self.albedo_var_ray),
+            by_bounce_mean: self.by_bounce_mean.clone(),
+            albedo_of: self.albedo_of.iter().map(|a| pick(a)).collect(),
+        }
+    }
+
     fn spread(&self, m2: f64) -> f64 {
         let r = self.realizations as f64;
         (m2.max(0.0) / (r * (r - 1.0))).sqrt()

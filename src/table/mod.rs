@@ -71,7 +71,17 @@ pub struct TableSpec {
     pub theta_bins: usize,
     /// Bins in φo over [0°, 360°).
     pub phi_bins: usize,
+    /// Also tabulate the paths that left after exactly 1, 2 and 3 or more bounces, each as a
+    /// table of its own (`orders.csv`).
+    pub orders: bool,
 }
+
+/// Scattering orders tabulated apart when [`TableSpec::orders`] is set: exactly 1, exactly 2,
+/// and 3 or more bounces.
+pub const ORDERS: usize = 3;
+
+/// The names of the [`ORDERS`] scattering orders, as written in `orders.csv`.
+pub const ORDER_NAMES: [&str; ORDERS] = ["1", "2", "3+"];
 
 /// Uniform bins in θo ∈ [0, π/2] (rows) and φo ∈ [0, 2π) (columns).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -298,6 +308,34 @@ impl Tally {
         add_all(&mut self.by_bounce, &o.by_bounce);
         self.counters.add(&o.counters);
         self.edge_skips += o.edge_skips;
+    }
+
+    /// The tally of channels `k·c .. (k+1)·c` alone: the k-th group of `c` channels of a tally
+    /// whose channels are groups of `c` (the scattering orders after the total, see
+    /// [`crate::scene::Scene::tally_channels`]). Counters, rays per bin and the bounce sums
+    /// are the whole tally's.
+    pub fn channel_group(&self, k: usize, c: usize) -> Tally {
+        assert!(
+            c > 0 && self.channels % c == 0 && k < self.channels / c,
+            "channel group"
+        );
+        let pick = |v: &[f64]| -> Vec<f64> {
+            v.chunks_exact(self.channels)
+                .flat_map(|b| b[k * c..(k + 1) * c].iter().copied())
+                .collect()
+        };
+        Tally {
+            binning: self.binning,
+            channels: c,
+            sum_w: pick(&self.sum_w),
+            sum_w2: pick(&self.sum_w2),
+            rays: self.rays.clone(),
+            albedo_w: pick(&self.albedo_w),
+            albedo_w2: pick(&self.albedo_w2),
+            by_bounce: self.by_bounce.clone(),
+            counters: self.counters,
+            edge_skips: self.edge_skips,
+        }
     }
 
     fn n(&self) -> f64 {

@@ -40,6 +40,17 @@ impl IncidentResult {
         self.ensemble.add(&other.tally);
     }
 
+    /// The result of channels `k·c .. (k+1)·c` alone ([`Tally::channel_group`]): with
+    /// `table.orders`, group 0 is the total and group k the paths of scattering order k.
+    pub fn channel_group(&self, k: usize, c: usize) -> IncidentResult {
+        IncidentResult {
+            incident: self.incident,
+            tally: self.tally.channel_group(k, c),
+            segments: self.segments,
+            ensemble: self.ensemble.channel_group(k, c),
+        }
+    }
+
     /// Realizations in this result.
     pub fn realizations(&self) -> usize {
         self.ensemble.realizations

@@ -77,6 +77,7 @@ pub fn parts(
         table: TableSpec {
             theta_bins: bins.0,
             phi_bins: bins.1,
+            orders: false,
         },
     }
 }

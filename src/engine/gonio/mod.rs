@@ -22,7 +22,7 @@ use crate::geometry::Incident;
 use crate::mesh::Mesh;
 use crate::rng;
 use crate::table::exact::ExactTally;
-use crate::table::{Binning, Counters, IncidentResult, Tally};
+use crate::table::{Binning, Counters, IncidentResult, ORDERS, Tally};
 use crate::trace::{FacetRef, Grid, Outcome};
 use alias::Alias;
 use glam::DVec3;
@@ -90,6 +90,7 @@ pub struct Gonio<'a> {
     binning: Binning,
     seed: u64,
     facet: FacetModel,
+    orders: bool,
 }
 
 /// The facet lighting used when shadowing is off: facets drawn ∝ projected area toward wi.
@@ -144,12 +145,31 @@ impl<'a> Gonio<'a> {
             binning,
             seed,
             facet: FacetModel::Mirror,
+            orders: false,
         }
     }
 
     /// The same gonioreflectometer with facets that reflect by `facet` (mirror unless set).
     pub fn with_facet(self, facet: FacetModel) -> Self {
         Self { facet, ..self }
+    }
+
+    /// The same gonioreflectometer tallying each path also by its scattering order: the
+    /// tallies get [`crate::table::ORDERS`] more copies of the channels
+    /// ([`crate::scene::Scene::tally_channels`]), and a path that left after b bounces adds its
+    /// weights to the total's channels and to those of order min(b, 3). The paths are the same
+    /// with or without: the total's channels do not change.
+    pub fn with_orders(self, orders: bool) -> Self {
+        Self { orders, ..self }
+    }
+
+    /// Channels of this gonioreflectometer's tallies.
+    pub fn tally_channels(&self) -> usize {
+        if self.orders {
+            self.channels * (1 + ORDERS)
+        } else {
+            self.channels
+        }
     }
 
     /// Shoots `rays` rays from `inc` (incident direction number `index`, which selects the random
@@ -187,7 +207,12 @@ impl<'a> Gonio<'a> {
             binning: self.binning,
             facet: self.facet,
         };
-        let empty = Tally::new(self.binning, self.channels, self.effects.max_bounces);
+        let empty = Tally::new(
+            self.binning,
+            self.tally_channels(),
+            self.effects.max_bounces,
+        );
+        let mut wide = vec![0.0; self.tally_channels()];
         let mut exact = ExactTally::empty_like(&empty);
         let mut segments = 0;
         let mut done = 0;
@@ -204,8 +229,20 @@ impl<'a> Gonio<'a> {
                 .collect();
             let mut tally = empty.clone();
             for o in &outs {
-                for (e, w) in o.escapes.iter().zip(o.weights.chunks_exact(self.channels)) {
-                    tally.add_escaped(e.0 as usize, e.1, w);
+                let paths = o.escapes.iter().zip(o.weights.chunks_exact(self.channels));
+                if self.orders {
+                    let c = self.channels;
+                    for (e, w) in paths {
+                        let k = (e.1.max(1) as usize).min(ORDERS);
+                        wide.fill(0.0);
+                        wide[..c].copy_from_slice(w);
+                        wide[k * c..(k + 1) * c].copy_from_slice(w);
+                        tally.add_escaped(e.0 as usize, e.1, &wide);
+                    }
+                } else {
+                    for (e, w) in paths {
+                        tally.add_escaped(e.0 as usize, e.1, w);
+                    }
                 }
                 let c = &mut tally.counters;
                 c.launched += o.counters.launched;

@@ -293,6 +293,7 @@ impl<'a> Context<'a> {
             table: TableSpec {
                 theta_bins: bins.0,
                 phi_bins: bins.1,
+                orders: false,
             },
         }
     }
