@@ -18,6 +18,8 @@
 //! - [`ndf`] — Beckmann and GGX normal distributions, isotropic and anisotropic.
 //! - [`smith`] — Smith Λ, G1 and the two G2 forms.
 //! - [`microfacet`] — the Torrance-Sparrow / Cook-Torrance model over any [`Distribution`].
+//! - [`heitz`] — the random walk on the Smith microsurface (Heitz et al. 2016): multiple
+//!   scattering between conductor facets, tabulated per scattering order.
 //! - [`measured`] — a microfacet model whose D is a histogram of a facet list and whose Λ is
 //!   Smith's integral over the same facets ([`facet_sums`], [`lambda_table`]).
 //! - [`quadrature`] — Gauss-Legendre and adaptive Gauss-Kronrod rules.
@@ -29,6 +31,7 @@
 
 pub mod blinn;
 pub mod facet_sums;
+pub mod heitz;
 pub mod lambda_table;
 pub mod lambert;
 pub mod measured;
@@ -47,6 +50,7 @@ pub use blinn::{
     phong_exponent_for_beckmann,
 };
 pub use facet_sums::FacetSums;
+pub use heitz::SmithWalk;
 pub use lambda_table::{LambdaTable, LambdaTableSpec};
 pub use lambert::Lambert;
 pub use measured::{HistogramSpec, MeasuredBrdf, MeasuredNdf, ThetaSpacing};

@@ -21,6 +21,9 @@ pub mod tag {
     pub const REALIZATION: u64 = 7;
     /// A path's own numbers (a diffuse facet's directions): keys of (direction, chunk, path).
     pub const PATH: u64 = 8;
+    /// A chunk of walks on the Smith microsurface (`analytic::heitz`): indices (direction,
+    /// chunk).
+    pub const SMITH_WALK: u64 = 9;
 }
 
 /// The seed of realization `r` of a scene seeded `seed`: `seed` itself for realization 0 (so a
