@@ -201,6 +201,7 @@ const FINE: CompareOptions = CompareOptions {
     min_rays: 100,
     fit_nodes: 8,
     final_nodes: 8,
+    max_walks: 1,
 };
 const QUADRATURE_BIAS: f64 = 0.006;
 

@@ -55,6 +55,7 @@
 
 pub mod bins;
 pub mod fit;
+pub mod microsurface;
 pub mod renderers;
 pub mod write;
 
@@ -86,6 +87,9 @@ pub struct CompareOptions {
     pub fit_nodes: usize,
     /// Midpoint nodes per bin side for the reported errors.
     pub final_nodes: usize,
+    /// The most walks per incident direction on the Smith microsurface ([`microsurface`]):
+    /// it walks as many as the table has rays per direction, up to this.
+    pub max_walks: u64,
 }
 
 impl Default for CompareOptions {
@@ -95,6 +99,7 @@ impl Default for CompareOptions {
             min_rays: crate::stats::DEFAULT_MIN_RAYS,
             fit_nodes: 3,
             final_nodes: 8,
+            max_walks: microsurface::MAX_WALKS,
         }
     }
 }
@@ -439,6 +444,10 @@ pub struct Comparison {
     /// The whole-table microfacet fits as Mitsuba 3, pbrt-v4 and Blender take them
     /// ([`renderers`]).
     pub renderers: Vec<renderers::RendererMaterial>,
+    /// The table against the random walk on the Smith microsurface of the same slopes
+    /// ([`microsurface`]); absent for Lambertian facets and where no bin can be judged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub microsurface: Option<microsurface::MicrosurfaceComparison>,
 }
 
 impl Comparison {
@@ -579,6 +588,10 @@ pub fn compare_run(
             .collect(),
         directions,
         overall,
+        microsurface: match cannot_compare {
+            None => microsurface::compare(table, opts),
+            Some(_) => None,
+        },
         cannot_compare,
         renderers: vec![],
     };

@@ -222,6 +222,7 @@ mod tests {
             },
             cannot_compare: None,
             renderers: vec![],
+            microsurface: None,
         }
     }
 

@@ -80,7 +80,55 @@ pub fn csv_text(c: &Comparison) -> String {
             );
         }
     }
+    if let Some(m) = &c.microsurface {
+        let scopes = m
+            .directions
+            .iter()
+            .map(|d| {
+                (
+                    format!(
+                        "theta_i={}_phi_i={}",
+                        d.incident.theta_i_deg, d.incident.phi_i_deg
+                    ),
+                    format!("{}", d.incident.theta_i_deg),
+                    format!("{}", d.incident.phi_i_deg),
+                    &d.parts,
+                )
+            })
+            .chain(std::iter::once((
+                "all".to_string(),
+                String::new(),
+                String::new(),
+                &m.overall,
+            )));
+        for (name, t, p, parts) in scopes {
+            for w in parts {
+                let _ = writeln!(
+                    out,
+                    "{name},{t},{p},{},0,,,,{},{},{},{},{},{},{},,,,,",
+                    walk_model_name(&w.order),
+                    m.alpha_x,
+                    m.alpha_y,
+                    w.bins,
+                    num(w.rel_rms),
+                    num(w.chi2),
+                    w.dof,
+                    num(w.chi2_per_dof)
+                );
+            }
+        }
+    }
     out
+}
+
+/// compare.csv's model name of the Smith microsurface walk's rows: `smith-walk` for every
+/// path, `smith-walk-order-1`, `-2`, `-3+` for one scattering order.
+pub fn walk_model_name(order: &str) -> String {
+    if order == "all" {
+        "smith-walk".into()
+    } else {
+        format!("smith-walk-order-{order}")
+    }
 }
 
 /// compare.json as text (non-finite numbers become null).
@@ -190,7 +238,55 @@ pub fn format_comparison(c: &Comparison) -> String {
             let _ = writeln!(out, "  {:<21} skipped: {}", k.model.name(), k.reason);
         }
     }
+    if let Some(m) = &c.microsurface {
+        out.push_str(&format_microsurface(m));
+    }
     out.push_str(&super::renderers::format_renderers(&c.renderers));
+    out
+}
+
+/// The Smith microsurface comparison as a readable table.
+fn format_microsurface(m: &super::microsurface::MicrosurfaceComparison) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "\nSmith microsurface (Heitz et al. 2016 random walk; Beckmann slopes, alpha_x {}, \
+         alpha_y {} measured; heights independent of slopes; {} walks per direction), \
+         against both standard errors:",
+        alpha(m.alpha_x),
+        alpha(m.alpha_y),
+        m.walks
+    );
+    let _ = writeln!(
+        out,
+        "  {:<16} {:<6} {:>19} {:>19} {:>7} {:>8} {:>9}",
+        "scope", "order", "albedo sim", "albedo walk", "gap σ", "rel RMS", "chi2/dof"
+    );
+    let scopes = m
+        .directions
+        .iter()
+        .map(|d| (format!("theta_i {}°", d.incident.theta_i_deg), &d.parts))
+        .chain(std::iter::once(("all".to_string(), &m.overall)));
+    for (name, parts) in scopes {
+        for w in parts {
+            let _ = writeln!(
+                out,
+                "  {:<16} {:<6} {:>19} {:>19} {:>7} {:>6.2} % {:>9.3}",
+                name,
+                w.order,
+                format!("{:.5}±{:.5}", w.albedo_sim, w.albedo_sim_stderr),
+                format!("{:.5}±{:.5}", w.albedo_walk, w.albedo_walk_stderr),
+                // No gap to weigh when neither albedo has an error (lossless facets: all 1).
+                if w.albedo_gap_sigmas.is_finite() {
+                    format!("{:.1}", w.albedo_gap_sigmas)
+                } else {
+                    "—".into()
+                },
+                100.0 * w.rel_rms,
+                w.chi2_per_dof
+            );
+        }
+    }
     out
 }
 

@@ -118,7 +118,7 @@ impl Ensemble {
     /// The ensemble of channels `k·c .. (k+1)·c` alone (as [`Tally::channel_group`]).
     pub fn channel_group(&self, k: usize, c: usize) -> Ensemble {
         assert!(
-            c > 0 && self.channels % c == 0 && k < self.channels / c,
+            c > 0 && self.channels.is_multiple_of(c) && k < self.channels / c,
             "channel group"
         );
         let n = self.channels;

@@ -316,7 +316,7 @@ impl Tally {
     /// are the whole tally's.
     pub fn channel_group(&self, k: usize, c: usize) -> Tally {
         assert!(
-            c > 0 && self.channels % c == 0 && k < self.channels / c,
+            c > 0 && self.channels.is_multiple_of(c) && k < self.channels / c,
             "channel group"
         );
         let pick = |v: &[f64]| -> Vec<f64> {
