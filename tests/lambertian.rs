@@ -139,45 +139,42 @@ fn lambertian_tables_do_not_depend_on_the_thread_count() {
     }
 }
 
-/// BRDF of the bin around (θo, φo), degrees, with its standard error.
-fn at(inc: &IncidentResult, theta: f64, phi: f64, bins: (usize, usize)) -> (f64, f64) {
-    let t = ((theta / 90.0) * bins.0 as f64) as usize;
-    let p = ((phi.rem_euclid(360.0) / 360.0) * bins.1 as f64) as usize;
-    let k = t.min(bins.0 - 1) * bins.1 + p.min(bins.1 - 1);
-    (inc.brdf(k, 0), inc.stderr(k, 0))
-}
-
 #[test]
 fn rough_lambertian_surfaces_scatter_back_toward_the_light() {
-    // Backscatter (θo = θi on the light's side) over the forward direction (θo = θi opposite),
-    // at θi = 60°, with the ratio's standard error by propagation: near 1 on a smooth surface,
-    // well above 1 on a rough one, and rising with α.
-    let bins = (18, 36);
+    // The retro-reflection ratio (compare's: backscatter θo = θi toward the light over the
+    // forward direction, with its standard error by propagation) at θi = 60°: near 1 on a
+    // smooth surface, and rising with α, each step by more than 4 combined standard errors.
     let ratio = |alpha: f64| {
         let s = scene(
             &format!("alpha = {alpha}"),
             "[beam]\nrays = 600000\ntheta_i_deg = [60]\n[table]\ntheta_bins = 18\nphi_bins = \
              36\n",
         );
-        let out = run(&s);
-        let inc = &out.incidents[0];
-        // The light is at φi = 0: backscatter leaves toward φo = 0, forward toward 180°.
-        let (b, sb) = at(inc, 62.5, 5.0, bins);
-        let (f, sf) = at(inc, 62.5, 185.0, bins);
-        let r = b / f;
-        (r, r * ((sb / b).powi(2) + (sf / f).powi(2)).sqrt())
+        let table = microsurf::report::RunTable::from_report(&run(&s));
+        let r = microsurf::compare::retro::retroreflection(&table.incidents[0], &table.binning, 0)
+            .unwrap();
+        (r.ratio, r.ratio_stderr)
     };
-    let (smooth, s_smooth) = ratio(0.05);
-    let (rough, s_rough) = ratio(1.0);
-    eprintln!("backscatter ratio: α 0.05 {smooth} ± {s_smooth}, α 1 {rough} ± {s_rough}");
+    let steps: Vec<(f64, f64, f64)> = [0.05, 0.5, 1.0]
+        .into_iter()
+        .map(|a| {
+            let (r, s) = ratio(a);
+            (a, r, s)
+        })
+        .collect();
+    eprintln!("retro-reflection ratio at θi 60° (α, ratio, stderr): {steps:?}");
+    let (_, smooth, s_smooth) = steps[0];
     assert!(
         (smooth - 1.0).abs() < 4.0 * s_smooth + 0.05,
         "α 0.05: {smooth} ± {s_smooth}"
     );
-    assert!(
-        rough - smooth > 4.0 * (s_rough.powi(2) + s_smooth.powi(2)).sqrt(),
-        "α 1 backscatters {rough} ± {s_rough} against {smooth} ± {s_smooth}"
-    );
+    for w in steps.windows(2) {
+        let ((a0, r0, s0), (a1, r1, s1)) = (w[0], w[1]);
+        assert!(
+            r1 - r0 > 4.0 * s0.hypot(s1),
+            "α {a1}: {r1} ± {s1} against α {a0}: {r0} ± {s0}"
+        );
+    }
 }
 
 /// Ω⊥-weighted RMS relative error of `model` (bin averages) against the table, over bins with
@@ -266,10 +263,14 @@ fn compare_predicts_oren_nayar_for_lambertian_facets_only() {
         lambert.rel_rms
     );
     assert!(c.renderers.is_empty());
+    // No Smith microsurface walk for Lambertian facets; the retro-reflection is reported.
+    assert!(c.microsurface.is_none());
+    assert_eq!(c.retroreflection.len(), 1);
+    assert!(c.retroreflection[0].ratio > 1.0);
     // A mirror table has no Oren–Nayar row.
     let mirror = Scene::from_toml_str(
         "seed = 12\n[surface]\nalpha = 0.8\npoints = 16384\n[beam]\nrays = 50000\n\
-         theta_i_deg = [60]\n",
+         theta_i_deg = [60]\n[table]\ntheta_bins = 9\nphi_bins = 12\n",
         "<test>",
     )
     .unwrap();
@@ -282,4 +283,5 @@ fn compare_predicts_oren_nayar_for_lambertian_facets_only() {
     )
     .unwrap();
     assert!(c.overall_fit(ModelKind::OrenNayar).is_none());
+    assert!(c.cannot_compare.is_none() && c.microsurface.is_some());
 }

@@ -57,6 +57,7 @@ pub mod bins;
 pub mod fit;
 pub mod microsurface;
 pub mod renderers;
+pub mod retro;
 pub mod write;
 
 pub use bins::{BinSet, FitSet};
@@ -448,6 +449,10 @@ pub struct Comparison {
     /// ([`microsurface`]); absent for Lambertian facets and where no bin can be judged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub microsurface: Option<microsurface::MicrosurfaceComparison>,
+    /// The retro-reflection ratio of each oblique incident direction ([`retro`]), the
+    /// compared channel.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub retroreflection: Vec<retro::Retroreflection>,
 }
 
 impl Comparison {
@@ -592,6 +597,11 @@ pub fn compare_run(
             None => microsurface::compare(table, opts),
             Some(_) => None,
         },
+        retroreflection: table
+            .incidents
+            .iter()
+            .filter_map(|i| retro::retroreflection(i, &table.binning, opts.channel))
+            .collect(),
         cannot_compare,
         renderers: vec![],
     };

@@ -223,6 +223,7 @@ mod tests {
             cannot_compare: None,
             renderers: vec![],
             microsurface: None,
+            retroreflection: vec![],
         }
     }
 

@@ -241,6 +241,25 @@ pub fn format_comparison(c: &Comparison) -> String {
     if let Some(m) = &c.microsurface {
         out.push_str(&format_microsurface(m));
     }
+    if !c.retroreflection.is_empty() {
+        let _ = writeln!(
+            out,
+            "\nretro-reflection (BRDF toward the light, θo = θi, φo = φi, over forward, φo = φi + 180°):"
+        );
+        for r in &c.retroreflection {
+            let _ = writeln!(
+                out,
+                "  theta_i {:>5}°: {:.4}±{:.4} / {:.4}±{:.4} = {:.3}±{:.3}",
+                r.incident.theta_i_deg,
+                r.backscatter,
+                r.backscatter_stderr,
+                r.forward,
+                r.forward_stderr,
+                r.ratio,
+                r.ratio_stderr
+            );
+        }
+    }
     out.push_str(&super::renderers::format_renderers(&c.renderers));
     out
 }

@@ -330,7 +330,8 @@ pub fn checkpoint_dir(out: &Path) -> PathBuf {
 /// (Walter's Blinn-Phong-equivalent exponent of a Beckmann surface), then the whole-table
 /// relative RMS errors `lambert_err`, `phong_err`, `blinn_phong_err` (fits) and
 /// `beckmann_pred_err` (Beckmann + height-correlated Smith at the measured α, no fit), and the
-/// same model's χ²/dof `beckmann_pred_chi2_dof`.
+/// same model's χ²/dof `beckmann_pred_chi2_dof`; last, per oblique incident direction,
+/// `retro_<θi>` and `retro_<θi>_stderr`: the retro-reflection ratio ([`crate::compare::retro`]).
 pub fn sweep_csv_text(scene: &Scene, rows: &[SweepRow]) -> String {
     let mut out = String::from("alpha_requested,alpha_measured");
     for inc in &scene.beam.incident {
@@ -339,7 +340,21 @@ pub fn sweep_csv_text(scene: &Scene, rows: &[SweepRow]) -> String {
             let _ = write!(out, "_phi{}", inc.phi_i_deg);
         }
     }
-    out.push_str(",phong_n,blinn_phong_n,walter_n,lambert_err,phong_err,blinn_phong_err,beckmann_pred_err,beckmann_pred_chi2_dof\n");
+    out.push_str(",phong_n,blinn_phong_n,walter_n,lambert_err,phong_err,blinn_phong_err,beckmann_pred_err,beckmann_pred_chi2_dof");
+    let oblique: Vec<_> = scene
+        .beam
+        .incident
+        .iter()
+        .filter(|i| i.theta_i_deg > 0.0)
+        .collect();
+    for inc in &oblique {
+        let mut name = format!("retro_{}", inc.theta_i_deg);
+        if inc.phi_i_deg != 0.0 {
+            name.push_str(&format!("_phi{}", inc.phi_i_deg));
+        }
+        let _ = write!(out, ",{name},{name}_stderr");
+    }
+    out.push('\n');
     let f = |v: Option<f64>| match v {
         Some(x) if x.is_finite() => format!("{x:.6}"),
         _ => String::new(),
@@ -369,6 +384,17 @@ pub fn sweep_csv_text(scene: &Scene, rows: &[SweepRow]) -> String {
             f(fit(ModelKind::BeckmannMeasured).map(|x| x.rel_rms)),
             f(fit(ModelKind::BeckmannMeasured).map(|x| x.chi2_per_dof)),
         );
+        out.pop();
+        for inc in &oblique {
+            let r = c.retroreflection.iter().find(|r| r.incident == **inc);
+            let _ = write!(
+                out,
+                ",{},{}",
+                f(r.map(|r| r.ratio)),
+                f(r.map(|r| r.ratio_stderr))
+            );
+        }
+        out.push('\n');
     }
     out
 }
