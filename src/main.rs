@@ -572,9 +572,15 @@ fn real_main_run(cli: Cli) -> Result<()> {
             spheres,
         }) => {
             let table = microsurf::io::read::read_run_dir(&run_dir)?;
+            // The same overlays as `run` draws: the models of the comparison, made again from
+            // the table (without the mesh, which no overlay needs).
+            let models = compare::compare_run(&table, None, &CompareOptions::default())
+                .map(|c| microsurf::run::sweep::overlays(&c, &table, 0))
+                .unwrap_or_default();
             let opts = plot::PlotOptions {
                 log_lobes: log,
                 lights: spheres.lights(),
+                models,
                 ..Default::default()
             };
             for p in plot::plot_table(&table, &run_dir, &opts)? {

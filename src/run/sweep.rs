@@ -143,15 +143,25 @@ pub fn parse_alphas(text: &str) -> Result<Vec<f64>> {
     Ok(out)
 }
 
-/// The fitted Lambert and Phong models and the Beckmann/Smith prediction from the measured α
-/// (whole-table parameters), as plot overlays.
+/// The plot overlays (whole-table parameters): for mirror facets the fitted Lambert and Phong
+/// models and the Beckmann/Smith prediction from the measured α; for Lambertian facets the
+/// fitted Lambert model and Oren–Nayar's full and qualitative predictions (so spheres.png shows
+/// the rough surface's flattened sphere beside Lambert's).
 pub fn overlays(c: &Comparison, table: &RunTable, channel: usize) -> Vec<NamedBrdf> {
     let mut v = Vec::new();
-    for (kind, label) in [
-        (ModelKind::Lambert, "Lambert fit"),
-        (ModelKind::Phong, "Phong fit"),
-        (ModelKind::BeckmannMeasured, "Beckmann/Smith, measured α"),
-    ] {
+    let models: &[(ModelKind, &str)] = match table.scene.material.facet {
+        crate::scene::FacetModel::Lambertian => &[
+            (ModelKind::Lambert, "Lambert fit"),
+            (ModelKind::OrenNayar, "Oren-Nayar"),
+            (ModelKind::OrenNayarQualitative, "Oren-Nayar qual."),
+        ],
+        crate::scene::FacetModel::Mirror => &[
+            (ModelKind::Lambert, "Lambert fit"),
+            (ModelKind::Phong, "Phong fit"),
+            (ModelKind::BeckmannMeasured, "Beckmann/Smith, measured α"),
+        ],
+    };
+    for &(kind, label) in models {
         if let Some(m) = c
             .overall_fit(kind)
             .and_then(|f| f.brdf(&table.scene.material.fresnel, channel))
@@ -305,6 +315,17 @@ pub fn run_sweep_with(
             },
             &stage.path().join("sweep.png"),
         )?;
+        let panels = order_panels(&rows);
+        if !panels.is_empty() {
+            plot::render_orders(
+                &format!(
+                    "Energy by scattering order: the surface against the Smith microsurface \
+                     (Heitz et al. 2016), {title}"
+                ),
+                &panels,
+                &stage.path().join("orders.png"),
+            )?;
+        }
     }
     stage.commit()?;
     if ck.exists() {
@@ -312,6 +333,67 @@ pub fn run_sweep_with(
             .map_err(|e| Error::io("removing the sweep's checkpoint", &ck, e))?;
     }
     Ok(rows)
+}
+
+/// orders.png's panels: per incident direction, each scattering order's albedo against the
+/// measured α, simulated and on the Smith microsurface. Empty unless every row's comparison
+/// has the walk by order (`table.orders` with mirror facets).
+pub fn order_panels(rows: &[SweepRow]) -> Vec<plot::OrderPanel> {
+    use plot::orders::Point;
+    let Some(first) = rows
+        .first()
+        .and_then(|r| r.comparison.microsurface.as_ref())
+    else {
+        return Vec::new();
+    };
+    let with_orders = |r: &SweepRow| {
+        r.comparison
+            .microsurface
+            .as_ref()
+            .is_some_and(|m| m.directions.iter().all(|d| d.parts.len() > 1))
+    };
+    if !rows.iter().all(with_orders) {
+        return Vec::new();
+    }
+    first
+        .directions
+        .iter()
+        .enumerate()
+        .map(|(k, d)| plot::OrderPanel {
+            theta_i_deg: d.incident.theta_i_deg,
+            series: (1..d.parts.len())
+                .map(|g| {
+                    let pick = |sim: bool| {
+                        rows.iter()
+                            .map(|r| {
+                                let m = r.comparison.microsurface.as_ref().expect("checked");
+                                let p = &m.directions[k].parts[g];
+                                let (value, stderr) = if sim {
+                                    (p.albedo_sim, p.albedo_sim_stderr)
+                                } else {
+                                    (p.albedo_walk, p.albedo_walk_stderr)
+                                };
+                                Point {
+                                    alpha: r.alpha_measured,
+                                    value,
+                                    stderr,
+                                }
+                            })
+                            .collect::<Vec<_>>()
+                    };
+                    let sorted = |mut v: Vec<Point>| {
+                        v.sort_by(|a, b| a.alpha.total_cmp(&b.alpha));
+                        v
+                    };
+                    plot::OrderSeries {
+                        order: d.parts[g].order.clone(),
+                        simulated: sorted(pick(true)),
+                        walk: sorted(pick(false)),
+                    }
+                })
+                .collect(),
+        })
+        .collect()
 }
 
 /// Where a run or a sweep into `out` keeps its checkpoint: the sibling `OUT.checkpoint`.
