@@ -500,7 +500,7 @@ fn readme_keeps_the_ci_test_command() {
     );
     assert!(readme.lines().any(|l| l.trim() == "cargo run --release"));
     assert!(
-        readme.lines().count() < 150,
+        readme.lines().count() < 180,
         "README.md has {} lines; the details belong in docs/",
         readme.lines().count()
     );

@@ -262,6 +262,17 @@ fn compare_predicts_oren_nayar_for_lambertian_facets_only() {
         on.rel_rms,
         lambert.rel_rms
     );
+    // The full model with σ fitted does at least about as well as the prediction, and its α
+    // has a standard error.
+    let fitted = fit(ModelKind::OrenNayarFit);
+    assert_eq!(fitted.kd, Some(0.9));
+    assert!(fitted.alpha_stderr.is_some_and(|e| e > 0.0), "{fitted:?}");
+    assert!(
+        fitted.chi2_per_dof <= 1.1 * on.chi2_per_dof,
+        "{} {}",
+        fitted.chi2_per_dof,
+        on.chi2_per_dof
+    );
     assert!(c.renderers.is_empty());
     // No Smith microsurface walk for Lambertian facets; the retro-reflection is reported.
     assert!(c.microsurface.is_none());
@@ -283,5 +294,6 @@ fn compare_predicts_oren_nayar_for_lambertian_facets_only() {
     )
     .unwrap();
     assert!(c.overall_fit(ModelKind::OrenNayar).is_none());
+    assert!(c.overall_fit(ModelKind::OrenNayarFit).is_none());
     assert!(c.cannot_compare.is_none() && c.microsurface.is_some());
 }

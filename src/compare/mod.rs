@@ -137,6 +137,9 @@ pub enum ModelKind {
     OrenNayar,
     /// Oren–Nayar's qualitative model at the same ρ and σ: no fit; Lambertian-facet tables.
     OrenNayarQualitative,
+    /// Oren–Nayar's full model at the facet albedo with σ fitted (reported as the α with
+    /// σ = atan(α/√2)); Lambertian-facet tables.
+    OrenNayarFit,
 }
 
 impl ModelKind {
@@ -154,6 +157,7 @@ impl ModelKind {
             ModelKind::MeasuredNdf => "measured-ndf",
             ModelKind::OrenNayar => "oren-nayar",
             ModelKind::OrenNayarQualitative => "oren-nayar-qual",
+            ModelKind::OrenNayarFit => "oren-nayar-fit",
         }
     }
 
@@ -165,7 +169,8 @@ impl ModelKind {
             ModelKind::BeckmannSeparable
             | ModelKind::BeckmannCorrelated
             | ModelKind::GgxSeparable
-            | ModelKind::GgxCorrelated => 1,
+            | ModelKind::GgxCorrelated
+            | ModelKind::OrenNayarFit => 1,
             ModelKind::BeckmannMeasured
             | ModelKind::MeasuredNdf
             | ModelKind::OrenNayar
@@ -351,11 +356,11 @@ impl ModelFit {
                 G2Form::HeightCorrelated,
             )?,
             ModelKind::MeasuredNdf => return None,
-            ModelKind::OrenNayar | ModelKind::OrenNayarQualitative => {
-                let form = if self.model == ModelKind::OrenNayar {
-                    OrenNayarForm::Full
-                } else {
+            ModelKind::OrenNayar | ModelKind::OrenNayarQualitative | ModelKind::OrenNayarFit => {
+                let form = if self.model == ModelKind::OrenNayarQualitative {
                     OrenNayarForm::Qualitative
+                } else {
+                    OrenNayarForm::Full
                 };
                 Model::OrenNayar(OrenNayar::new(
                     p(self.kd),
@@ -787,14 +792,27 @@ impl Ctx<'_> {
             && let Fresnel::None { reflectance } = self.fresnel
         {
             let alpha = crate::tile::rms_alpha(self.alpha.0, self.alpha.1);
+            let rho = reflectance[ch];
             for kind in [ModelKind::OrenNayar, ModelKind::OrenNayarQualitative] {
                 fits.push(ModelFit {
-                    kd: Some(reflectance[ch]),
+                    kd: Some(rho),
                     alpha_x: Some(alpha),
                     alpha_y: Some(alpha),
                     ..blank(kind)
                 });
             }
+            // And the full model with its σ fitted, as the microfacet models fit α.
+            let f = fit::fit_alpha(fit_sets, |a| {
+                OrenNayar::new(rho, sigma_from_alpha(a), OrenNayarForm::Full)
+            });
+            fits.push(ModelFit {
+                kd: Some(rho),
+                alpha_x: Some(f.param),
+                alpha_y: Some(f.param),
+                alpha_stderr: f.stderr.param,
+                flags: FitFlag::of(ModelKind::OrenNayarFit, &f),
+                ..blank(ModelKind::OrenNayarFit)
+            });
         }
         for f in &mut fits {
             if let Some(m) = f.brdf(self.fresnel, ch) {
