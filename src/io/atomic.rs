@@ -61,7 +61,7 @@ pub const RUN_FILES: &[&str] = &[
 ];
 
 /// The files of a sweep directory besides its `alpha_*` run directories.
-pub const SWEEP_FILES: &[&str] = &["sweep.csv", "sweep.png", "orders.png"];
+pub const SWEEP_FILES: &[&str] = &["sweep.csv", "sweep.png", "orders.png", "retro.png"];
 
 /// The files of an accuracy study directory.
 pub const ACCURACY_FILES: &[&str] = &["accuracy.csv", "accuracy.png"];

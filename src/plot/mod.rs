@@ -9,8 +9,9 @@
 //!   given) under a directional light, a point light and a spotlight.
 //! - `sweep.rs` → sweep.png: lobes across α and the fitted Phong exponent and fit errors
 //!   against α (data supplied by the caller).
-//! - `orders.rs` → orders.png: each scattering order's energy against α, the simulated surface
-//!   against the Smith microsurface walk (data supplied by the caller).
+//! - `orders.rs` → orders.png and retro.png: each scattering order's energy against α, the
+//!   simulated surface against the Smith microsurface walk, and the retro-reflection ratio
+//!   against α (data supplied by the caller).
 //! - `slice.rs`: slices of a table and curves of analytic BRDFs along them.
 //!
 //! Every renderer is a function of in-memory data (a [`RunTable`], slices, curves) to one PNG
@@ -32,7 +33,7 @@ pub mod sweep;
 pub use crate::analytic::{Brdf, TableBrdf};
 pub use hemisphere::{HemisphereOptions, render_hemisphere};
 pub use lobes::{LobeOptions, LobePanel, LobeRow, lobe_rows, render_lobes};
-pub use orders::{OrderPanel, OrderSeries, render_orders};
+pub use orders::{FigureText, OrderPanel, OrderSeries, render_orders};
 pub use slice::{Curve, Slice, SlicePoint};
 pub use spheres::{Light, SphereLights, render_spheres, shade_sphere};
 pub use sweep::{FitErrors, SweepData, SweepLobe, render_sweep};

@@ -1,7 +1,10 @@
-//! orders.png: the energy of each scattering order against roughness, the simulated surface
-//! against the Smith microsurface (the random walk of Heitz et al. 2016), one panel per
-//! incident direction. Simulated albedos are points with ±1 standard error bars; the walk's
-//! are lines through its values, with its own error bars.
+//! Quantities against roughness, simulated points against a reference's lines:
+//! - orders.png: the energy of each scattering order, the simulated surface against the Smith
+//!   microsurface (the random walk of Heitz et al. 2016), one panel per incident direction;
+//! - retro.png: the retro-reflection ratio of each oblique incident direction (no reference).
+//!
+//! Simulated values are points with ±1 standard error bars; the reference's are lines through
+//! its values, with its own error bars.
 //!
 //! All inputs are plain data supplied by the caller (the comparison lives elsewhere).
 
@@ -22,53 +25,66 @@ pub struct Point {
     pub stderr: f64,
 }
 
-/// One scattering order in one panel.
+/// One series (a scattering order, an incident direction) in one panel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OrderSeries {
-    /// The order's name (`1`, `2`, `3+`).
-    pub order: String,
-    /// The simulated surface's albedo of this order, by α.
+    /// The series' name in the key (`order 1`, `θi 60°`).
+    pub name: String,
+    /// The simulated surface's values, by α.
     pub simulated: Vec<Point>,
-    /// The Smith microsurface walk's, by α.
+    /// The reference's (the Smith microsurface walk's), by α; may be empty.
     pub walk: Vec<Point>,
 }
 
-/// One incident direction's panel.
+/// One panel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OrderPanel {
-    /// θi of the panel.
-    pub theta_i_deg: f64,
-    /// The orders drawn.
+    /// The panel's heading (`θi = 45°`).
+    pub heading: String,
+    /// The series drawn.
     pub series: Vec<OrderSeries>,
+}
+
+/// The words of a figure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FigureText<'a> {
+    /// The title line.
+    pub title: &'a str,
+    /// The y axis' label.
+    pub ylabel: &'a str,
+    /// The reference's name in the key; empty when there is none.
+    pub reference: &'a str,
 }
 
 const PANEL_W: u32 = 460;
 const PANEL_H: u32 = 400;
 const TITLE_H: u32 = 64;
+/// Wide enough for a title and key over a single panel.
+const MIN_W: u32 = 760;
 
 /// Pixel size of orders.png for `n` panels (one row).
 pub fn orders_size(n: usize) -> (u32, u32) {
-    (PANEL_W * n.max(1) as u32, TITLE_H + PANEL_H)
+    ((PANEL_W * n.max(1) as u32).max(MIN_W), TITLE_H + PANEL_H)
 }
 
-/// Renders orders.png to `path`.
-pub fn render_orders(title: &str, panels: &[OrderPanel], path: &Path) -> Result<()> {
+/// Renders the panels side by side to `path` (orders.png, retro.png).
+pub fn render_orders(text: FigureText, panels: &[OrderPanel], path: &Path) -> Result<()> {
     canvas::render_png(path, orders_size(panels.len()), |root| {
         let w = root.dim_in_pixel().0 as i32;
-        text_centred(root, title, (w / 2, 10), &font(16.0))?;
+        text_centred(root, text.title, (w / 2, 10), &font(16.0))?;
         if let Some(p) = panels.first() {
-            key(root, p, (w / 2, 42))?;
+            key(root, p, text.reference, (w / 2, 42))?;
         }
         let body = root.margin(TITLE_H, 0, 0, 0);
         let cells = body.split_evenly((1, panels.len().max(1)));
         for (panel, cell) in panels.iter().zip(&cells) {
-            draw_panel(cell, panel)?;
+            draw_panel(cell, panel, text.ylabel)?;
         }
         Ok(())
     })
 }
 
-fn draw_panel(area: &Area, p: &OrderPanel) -> DrawResult {
+fn draw_panel(area: &Area, p: &OrderPanel, ylabel: &str) -> DrawResult {
     let points: Vec<&Point> = p
         .series
         .iter()
@@ -104,11 +120,10 @@ fn draw_panel(area: &Area, p: &OrderPanel) -> DrawResult {
         .map(|k| k as f64 * ystep)
         .take_while(|&y| y <= y1 + 1e-12)
         .collect();
-    let heading = format!("θi = {}°", p.theta_i_deg);
     let ax = Axes::draw(
         area,
         &AxesSpec {
-            heading: &heading,
+            heading: &p.heading,
             x: (x0, x1),
             y: (0.0, y1),
             xticks: &xt,
@@ -116,13 +131,18 @@ fn draw_panel(area: &Area, p: &OrderPanel) -> DrawResult {
             xfmt: &tick_label,
             yfmt: &tick_label,
             xlabel: "α (measured)",
-            ylabel: "albedo of the order",
+            ylabel,
         },
     )?;
     for (k, s) in p.series.iter().enumerate() {
         let c = palette(k);
         let walk: Vec<(f64, f64)> = s.walk.iter().map(|q| (q.alpha, q.value)).collect();
         ax.line(area, &walk, c.stroke_width(2))?;
+        if s.walk.is_empty() {
+            // No reference: a thin line joins the simulated points.
+            let sim: Vec<(f64, f64)> = s.simulated.iter().map(|q| (q.alpha, q.value)).collect();
+            ax.line(area, &sim, c.stroke_width(1))?;
+        }
         for q in s.walk.iter().chain(&s.simulated) {
             bar(area, &ax, q, c)?;
         }
@@ -133,22 +153,17 @@ fn draw_panel(area: &Area, p: &OrderPanel) -> DrawResult {
     Ok(())
 }
 
-/// One line of keys, centred at (cx, y), shared by every panel: per order its colour, a dot
-/// for the simulation and a line for the walk.
-fn key(area: &Area, p: &OrderPanel, (cx, y): (i32, i32)) -> DrawResult {
+/// One line of keys, centred at (cx, y), shared by every panel: per series its colour, a dot
+/// for the simulation and a line for the reference (when there is one).
+fn key(area: &Area, p: &OrderPanel, reference: &str, (cx, y): (i32, i32)) -> DrawResult {
     let st = font(13.0);
-    let mut items: Vec<(String, Mark)> = vec![
-        (
-            "simulated (±1 s.e.)".into(),
-            Mark::Dot(RGBColor(60, 60, 60)),
-        ),
-        (
-            "Smith microsurface walk".into(),
-            Mark::Line(RGBColor(60, 60, 60)),
-        ),
-    ];
+    let grey = RGBColor(60, 60, 60);
+    let mut items: Vec<(String, Mark)> = vec![("simulated (±1 s.e.)".into(), Mark::Dot(grey))];
+    if !reference.is_empty() {
+        items.push((reference.into(), Mark::Line(grey)));
+    }
     for (k, s) in p.series.iter().enumerate() {
-        items.push((format!("order {}", s.order), Mark::Line(palette(k))));
+        items.push((s.name.clone(), Mark::Line(palette(k))));
     }
     let widths: Vec<i32> = items
         .iter()
@@ -200,22 +215,27 @@ mod tests {
                 })
                 .collect()
         };
-        let panel = |t| OrderPanel {
-            theta_i_deg: t,
+        let panel = |t: f64| OrderPanel {
+            heading: format!("θi = {t}°"),
             series: vec![
                 OrderSeries {
-                    order: "1".into(),
+                    name: "order 1".into(),
                     simulated: pts(&[0.95, 0.8, 0.6]),
                     walk: pts(&[0.94, 0.78, 0.58]),
                 },
                 OrderSeries {
-                    order: "2".into(),
+                    name: "order 2".into(),
                     simulated: pts(&[0.05, 0.18, 0.3]),
                     walk: pts(&[0.06, 0.2, 0.33]),
                 },
             ],
         };
-        render_orders("test", &[panel(0.0), panel(45.0)], &path).unwrap();
+        let text = FigureText {
+            title: "test",
+            ylabel: "albedo",
+            reference: "walk",
+        };
+        render_orders(text, &[panel(0.0), panel(45.0)], &path).unwrap();
         let img = image::open(&path).unwrap().to_rgb8();
         assert_eq!(img.dimensions(), orders_size(2));
         // Each panel holds pixels of both orders' colours.
@@ -223,7 +243,7 @@ mod tests {
             for c in [palette(0), palette(1)] {
                 let found = img
                     .enumerate_pixels()
-                    .any(|(x, _, p)| x / PANEL_W == k && p.0 == [c.0, c.1, c.2]);
+                    .any(|(x, y, p)| x / PANEL_W == k && y > TITLE_H && p.0 == [c.0, c.1, c.2]);
                 assert!(found, "panel {k} lacks colour {c:?}");
             }
         }

@@ -317,14 +317,25 @@ pub fn run_sweep_with(
         )?;
         let panels = order_panels(&rows);
         if !panels.is_empty() {
-            plot::render_orders(
-                &format!(
-                    "Energy by scattering order: the surface against the Smith microsurface \
-                     (Heitz et al. 2016), {title}"
-                ),
-                &panels,
-                &stage.path().join("orders.png"),
-            )?;
+            let title = format!(
+                "Energy by scattering order: the surface against the Smith microsurface \
+                 (Heitz et al. 2016), {title}"
+            );
+            let text = plot::FigureText {
+                title: &title,
+                ylabel: "albedo of the order",
+                reference: "Smith microsurface walk",
+            };
+            plot::render_orders(text, &panels, &stage.path().join("orders.png"))?;
+        }
+        if scene.material.facet == crate::scene::FacetModel::Lambertian {
+            let title = format!("Retro-reflection, Lambertian facets: {title}");
+            let text = plot::FigureText {
+                title: &title,
+                ylabel: "backscatter / forward",
+                reference: "",
+            };
+            plot::render_orders(text, &[retro_panel(&rows)], &stage.path().join("retro.png"))?;
         }
     }
     stage.commit()?;
@@ -360,7 +371,7 @@ pub fn order_panels(rows: &[SweepRow]) -> Vec<plot::OrderPanel> {
         .iter()
         .enumerate()
         .map(|(k, d)| plot::OrderPanel {
-            theta_i_deg: d.incident.theta_i_deg,
+            heading: format!("θi = {}°", d.incident.theta_i_deg),
             series: (1..d.parts.len())
                 .map(|g| {
                     let pick = |sim: bool| {
@@ -386,7 +397,7 @@ pub fn order_panels(rows: &[SweepRow]) -> Vec<plot::OrderPanel> {
                         v
                     };
                     plot::OrderSeries {
-                        order: d.parts[g].order.clone(),
+                        name: format!("order {}", d.parts[g].order),
                         simulated: sorted(pick(true)),
                         walk: sorted(pick(false)),
                     }
@@ -394,6 +405,43 @@ pub fn order_panels(rows: &[SweepRow]) -> Vec<plot::OrderPanel> {
                 .collect(),
         })
         .collect()
+}
+
+/// retro.png's panel: each oblique incident direction's retro-reflection ratio against the
+/// measured α.
+pub fn retro_panel(rows: &[SweepRow]) -> plot::OrderPanel {
+    use plot::orders::Point;
+    let mut series: Vec<plot::OrderSeries> = Vec::new();
+    for r in rows {
+        for x in &r.comparison.retroreflection {
+            let i = x.incident;
+            let name = if i.phi_i_deg == 0.0 {
+                format!("θi {}°", i.theta_i_deg)
+            } else {
+                format!("θi {}°, φi {}°", i.theta_i_deg, i.phi_i_deg)
+            };
+            let p = Point {
+                alpha: r.alpha_measured,
+                value: x.ratio,
+                stderr: x.ratio_stderr,
+            };
+            match series.iter_mut().find(|s| s.name == name) {
+                Some(s) => s.simulated.push(p),
+                None => series.push(plot::OrderSeries {
+                    name,
+                    simulated: vec![p],
+                    walk: Vec::new(),
+                }),
+            }
+        }
+    }
+    for s in &mut series {
+        s.simulated.sort_by(|a, b| a.alpha.total_cmp(&b.alpha));
+    }
+    plot::OrderPanel {
+        heading: "retro-reflection ratio against α".into(),
+        series,
+    }
 }
 
 /// Where a run or a sweep into `out` keeps its checkpoint: the sibling `OUT.checkpoint`.
