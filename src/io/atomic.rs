@@ -324,20 +324,38 @@ impl Staging {
                 message: "interrupted before the output was installed".into(),
             });
         }
-        let old = if check_replaceable(&out, self.kind, self.force)? {
-            let old = sibling(&self.parent, &self.name, "old");
-            fs::rename(&out, &old).map_err(|e| Error::io("moving aside", &out, e))?;
-            Some(old)
-        } else {
-            None
-        };
-        if let Err(e) = fs::rename(&self.dir, &out) {
-            if let Some(old) = &old {
-                // Put the previous output back; the staging directory is removed on drop.
-                let _ = fs::rename(old, &out);
+        // Another process writing the same output may install its own between this one's
+        // moving the previous output aside and installing: then the output is that process's,
+        // and this one moves it aside in turn (a few times at most), so the last to install
+        // wins and no moved-aside directory is left behind.
+        let mut attempt = 0;
+        let old = loop {
+            let old = if check_replaceable(&out, self.kind, self.force)? {
+                let old = sibling(&self.parent, &self.name, "old");
+                fs::rename(&out, &old).map_err(|e| Error::io("moving aside", &out, e))?;
+                Some(old)
+            } else {
+                None
+            };
+            match fs::rename(&self.dir, &out) {
+                Ok(()) => break old,
+                Err(e) => {
+                    if let Some(old) = &old
+                        && fs::rename(old, &out).is_err()
+                    {
+                        // The output was installed by another process meanwhile: the previous
+                        // one is superseded either way.
+                        let _ = fs::remove_dir_all(old);
+                    }
+                    attempt += 1;
+                    if attempt < 8 && fs::symlink_metadata(&out).is_ok() {
+                        continue;
+                    }
+                    // The staging directory is removed on drop.
+                    return Err(Error::io("installing", &out, e));
+                }
             }
-            return Err(Error::io("installing", &out, e));
-        }
+        };
         self.committed = true;
         reg.retain(|d| d != &self.dir);
         drop(reg);
