@@ -295,7 +295,8 @@ enum Command {
         threads: Option<u16>,
     },
     /// Run a scene at several isotropic α (each into OUT/alpha_<α>/), compare each, and write
-    /// OUT/sweep.csv and OUT/sweep.png.
+    /// OUT/sweep.csv and OUT/sweep.png (and orders.png for mirror facets with table.orders,
+    /// retro.png for Lambertian facets).
     Sweep {
         /// The scene file (TOML); its alpha is replaced by each value of --alphas.
         scene: PathBuf,
@@ -1204,11 +1205,19 @@ fn sweep(scene: &Scene, out: &Path, opts: &microsurf::run::sweep::SweepOptions) 
         warn_cannot_compare(&r.comparison, &r.dir);
     }
     print!("{}", microsurf::run::sweep::sweep_csv_text(scene, &rows));
+    let pictures: Vec<&str> = ["sweep.png", "orders.png", "retro.png"]
+        .into_iter()
+        .filter(|f| opts.plots && out.join(f).is_file())
+        .collect();
     println!(
         "wrote {} run directories, {}{}",
         rows.len(),
         out.join("sweep.csv").display(),
-        if opts.plots { " and sweep.png" } else { "" }
+        if pictures.is_empty() {
+            String::new()
+        } else {
+            format!(" and {}", pictures.join(", "))
+        }
     );
     Ok(())
 }

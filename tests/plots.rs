@@ -294,3 +294,50 @@ fn a_sweep_picture_has_its_layout_size() {
     plot::render_sweep("test", &data, &plot::LobeOptions::default(), &path).unwrap();
     assert_eq!(png(&path).dimensions(), plot::sweep::sweep_size(5));
 }
+
+#[test]
+fn a_gold_run_draws_a_gold_sphere() {
+    // Gold reflects red most and blue least: the simulated sphere of an r, g, b run is drawn
+    // in those channels, so the mean colour of its lit quarter has r > g > b (each by more
+    // than 5 of 255); a one-channel run's sphere is grey.
+    let scene = microsurf::scene::Scene::from_toml_str(
+        "seed = 2\n[surface]\nalpha = 0.3\npoints = 4096\n[material]\nchannels = [\"r\", \"g\", \
+         \"b\"]\nfresnel = \"conductor\"\npreset = \"gold\"\n[beam]\nrays = 20000\n\
+         theta_i_deg = [0, 30, 60]\n[table]\ntheta_bins = 18\nphi_bins = 36\n",
+        "<test>",
+    )
+    .unwrap();
+    let report = run(&scene, &RunOptions { threads: None }).unwrap().report;
+    let tmp = tempfile::tempdir().unwrap();
+    let setup = SphereLights::default();
+    let mean = |report: &RunReport| {
+        let written = plot::plot_run(report, tmp.path(), &PlotOptions::default()).unwrap();
+        let img = png(&written[2]);
+        // Row 0's first cell (spheres.rs' layout: 150 px of labels, 88 px of headings).
+        let (x0, y0, n) = (150u32, 88u32, setup.size);
+        // The lit quarter of the sphere's pixels (the rest shows mostly the grey ambient).
+        let mut px: Vec<[u8; 3]> = (y0..y0 + n)
+            .flat_map(|y| (x0..x0 + n).map(move |x| (x, y)))
+            .map(|(x, y)| img.get_pixel(x, y).0)
+            .filter(|p| p.iter().any(|&v| v > 20))
+            .collect();
+        assert!(px.len() > 1000, "the sphere is drawn");
+        px.sort_by_key(|p| std::cmp::Reverse(p.iter().map(|&v| v as u32).sum::<u32>()));
+        let lit = &px[..px.len() / 4];
+        let mut sum = [0.0f64; 3];
+        for p in lit {
+            for c in 0..3 {
+                sum[c] += p[c] as f64;
+            }
+        }
+        sum.map(|s| s / lit.len() as f64)
+    };
+    let [r, g, b] = mean(&report);
+    assert!(
+        r > g + 5.0 && g > b + 5.0,
+        "gold sphere mean colour {r} {g} {b}"
+    );
+    let grey = small_run(0.3, &[0.0, 30.0, 60.0], 20_000, (18, 36));
+    let [r, g, b] = mean(&grey);
+    assert!((r - g).abs() < 0.5 && (g - b).abs() < 0.5, "{r} {g} {b}");
+}

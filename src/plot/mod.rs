@@ -5,8 +5,9 @@
 //!   plots with error bars and a Cartesian companion, one row per incident direction.
 //! - `hemisphere.rs` → hemisphere.png: the whole table over the projected disk of outgoing
 //!   directions, false colour, with the mirror direction marked.
-//! - `spheres.rs` → spheres.png: spheres shaded with the simulated BRDF (and any other BRDF
-//!   given) under a directional light, a point light and a spotlight.
+//! - `spheres.rs` → spheres.png: spheres shaded with the simulated BRDF (in colour from
+//!   channels r, g, b) and any other BRDF given, under a directional light, a point light and
+//!   a spotlight.
 //! - `sweep.rs` → sweep.png: lobes across α and the fitted Phong exponent and fit errors
 //!   against α (data supplied by the caller).
 //! - `orders.rs` → orders.png and retro.png: each scattering order's energy against α, the
@@ -35,7 +36,7 @@ pub use hemisphere::{HemisphereOptions, render_hemisphere};
 pub use lobes::{LobeOptions, LobePanel, LobeRow, lobe_rows, render_lobes};
 pub use orders::{FigureText, OrderPanel, OrderSeries, render_orders};
 pub use slice::{Curve, Slice, SlicePoint};
-pub use spheres::{Light, SphereLights, render_spheres, shade_sphere};
+pub use spheres::{Light, SphereLights, render_sphere_rows, render_spheres, shade_sphere};
 pub use sweep::{FitErrors, SweepData, SweepLobe, render_sweep};
 
 use crate::report::RunReport;
@@ -142,12 +143,29 @@ pub fn plot_table(table: &RunTable, dir: &Path, opts: &PlotOptions) -> Result<Ve
     };
     render_hemisphere(&title, table, opts.channel, &hemi, &paths[1])?;
 
-    let simulated = TableBrdf::new(table, opts.channel)?;
-    let mut brdfs: Vec<(&str, &dyn Brdf)> = vec![("simulated", &simulated)];
+    // The simulated row in colour when the material has r, g and b channels; the models are
+    // fitted to one channel and drawn grey.
+    let colour = spheres::rgb_channels(table.channels());
+    let simulated: Vec<TableBrdf> = match colour {
+        Some(rgb) => rgb
+            .iter()
+            .map(|&c| TableBrdf::new(table, c))
+            .collect::<Result<_>>()?,
+        None => vec![TableBrdf::new(table, opts.channel)?],
+    };
+    let label = if colour.is_some() {
+        "simulated (r, g, b)".to_string()
+    } else {
+        "simulated".to_string()
+    };
+    let mut rows: Vec<(&str, Vec<&dyn Brdf>)> = vec![(
+        label.as_str(),
+        simulated.iter().map(|b| b as &dyn Brdf).collect(),
+    )];
     for m in &opts.models {
-        brdfs.push((&m.name, m.brdf.as_ref()));
+        rows.push((&m.name, vec![m.brdf.as_ref()]));
     }
-    render_spheres(&title, &brdfs, &opts.lights, &paths[2])?;
+    spheres::render_sphere_rows(&title, &rows, &opts.lights, &paths[2])?;
     Ok(paths)
 }
 

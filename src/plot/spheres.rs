@@ -273,10 +273,23 @@ pub fn spheres_size(rows: usize, setup: &SphereLights) -> (u32, u32) {
     )
 }
 
-/// Renders spheres.png to `path`: one row per named BRDF, one column per light of `setup`.
+/// Renders spheres.png to `path`: one row per named BRDF, one column per light of `setup`,
+/// in grey.
 pub fn render_spheres(
     title: &str,
     brdfs: &[(&str, &dyn Brdf)],
+    setup: &SphereLights,
+    path: &Path,
+) -> Result<()> {
+    let rows: Vec<(&str, Vec<&dyn Brdf>)> = brdfs.iter().map(|(n, b)| (*n, vec![*b])).collect();
+    render_sphere_rows(title, &rows, setup, path)
+}
+
+/// [`render_spheres`] with rows of one BRDF (drawn grey) or three (the red, green and blue
+/// of the picture, each shaded and tone-mapped on its own).
+pub fn render_sphere_rows(
+    title: &str,
+    brdfs: &[(&str, Vec<&dyn Brdf>)],
     setup: &SphereLights,
     path: &Path,
 ) -> Result<()> {
@@ -297,10 +310,17 @@ pub fn render_spheres(
         }
         for (r, (name, brdf)) in brdfs.iter().enumerate() {
             let y = HEAD_H + r as i32 * cell;
-            text(root, name, (12, y + setup.size as i32 / 2 - 8), &font(16.0))?;
+            let lines = wrap_label(name, LABEL_W - 2 * LABEL_PAD, &font(16.0));
+            let top = y + setup.size as i32 / 2 - 10 * lines.len() as i32;
+            for (k, line) in lines.iter().enumerate() {
+                text(root, line, (LABEL_PAD, top + 20 * k as i32), &font(16.0))?;
+            }
             for (c, light) in setup.lights.iter().enumerate() {
-                let img = shade_sphere(*brdf, light, setup);
-                draw_sphere(root, &img, setup.exposure, (LABEL_W + c as i32 * cell, y))?;
+                let imgs: Vec<SphereImage> = brdf
+                    .iter()
+                    .map(|b| shade_sphere(*b, light, setup))
+                    .collect();
+                draw_sphere(root, &imgs, setup.exposure, (LABEL_W + c as i32 * cell, y))?;
             }
         }
         let foot = format!(
@@ -314,17 +334,70 @@ pub fn render_spheres(
     })
 }
 
-fn draw_sphere(root: &Area, img: &SphereImage, exposure: f64, (x0, y0): (i32, i32)) -> DrawResult {
-    let n = img.size as i32;
+/// Space left and right of a row label.
+const LABEL_PAD: i32 = 12;
+
+/// `label` broken at spaces into lines at most `width` pixels wide in `style` (a word wider
+/// than that alone is cut to fit), so that no label runs into the spheres.
+fn wrap_label(label: &str, width: i32, style: &canvas::Style) -> Vec<String> {
+    let fits = |s: &str| canvas::measure(s, style).0 <= width;
+    let mut lines: Vec<String> = Vec::new();
+    for word in label.split_whitespace() {
+        let joined = match lines.last() {
+            Some(l) => format!("{l} {word}"),
+            None => word.to_string(),
+        };
+        if lines.is_empty() || !fits(&joined) {
+            let mut w = word.to_string();
+            while !fits(&w) && w.chars().count() > 1 {
+                w.pop();
+            }
+            if lines.is_empty() && fits(&joined) {
+                lines.push(joined);
+            } else {
+                lines.push(w);
+            }
+        } else {
+            *lines.last_mut().expect("not empty") = joined;
+        }
+    }
+    lines
+}
+
+/// Draws one sphere: `imgs` is one image (grey) or three (red, green, blue).
+fn draw_sphere(
+    root: &Area,
+    imgs: &[SphereImage],
+    exposure: f64,
+    (x0, y0): (i32, i32),
+) -> DrawResult {
+    let n = imgs[0].size as i32;
+    let byte = |img: &SphereImage, i: usize| {
+        (img.display(i, exposure) * 255.0).round().clamp(0.0, 255.0) as u8
+    };
     for j in 0..n {
         for i in 0..n {
-            let v = (img.display((j * n + i) as usize, exposure) * 255.0)
-                .round()
-                .clamp(0.0, 255.0) as u8;
-            root.draw_pixel((x0 + i, y0 + j), &RGBColor(v, v, v))?;
+            let k = (j * n + i) as usize;
+            let c = match imgs {
+                [r, g, b] => RGBColor(byte(r, k), byte(g, k), byte(b, k)),
+                [grey, ..] => {
+                    let v = byte(grey, k);
+                    RGBColor(v, v, v)
+                }
+                [] => RGBColor(0, 0, 0),
+            };
+            root.draw_pixel((x0 + i, y0 + j), &c)?;
         }
     }
     Ok(())
+}
+
+/// The channels that make a colour picture: the indices of channels named `r`, `g` and `b`
+/// (either case), in that order, when the material has all three; None otherwise (the
+/// pictures then show the plotted channel in grey).
+pub fn rgb_channels(names: &[String]) -> Option<[usize; 3]> {
+    let find = |c: &str| names.iter().position(|n| n.eq_ignore_ascii_case(c));
+    Some([find("r")?, find("g")?, find("b")?])
 }
 
 fn fmt_vec(v: DVec3) -> String {
@@ -413,6 +486,33 @@ mod tests {
             (c - setup.ambient - 1.0 / std::f64::consts::PI).abs() < 1e-3,
             "{c}"
         );
+    }
+
+    #[test]
+    fn row_labels_wrap_inside_the_label_column() {
+        let st = font(16.0);
+        let width = LABEL_W - 2 * LABEL_PAD;
+        for label in [
+            "simulated",
+            "Beckmann/Smith, measured α",
+            "Oren-Nayar qual.",
+            "an extraordinarily-long-single-word-that-cannot-fit",
+        ] {
+            let lines = wrap_label(label, width, &st);
+            assert!(!lines.is_empty(), "{label}");
+            for l in &lines {
+                assert!(canvas::measure(l, &st).0 <= width, "{label}: {l:?}");
+            }
+            // Nothing is lost but what a single too-long word had to give up.
+            if label
+                .split_whitespace()
+                .all(|w| canvas::measure(w, &st).0 <= width)
+            {
+                assert_eq!(lines.join(" "), label);
+            }
+        }
+        assert_eq!(wrap_label("simulated", width, &st), ["simulated"]);
+        assert!(wrap_label("Beckmann/Smith, measured α", width, &st).len() >= 2);
     }
 
     #[test]
