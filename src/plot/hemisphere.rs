@@ -7,7 +7,10 @@
 //! projected solid angles. Faint circles mark θo = 30° and 60°. A white ring marks the mirror
 //! direction (θi, φi + 180°) and a white cross the direction toward the light (θi, φi). The
 //! colour map is viridis, linear over [0, max] or logarithmic over `decades` decades below the
-//! panel's largest value (rounded up to a decade), with its colour bar beside each panel.
+//! largest value (rounded up to a decade), with its colour bar beside each panel. The range is
+//! one for every panel (the largest value of the whole table), so panels compare by colour;
+//! `per_panel` gives each panel its own. Bins no path left through are painted light grey,
+//! apart from the colour map, so that "no data" never reads as "small".
 
 use super::canvas::{
     self, Area, DrawResult, Scale, font, text, text_centred, text_right, tick_label, viridis,
@@ -26,6 +29,8 @@ pub struct HemisphereOptions {
     pub log_scale: bool,
     /// Decades shown on a logarithmic scale.
     pub decades: f64,
+    /// Each panel coloured over its own range (false: one range for all).
+    pub per_panel: bool,
 }
 
 impl Default for HemisphereOptions {
@@ -33,6 +38,7 @@ impl Default for HemisphereOptions {
         Self {
             log_scale: true,
             decades: 4.0,
+            per_panel: false,
         }
     }
 }
@@ -75,12 +81,33 @@ pub fn disk_value(
     x: f64,
     y: f64,
 ) -> Option<f64> {
+    disk_bin(binning, x, y).map(|b| inc.brdf(b, channel))
+}
+
+/// The table bin under the point (x, y) of the unit disk (None outside it).
+pub fn disk_bin(binning: Binning, x: f64, y: f64) -> Option<usize> {
     let s2 = x * x + y * y;
     if s2 > 1.0 {
         return None;
     }
-    let wo = DVec3::new(x, y, (1.0 - s2).sqrt());
-    Some(inc.brdf(binning.bin_of(wo), channel))
+    Some(binning.bin_of(DVec3::new(x, y, (1.0 - s2).sqrt())))
+}
+
+/// The colour of bins that no path left through.
+pub const EMPTY: RGBColor = RGBColor(214, 214, 214);
+
+/// The largest value the colour range of panel `inc` spans: its own, or the table's.
+fn range_max(table: &RunTable, inc: &IncidentTable, channel: usize, per_panel: bool) -> f64 {
+    let max_of = |t: &IncidentTable| {
+        (0..t.rays.len())
+            .map(|b| t.brdf(b, channel))
+            .fold(0.0, f64::max)
+    };
+    if per_panel {
+        max_of(inc)
+    } else {
+        table.incidents.iter().map(max_of).fold(0.0, f64::max)
+    }
 }
 
 /// Renders hemisphere.png for channel `channel` of `table` to `path`.
@@ -108,23 +135,24 @@ pub fn render_hemisphere(
         )?;
         text_centred(root, title, (w / 2, 24), &font(14.0))?;
         for (k, inc) in table.incidents.iter().enumerate() {
-            draw_panel(root, k, inc, table.binning, channel, opts)?;
+            let max = range_max(table, inc, channel, opts.per_panel);
+            draw_panel(root, k, inc, table.binning, channel, max, opts)?;
         }
         Ok(())
     })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn draw_panel(
     root: &Area,
     k: usize,
     inc: &IncidentTable,
     binning: Binning,
     channel: usize,
+    max: f64,
     opts: &HemisphereOptions,
 ) -> DrawResult {
     let ((cx, cy), r) = disk_geometry(k);
-    let n = inc.brdf.len() / inc.channels().max(1);
-    let max = (0..n).map(|b| inc.brdf(b, channel)).fold(0.0, f64::max);
     let scale = Scale::new(max, opts.log_scale, opts.decades);
     let i = inc.incident;
     let albedo = inc.albedo.get(channel).copied().unwrap_or(0.0);
@@ -143,8 +171,13 @@ fn draw_panel(
     for py in -r..r {
         for px in -r..r {
             let (x, y) = ((px as f64 + 0.5) / r as f64, -(py as f64 + 0.5) / r as f64);
-            if let Some(v) = disk_value(inc, binning, channel, x, y) {
-                root.draw_pixel((cx + px, cy + py), &viridis(scale.unit(v)))?;
+            if let Some(b) = disk_bin(binning, x, y) {
+                let c = if inc.rays[b] == 0 {
+                    EMPTY
+                } else {
+                    viridis(scale.unit(inc.brdf(b, channel)))
+                };
+                root.draw_pixel((cx + px, cy + py), &c)?;
             }
         }
     }
@@ -173,7 +206,7 @@ fn draw_panel(
     text_centred(root, "270°", (cx, cy + r + 4), &small)?;
     text(
         root,
-        "rings: θo = 30°, 60°; rim: φo",
+        "rings: θo = 30°, 60°; rim: φo; grey: no path",
         (cx - r - 20, cy + r + 22),
         &font(12.0),
     )?;
@@ -250,6 +283,44 @@ mod tests {
             (best.1 - s * a.cos()).abs() < 0.05 && (best.2 - s * a.sin()).abs() < 0.05,
             "{best:?}"
         );
+    }
+
+    #[test]
+    fn panels_share_one_range_and_empty_bins_stand_apart() {
+        let mut table = synthetic_table(0.3, &[(0.0, 0.0), (60.0, 0.0)], (9, 12));
+        // The second direction is a thousand times dimmer, and one of its bins is empty.
+        for v in &mut table.incidents[1].brdf {
+            *v *= 1e-3;
+        }
+        table.incidents[1].rays[0] = 0;
+        table.incidents[1].brdf[0] = 0.0;
+        let own = |k: usize| range_max(&table, &table.incidents[k], 0, true);
+        let shared = |k: usize| range_max(&table, &table.incidents[k], 0, false);
+        assert_eq!(shared(0), shared(1));
+        assert_eq!(shared(1), own(0).max(own(1)));
+        // The dim panel is coloured on the table's range, not lifted to its own.
+        assert!(own(1) < 0.01 * shared(1));
+        // Drawn: the empty bin (θo < 10°, φo < 30°) has the empty colour in panel 1 and not in
+        // panel 0, and the empty colour is none of the map's.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("h.png");
+        render_hemisphere("t", &table, 0, &HemisphereOptions::default(), &path).unwrap();
+        let img = image::open(&path).unwrap().to_rgb8();
+        let (_, r) = disk_geometry(0);
+        // A pixel of bin 0 (as draw_panel maps pixels to the disk).
+        let (px, py) = (12, -4);
+        let (x, y) = ((px as f64 + 0.5) / r as f64, -(py as f64 + 0.5) / r as f64);
+        assert_eq!(disk_bin(table.binning, x, y), Some(0));
+        let at = |k: usize| {
+            let ((cx, cy), _) = disk_geometry(k);
+            img.get_pixel((cx + px) as u32, (cy + py) as u32).0
+        };
+        assert_eq!(at(1), [EMPTY.0, EMPTY.1, EMPTY.2]);
+        assert_ne!(at(0), [EMPTY.0, EMPTY.1, EMPTY.2]);
+        for t in 0..=100 {
+            let c = viridis(t as f64 / 100.0);
+            assert_ne!((c.0, c.1, c.2), (EMPTY.0, EMPTY.1, EMPTY.2));
+        }
     }
 
     #[test]

@@ -140,6 +140,7 @@ pub fn plot_table(table: &RunTable, dir: &Path, opts: &PlotOptions) -> Result<Ve
     let hemi = HemisphereOptions {
         log_scale: opts.log_hemisphere,
         decades: opts.decades,
+        ..HemisphereOptions::default()
     };
     render_hemisphere(&title, table, opts.channel, &hemi, &paths[1])?;
 
