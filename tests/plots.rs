@@ -282,7 +282,14 @@ fn a_sweep_picture_has_its_layout_size() {
     };
     let data = plot::SweepData {
         lobes: vec![lobe(0.1), lobe(0.2), lobe(0.3), lobe(0.5), lobe(0.8)],
-        phong: vec![(0.1, 190.0), (0.2, 45.0), (0.3, 19.0), (0.5, 5.5)],
+        blinn_phong: [(0.1, 190.0), (0.2, 45.0), (0.3, 19.0), (0.5, 5.5)]
+            .map(|(alpha, n)| plot::ExponentPoint {
+                alpha,
+                n,
+                stderr: Some(0.05 * n),
+                at_bound: n < 6.0,
+            })
+            .to_vec(),
         fit_errors: vec![plot::FitErrors {
             name: "Phong".into(),
             points: vec![(0.1, 0.05), (0.3, 0.1), (0.8, 0.3)],

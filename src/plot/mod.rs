@@ -8,8 +8,8 @@
 //! - `spheres.rs` → spheres.png: spheres shaded with the simulated BRDF (in colour from
 //!   channels r, g, b) and any other BRDF given, under a directional light, a point light and
 //!   a spotlight.
-//! - `sweep.rs` → sweep.png: lobes across α and the fitted Phong exponent and fit errors
-//!   against α (data supplied by the caller).
+//! - `sweep.rs` → sweep.png: lobes across α and the fitted Blinn-Phong exponent and fit
+//!   errors against α (data supplied by the caller).
 //! - `orders.rs` → orders.png and retro.png: each scattering order's energy against α, the
 //!   simulated surface against the Smith microsurface walk, and the retro-reflection ratio
 //!   against α (data supplied by the caller).
@@ -37,7 +37,7 @@ pub use lobes::{LobeOptions, LobePanel, LobeRow, lobe_rows, render_lobes};
 pub use orders::{FigureText, OrderPanel, OrderSeries, render_orders};
 pub use slice::{Curve, Slice, SlicePoint};
 pub use spheres::{Light, SphereLights, render_sphere_rows, render_spheres, shade_sphere};
-pub use sweep::{FitErrors, SweepData, SweepLobe, render_sweep};
+pub use sweep::{ExponentPoint, FitErrors, SweepData, SweepLobe, render_sweep};
 
 use crate::report::RunReport;
 use crate::report::RunTable;

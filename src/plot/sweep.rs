@@ -2,9 +2,12 @@
 //!
 //! The top of the picture is a grid of polar lobe plots (as in lobes.png, plane of incidence),
 //! one per α in the order given, each with its overlays. Below are two plots:
-//! - the fitted Phong exponent n against 2/α² − 2 (the exponent whose Phong lobe has the
-//!   Beckmann lobe's curvature at its peak), with the line n = 2/α² − 2 for reference; both
-//!   axes are logarithmic when every value is positive;
+//! - the fitted Blinn-Phong exponent n against 2/α² − 2 (Walter et al.'s Blinn-Phong exponent
+//!   equivalent to Beckmann α: the half-vector lobes agree near their peak), with the line
+//!   n = 2/α² − 2 for reference, ±1 standard error bars from the fit, and fits held at a bound
+//!   of the exponent's search drawn hollow (their exponent is not a measurement); both axes are
+//!   logarithmic when every value is positive. (The energy-normalised Phong exponent is a lobe
+//!   about the mirror direction, with no such equivalent: it is in sweep.csv, not drawn here.)
 //! - each model's fit error against α, one line per model.
 //!
 //! All inputs are plain data supplied by the caller (the fits live elsewhere).
@@ -36,13 +39,26 @@ pub struct FitErrors {
     pub points: Vec<(f64, f64)>,
 }
 
+/// One α's fitted Blinn-Phong exponent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExponentPoint {
+    /// The measured α.
+    pub alpha: f64,
+    /// The fitted exponent.
+    pub n: f64,
+    /// Its standard error, when the fit gives one.
+    pub stderr: Option<f64>,
+    /// The fit ended at a bound of the exponent's search range.
+    pub at_bound: bool,
+}
+
 /// Everything sweep.png shows.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SweepData {
     /// The polar lobe panels, drawn in this order, four per row.
     pub lobes: Vec<SweepLobe>,
-    /// (α, fitted Phong exponent).
-    pub phong: Vec<(f64, f64)>,
+    /// The fitted Blinn-Phong exponents, by α.
+    pub blinn_phong: Vec<ExponentPoint>,
     /// One line per model in the fit-error plot, against α.
     pub fit_errors: Vec<FitErrors>,
     /// What the fit error is (axis label), e.g. "RMS relative error".
@@ -89,7 +105,7 @@ pub fn render_sweep(title: &str, data: &SweepData, opts: &LobeOptions, path: &Pa
             draw_polar(&cell, &lobe.panel, &head, Some(lobe.theta_i_deg), opts)?;
         }
         let (left, right) = plots.split_horizontally(plots.dim_in_pixel().0 / 2);
-        draw_phong(&left, &data.phong)?;
+        draw_exponents(&left, &data.blinn_phong)?;
         draw_errors(&right, &data.fit_errors, &data.error_label)?;
         Ok(())
     })
@@ -165,24 +181,24 @@ fn no_data(area: &Area, what: &str) -> DrawResult {
     text_centred(area, what, (w as i32 / 2, h as i32 / 2), &font(14.0))
 }
 
-fn draw_phong(area: &Area, phong: &[(f64, f64)]) -> DrawResult {
-    let pts: Vec<(f64, f64)> = phong
+fn draw_exponents(area: &Area, points: &[ExponentPoint]) -> DrawResult {
+    let pts: Vec<(f64, &ExponentPoint)> = points
         .iter()
-        .map(|&(a, n)| (2.0 / (a * a) - 2.0, n))
-        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .map(|p| (2.0 / (p.alpha * p.alpha) - 2.0, p))
+        .filter(|(x, p)| x.is_finite() && p.n.is_finite())
         .collect();
     if pts.is_empty() {
-        return no_data(area, "fitted Phong exponent: no data");
+        return no_data(area, "fitted Blinn-Phong exponent: no data");
     }
-    let log = pts.iter().all(|p| p.0 > 0.0 && p.1 > 0.0);
-    let all: Vec<f64> = pts.iter().flat_map(|p| [p.0, p.1]).collect();
+    let log = pts.iter().all(|(x, p)| *x > 0.0 && p.n > 0.0);
+    let all: Vec<f64> = pts.iter().flat_map(|(x, p)| [*x, p.n]).collect();
     let (lo, hi, ticks) = axis(&all, log);
     let f = |v: f64| if log { v.log10() } else { v };
     let fmt = move |v: f64| tick_label(if log { 10f64.powf(v) } else { v });
     let ax = Axes::draw(
         area,
         &AxesSpec {
-            heading: "fitted Phong exponent",
+            heading: "fitted Blinn-Phong exponent",
             x: (lo, hi),
             y: (lo, hi),
             xticks: &ticks,
@@ -195,26 +211,40 @@ fn draw_phong(area: &Area, phong: &[(f64, f64)]) -> DrawResult {
                 "2/α² − 2"
             },
             ylabel: if log {
-                "Phong exponent n (log scale)"
+                "Blinn-Phong exponent n (log scale)"
             } else {
-                "Phong exponent n"
+                "Blinn-Phong exponent n"
             },
         },
     )?;
     let grey = RGBColor(150, 150, 150);
     ax.dashed(area, (lo, lo), (hi, hi), grey)?;
-    let c = palette(1);
-    for &(x, n) in &pts {
-        area.draw(&Circle::new(ax.map((f(x), f(n))), 4, c.filled()))?;
+    let c = palette(2);
+    let mut flagged = false;
+    for &(x, p) in &pts {
+        if let Some(se) = p.stderr.filter(|e| e.is_finite() && *e > 0.0) {
+            let lo_n = p.n - se;
+            let bottom = if log && lo_n <= 0.0 { lo } else { f(lo_n) };
+            let (px, y0) = ax.map((f(x), bottom));
+            let (_, y1) = ax.map((f(x), f(p.n + se)));
+            area.draw(&PathElement::new(vec![(px, y0), (px, y1)], c))?;
+        }
+        let at = ax.map((f(x), f(p.n)));
+        if p.at_bound {
+            flagged = true;
+            area.draw(&Circle::new(at, 4, c.stroke_width(2)))?;
+        } else {
+            area.draw(&Circle::new(at, 4, c.filled()))?;
+        }
     }
-    ax.legend(
-        area,
-        &[
-            ("fitted exponent".to_string(), Mark::Dot(c)),
-            ("n = 2/α² − 2".to_string(), Mark::Dashed(grey)),
-        ],
-        false,
-    )
+    let mut legend = vec![
+        ("fitted exponent, ±1 s.e.".to_string(), Mark::Dot(c)),
+        ("n = 2/α² − 2".to_string(), Mark::Dashed(grey)),
+    ];
+    if flagged {
+        legend.push(("hollow: at a search bound".to_string(), Mark::Line(c)));
+    }
+    ax.legend(area, &legend, false)
 }
 
 fn draw_errors(area: &Area, series: &[FitErrors], label: &str) -> DrawResult {
