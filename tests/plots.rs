@@ -112,7 +112,8 @@ fn a_mirror_lobe_peaks_at_the_mirror_angle_and_the_map_is_brightest_there() {
     );
 }
 
-/// The pixel of the disk at `centre` (radius `r`) nearest the top of the viridis map.
+/// The pixel of the disk at `centre` (radius `r`) nearest the top of the viridis map (grey
+/// pixels, the empty bins, left out).
 fn most_yellow(img: &image::RgbImage, (cx, cy): (i32, i32), r: i32) -> (i32, i32) {
     let mut best = (i32::MIN, 0, 0);
     for y in cy - r..cy + r {
@@ -121,6 +122,11 @@ fn most_yellow(img: &image::RgbImage, (cx, cy): (i32, i32), r: i32) -> (i32, i32
                 continue;
             }
             let p = img.get_pixel(x as u32, y as u32).0.map(i32::from);
+            // Bins no path left through are painted grey, apart from the colour map (which
+            // has no grey), and so are the rings drawn over them.
+            if p.iter().max().unwrap() - p.iter().min().unwrap() <= 2 {
+                continue;
+            }
             // Yellowness r + g - 2b rises monotonically over viridis' upper half and is 0 for
             // the white marks.
             let score = p[0] + p[1] - 2 * p[2];
