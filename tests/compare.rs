@@ -454,9 +454,10 @@ fn compare_and_sweep_write_their_files() {
         csv.starts_with(microsurf::compare::write::CSV_HEADER),
         "{csv}"
     );
-    // 2 directions + the whole table, 9 models and the Smith microsurface walk each.
-    assert_eq!(csv.lines().count(), 1 + 3 * 10, "{csv}");
-    assert_eq!(csv.matches(",smith-walk,").count(), 3, "{csv}");
+    // 2 directions + the whole table, 9 models each (the Smith microsurface walk is for
+    // tables with orders).
+    assert_eq!(csv.lines().count(), 1 + 3 * 9, "{csv}");
+    assert!(!csv.contains("smith-walk"), "{csv}");
     // Every row has the header's fields; the fitted α carries its standard error, in the
     // file and in the printed table (alpha=0.1234±0.0012).
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();

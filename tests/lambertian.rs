@@ -281,7 +281,7 @@ fn compare_predicts_oren_nayar_for_lambertian_facets_only() {
     // A mirror table has no Oren–Nayar row.
     let mirror = Scene::from_toml_str(
         "seed = 12\n[surface]\nalpha = 0.8\npoints = 16384\n[beam]\nrays = 50000\n\
-         theta_i_deg = [60]\n[table]\ntheta_bins = 9\nphi_bins = 12\n",
+         theta_i_deg = [60]\n[table]\ntheta_bins = 9\nphi_bins = 12\norders = true\n",
         "<test>",
     )
     .unwrap();

@@ -129,6 +129,20 @@ fn orders_csv_reads_back_and_writes_the_same_bytes() {
     }
     let text = String::from_utf8(again).unwrap();
     assert_eq!(text.lines().next(), Some(csv::ORDERS_HEADER));
+    // A table with orders is compared with the Smith microsurface walk, total and per order.
+    let compare_csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    for model in [
+        "smith-walk",
+        "smith-walk-order-1",
+        "smith-walk-order-2",
+        "smith-walk-order-3+",
+    ] {
+        assert_eq!(
+            compare_csv.matches(&format!(",{model},")).count(),
+            3,
+            "{model}: {compare_csv}"
+        );
+    }
     assert_eq!(text.lines().count(), 1 + 2 * ORDERS * 9 * 12 * 2);
 
     // A changed value is caught by the sum against table.csv.

@@ -451,7 +451,8 @@ pub struct Comparison {
     /// ([`renderers`]).
     pub renderers: Vec<renderers::RendererMaterial>,
     /// The table against the random walk on the Smith microsurface of the same slopes
-    /// ([`microsurface`]); absent for Lambertian facets and where no bin can be judged.
+    /// ([`microsurface`]), for tables with `table.orders`; absent otherwise, for Lambertian
+    /// facets and where no bin can be judged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub microsurface: Option<microsurface::MicrosurfaceComparison>,
     /// The retro-reflection ratio of each oblique incident direction ([`retro`]), the
@@ -598,9 +599,11 @@ pub fn compare_run(
             .collect(),
         directions,
         overall,
+        // The walk costs about a second per 2 × 10⁶ walks: it is made for the tables that ask
+        // for the scattering-order study.
         microsurface: match cannot_compare {
-            None => microsurface::compare(table, opts),
-            Some(_) => None,
+            None if table.scene.table.orders => microsurface::compare(table, opts),
+            _ => None,
         },
         retroreflection: table
             .incidents
