@@ -275,7 +275,7 @@ fn read_orders_csv(
             let v = num(j)?;
             if (v - w).abs() > 1e-6 {
                 return Err(at(format!(
-                    "{} = {v} but row {} should be incident ({}°, {}°), bin (theta {ti}, phi                      {pi}), order {}, channel {}: expected {w}",
+                    "{} = {v} but row {} should be incident ({}°, {}°), bin (theta {ti}, phi {pi}), order {}, channel {}: expected {w}",
                     columns[j],
                     row + 1,
                     inc.theta_i_deg,
@@ -287,7 +287,7 @@ fn read_orders_csv(
         }
         if fields[6] != ORDER_NAMES[o] || fields[7] != names[c] {
             return Err(at(format!(
-                "order, channel = {}, {} but expected {}, {:?} (orders {} in order, channels {}                  within each)",
+                "order, channel = {}, {} but expected {}, {:?} (orders {} in order, channels {} within each)",
                 shown(&fields[6]),
                 shown(&fields[7]),
                 ORDER_NAMES[o],
@@ -668,7 +668,7 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
                     return Err(bad(
                         path,
                         format!(
-                            "incident[{k}].albedo_by_order and albedo_by_order_stderr need                              {ORDERS} lists (orders 1, 2, 3+) of {channels} values (one per                              channel)"
+                            "incident[{k}].albedo_by_order and albedo_by_order_stderr need {ORDERS} lists (orders 1, 2, 3+) of {channels} values (one per channel)"
                         ),
                     ));
                 }
@@ -679,7 +679,7 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
                                 return Err(bad(
                                     path,
                                     format!(
-                                        "incident[{k}].{name}[{o}][{c}] = {}: a fraction of the                                          launched energy, from 0 to {}",
+                                        "incident[{k}].{name}[{o}][{c}] = {}: a fraction of the launched energy, from 0 to {}",
                                         number(x),
                                         number(wm)
                                     ),
@@ -694,7 +694,7 @@ fn check_raw(raw: RunJsonIn, path: &Path) -> Result<JsonPart> {
                 return Err(bad(
                     path,
                     format!(
-                        "incident[{k}]: albedo_by_order and albedo_by_order_stderr are written                          exactly when scene.table.orders is true (it is {orders})"
+                        "incident[{k}]: albedo_by_order and albedo_by_order_stderr are written exactly when scene.table.orders is true (it is {orders})"
                     ),
                 ));
             }

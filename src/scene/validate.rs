@@ -321,7 +321,7 @@ fn spectrum(raw: &RawSurface, correlation_length: f64) -> Result<Spectrum> {
                 v,
                 v > 0.0 && v <= MAX_CUTOFF_RATIO * correlation_length && v <= 0.5,
                 &format!(
-                    "a finite number > 0 and <= surface.correlation_length ({correlation_length}),                      torus units: the shortest wavelength kept"
+                    "a finite number > 0 and <= surface.correlation_length ({correlation_length}), torus units: the shortest wavelength kept"
                 ),
             ),
         }
