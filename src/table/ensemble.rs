@@ -117,16 +117,7 @@ impl Ensemble {
 
     /// The ensemble of channels `k·c .. (k+1)·c` alone (as [`Tally::channel_group`]).
     pub fn channel_group(&self, k: usize, c: usize) -> Ensemble {
-        assert!(
-            c > 0 && self.channels.is_multiple_of(c) && k < self.channels / c,
-            "channel group"
-        );
-        let n = self.channels;
-        let pick = |v: &[f64]| -> Vec<f64> {
-            v.chunks_exact(n)
-                .flat_map(|b| b[k * c..(k + 1) * c].iter().copied())
-                .collect()
-        };
+        let pick = |v: &[f64]| super::channel_group(v, self.channels, k, c);
         Ensemble {
             realizations: self.realizations,
             channels: c,

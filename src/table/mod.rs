@@ -315,15 +315,7 @@ impl Tally {
     /// [`crate::scene::Scene::tally_channels`]). Counters, rays per bin and the bounce sums
     /// are the whole tally's.
     pub fn channel_group(&self, k: usize, c: usize) -> Tally {
-        assert!(
-            c > 0 && self.channels.is_multiple_of(c) && k < self.channels / c,
-            "channel group"
-        );
-        let pick = |v: &[f64]| -> Vec<f64> {
-            v.chunks_exact(self.channels)
-                .flat_map(|b| b[k * c..(k + 1) * c].iter().copied())
-                .collect()
-        };
+        let pick = |v: &[f64]| channel_group(v, self.channels, k, c);
         Tally {
             binning: self.binning,
             channels: c,
@@ -383,6 +375,18 @@ impl Tally {
     pub fn albedo_by_bounce(&self) -> Vec<f64> {
         self.by_bounce.iter().map(|s| s / self.n()).collect()
     }
+}
+
+/// Group `k` of `c` channels of `v`, a vector of `channels` values per entry (bin × channels
+/// + channel, or one entry): the values of channels `k·c .. (k+1)·c` of every entry.
+pub(crate) fn channel_group(v: &[f64], channels: usize, k: usize, c: usize) -> Vec<f64> {
+    assert!(
+        c > 0 && channels.is_multiple_of(c) && k < channels / c,
+        "channel group {k} of {c} channels out of {channels}"
+    );
+    v.chunks_exact(channels)
+        .flat_map(|b| b[k * c..(k + 1) * c].iter().copied())
+        .collect()
 }
 
 fn add_all(a: &mut [f64], b: &[f64]) {
