@@ -259,32 +259,20 @@ fn read_orders_csv(
         let o = row / per_order % ORDERS;
         let rest = row % per_order;
         let (bin, c) = (rest / nc, rest % nc);
-        let (ti, pi) = (bin / b.phi_bins, bin % b.phi_bins);
         let inc = totals[k].incident;
-        let (t0, t1) = b.theta_edges(ti);
-        let (p0, p1) = b.phi_edges(pi);
-        let want = [
-            inc.theta_i_deg,
-            inc.phi_i_deg,
-            t0.to_degrees(),
-            t1.to_degrees(),
-            p0.to_degrees(),
-            p1.to_degrees(),
-        ];
-        for (j, w) in want.iter().enumerate() {
-            let v = num(j)?;
-            if (v - w).abs() > 1e-6 {
-                return Err(at(format!(
-                    "{} = {v} but row {} should be incident ({}°, {}°), bin (theta {ti}, phi {pi}), order {}, channel {}: expected {w}",
-                    columns[j],
-                    row + 1,
-                    inc.theta_i_deg,
-                    inc.phi_i_deg,
-                    ORDER_NAMES[o],
-                    names[c]
-                )));
-            }
-        }
+        check_row_key(&b, inc, bin, &num, &at, |j, v, w| {
+            format!(
+                "{} = {v} but row {} should be incident ({}°, {}°), bin (theta {}, phi {}), order {}, channel {}: expected {w}",
+                columns[j],
+                row + 1,
+                inc.theta_i_deg,
+                inc.phi_i_deg,
+                bin / b.phi_bins,
+                bin % b.phi_bins,
+                ORDER_NAMES[o],
+                names[c]
+            )
+        })?;
         if fields[6] != ORDER_NAMES[o] || fields[7] != names[c] {
             return Err(at(format!(
                 "order, channel = {}, {} but expected {}, {:?} (orders {} in order, channels {} within each)",
@@ -972,29 +960,16 @@ fn read_table_csv<R: Read>(
         let (bin, c) = (rest / nc, rest % nc);
         let (ti, pi) = (bin / b.phi_bins, bin % b.phi_bins);
         let inc = tables[k].incident;
-        let (t0, t1) = b.theta_edges(ti);
-        let (p0, p1) = b.phi_edges(pi);
-        let want = [
-            inc.theta_i_deg,
-            inc.phi_i_deg,
-            t0.to_degrees(),
-            t1.to_degrees(),
-            p0.to_degrees(),
-            p1.to_degrees(),
-        ];
-        for (j, w) in want.iter().enumerate() {
-            let v = num(j)?;
-            if (v - w).abs() > 1e-6 {
-                return Err(at(format!(
-                    "{} = {v} but row {} of {expected} should be incident ({}°, {}°), bin (theta {ti}, phi {pi}), channel {}: expected {w}",
-                    HEADER.split(',').nth(j).unwrap_or("?"),
-                    row + 1,
-                    inc.theta_i_deg,
-                    inc.phi_i_deg,
-                    names[c],
-                )));
-            }
-        }
+        check_row_key(&b, inc, bin, &num, &at, |j, v, w| {
+            format!(
+                "{} = {v} but row {} of {expected} should be incident ({}°, {}°), bin (theta {ti}, phi {pi}), channel {}: expected {w}",
+                HEADER.split(',').nth(j).unwrap_or("?"),
+                row + 1,
+                inc.theta_i_deg,
+                inc.phi_i_deg,
+                names[c],
+            )
+        })?;
         if fields[6] != names[c] {
             return Err(at(format!(
                 "channel = {} but expected {:?} (channels {} in order)",
@@ -1122,6 +1097,36 @@ fn read_table_csv<R: Read>(
 }
 
 /// Each incident direction's bins add up to its counters and albedos (module doc).
+/// Checks the six fields every row of table.csv and orders.csv starts with (`num(j)` reads
+/// field j): the incident direction `inc` and the edges of bin `bin`, in degrees, each within
+/// 1e-6 of the expected value; `message(j, found, expected)` says what is wrong.
+fn check_row_key(
+    b: &Binning,
+    inc: crate::scene::Incident,
+    bin: usize,
+    num: &dyn Fn(usize) -> Result<f64>,
+    at: &dyn Fn(String) -> Error,
+    message: impl Fn(usize, f64, f64) -> String,
+) -> Result<()> {
+    let (t0, t1) = b.theta_edges(bin / b.phi_bins);
+    let (p0, p1) = b.phi_edges(bin % b.phi_bins);
+    let want = [
+        inc.theta_i_deg,
+        inc.phi_i_deg,
+        t0.to_degrees(),
+        t1.to_degrees(),
+        p0.to_degrees(),
+        p1.to_degrees(),
+    ];
+    for (j, &w) in want.iter().enumerate() {
+        let v = num(j)?;
+        if (v - w).abs() > 1e-6 {
+            return Err(at(message(j, v, w)));
+        }
+    }
+    Ok(())
+}
+
 fn check_sums(tables: &[IncidentTable], b: &Binning, path: &Path) -> Result<()> {
     for (k, t) in tables.iter().enumerate() {
         let rays: u64 = t.rays.iter().sum();
