@@ -951,13 +951,31 @@ fn overlay(dirs: &[PathBuf], names: &[String], out: &Path, force: bool) -> Resul
         )
         .into());
     }
-    if !force && std::fs::symlink_metadata(out).is_ok() {
+    if out
+        .extension()
+        .is_none_or(|e| !e.eq_ignore_ascii_case("png"))
+    {
         return Err(microsurf::Error::field(
             "--out",
             out.display(),
-            "a file that does not exist yet (overlay replaces a file only with --force)",
+            "a path ending in .png (the SVG is written beside it, ending in .svg)",
         )
         .into());
+    }
+    let [png, svg] = microsurf::plot::figure_files(&out.display().to_string()).map(PathBuf::from);
+    for f in [&png, &svg] {
+        if !force && std::fs::symlink_metadata(f).is_ok() {
+            return Err(microsurf::Error::field(
+                "--out",
+                out.display(),
+                format!(
+                    "a picture whose PNG and SVG do not exist yet ({} does; overlay replaces \
+                     files only with --force)",
+                    f.display()
+                ),
+            )
+            .into());
+        }
     }
     let tables = dirs
         .iter()
@@ -990,7 +1008,7 @@ fn overlay(dirs: &[PathBuf], names: &[String], out: &Path, force: bool) -> Resul
         microsurf::engine::tile::rms_alpha(first.alpha_x, first.alpha_y)
     );
     microsurf::plot::overlay::render_overlay(&title, &panels, out)?;
-    println!("wrote {}", out.display());
+    println!("wrote {} and {}", png.display(), svg.display());
     Ok(())
 }
 
@@ -1205,9 +1223,10 @@ fn sweep(scene: &Scene, out: &Path, opts: &microsurf::run::sweep::SweepOptions) 
         warn_cannot_compare(&r.comparison, &r.dir);
     }
     print!("{}", microsurf::run::sweep::sweep_csv_text(scene, &rows));
-    let pictures: Vec<&str> = ["sweep.png", "orders.png", "retro.png"]
+    let pictures: Vec<String> = ["sweep.png", "orders.png", "retro.png"]
         .into_iter()
         .filter(|f| opts.plots && out.join(f).is_file())
+        .flat_map(plot::figure_files)
         .collect();
     println!(
         "wrote {} run directories, {}{}",
@@ -1281,7 +1300,7 @@ fn accuracy(
         );
     }
     println!(
-        "wrote {} and accuracy.png",
+        "wrote {}, accuracy.png and accuracy.svg",
         out.join("accuracy.csv").display()
     );
     Ok(())
@@ -1367,7 +1386,7 @@ fn smith(
         );
     }
     println!(
-        "study took {wall_s:.1} s; wrote {}, smith.json and smith.png",
+        "study took {wall_s:.1} s; wrote {}, smith.json, smith.png and smith.svg",
         out.join("smith.csv").display()
     );
     Ok(())

@@ -283,12 +283,27 @@ fn overlay_draws_runs_that_share_directions_and_refuses_bad_input() {
     }
     let (code, out, err) = microsurf(&["overlay", "a", "b", "--out", "f.png"], d);
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("wrote f.png"), "{out}");
+    assert!(out.contains("wrote f.png and f.svg"), "{out}");
     assert_eq!(&std::fs::read(d.join("f.png")).unwrap()[1..4], b"PNG");
-    // Not again without --force; names must match the runs; runs must share a direction.
+    assert!(
+        std::fs::read_to_string(d.join("f.svg"))
+            .unwrap()
+            .starts_with("<svg")
+    );
+    // Not again without --force, nor over another file's SVG twin; the picture is a .png;
+    // names must match the runs; runs must share a direction.
     let (code, _, err) = microsurf(&["overlay", "a", "b", "--out", "f.png"], d);
     assert_eq!(code, 2);
     assert!(err.contains("--out = f.png"), "{err}");
+    std::fs::write(d.join("k.svg"), "a user's drawing").unwrap();
+    let (code, _, err) = microsurf(&["overlay", "a", "b", "--out", "k.png"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("k.svg does"), "{err}");
+    assert_eq!(std::fs::read(d.join("k.svg")).unwrap(), b"a user's drawing");
+    assert!(!d.join("k.png").exists());
+    let (code, _, err) = microsurf(&["overlay", "a", "b", "--out", "f.svg"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("a path ending in .png"), "{err}");
     let (code, _, err) = microsurf(&["overlay", "a", "b", "--out", "g.png", "--names", "x"], d);
     assert_eq!(code, 2);
     assert!(err.contains("--names"), "{err}");

@@ -52,11 +52,11 @@ fn pictures_have_their_layout_sizes_and_read_back_identically() {
         .iter()
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names, ["lobes.png", "hemisphere.png", "spheres.png"]);
+    assert_eq!(names, plot::PICTURES);
     assert_eq!(png(&written[0]).dimensions(), lobes_size(2));
-    assert_eq!(png(&written[1]).dimensions(), hemisphere_size(2));
+    assert_eq!(png(&written[2]).dimensions(), hemisphere_size(2));
     assert_eq!(
-        png(&written[2]).dimensions(),
+        png(&written[4]).dimensions(),
         spheres_size(2, &SphereLights::default())
     );
     // No temporary files are left beside the pictures.
@@ -70,9 +70,12 @@ fn pictures_have_their_layout_sizes_and_read_back_identically() {
         [
             ".microsurf",
             "hemisphere.png",
+            "hemisphere.svg",
             "lobes.png",
+            "lobes.svg",
             "run.json",
             "spheres.png",
+            "spheres.svg",
             "table.csv",
             "table.exr"
         ]
@@ -100,7 +103,7 @@ fn a_mirror_lobe_peaks_at_the_mirror_angle_and_the_map_is_brightest_there() {
 
     let tmp = tempfile::tempdir().unwrap();
     let paths = plot::plot_table(&table, tmp.path(), &PlotOptions::default()).unwrap();
-    let img = png(&paths[1]);
+    let img = png(&paths[2]);
     let ((cx, cy), r) = disk_geometry(0);
     let (x, y) = most_yellow(&img, (cx, cy), r);
     let s = 32f64.to_radians().sin();
@@ -147,7 +150,7 @@ fn the_glossy_hemisphere_map_is_brightest_at_the_mirror_direction() {
         ..PlotOptions::default()
     };
     let paths = plot::plot_run(&report, tmp.path(), &opts).unwrap();
-    let img = png(&paths[1]);
+    let img = png(&paths[2]);
     let ((cx, cy), r) = disk_geometry(0);
     let (x, y) = most_yellow(&img, (cx, cy), r);
     let s = 30f64.to_radians().sin();
@@ -304,8 +307,15 @@ fn a_sweep_picture_has_its_layout_size() {
     };
     let tmp = tempfile::tempdir().unwrap();
     let path = tmp.path().join("sweep.png");
-    plot::render_sweep("test", &data, &plot::LobeOptions::default(), &path).unwrap();
+    let (done, log) = plot::record_text(|| {
+        plot::render_sweep("test", &data, &plot::LobeOptions::default(), &path)
+    });
+    done.unwrap();
     assert_eq!(png(&path).dimensions(), plot::sweep::sweep_size(5));
+    assert_inside("sweep.png", &log, plot::sweep::sweep_size(5));
+    let (size, texts) = svg_texts(&path.with_extension("svg"));
+    assert_eq!(size, plot::sweep::sweep_size(5));
+    assert_eq!(texts.len(), log.len());
 }
 
 #[test]
@@ -325,7 +335,7 @@ fn a_gold_run_draws_a_gold_sphere() {
     let setup = SphereLights::default();
     let mean = |report: &RunReport| {
         let written = plot::plot_run(report, tmp.path(), &PlotOptions::default()).unwrap();
-        let img = png(&written[2]);
+        let img = png(&written[4]);
         // Row 0's first cell (spheres.rs' layout: 150 px of labels, 88 px of headings).
         let (x0, y0, n) = (150u32, 88u32, setup.size);
         // The lit quarter of the sphere's pixels (the rest shows mostly the grey ambient).
@@ -353,4 +363,219 @@ fn a_gold_run_draws_a_gold_sphere() {
     let grey = small_run(0.3, &[0.0, 30.0, 60.0], 20_000, (18, 36));
     let [r, g, b] = mean(&grey);
     assert!((r - g).abs() < 0.5 && (g - b).abs() < 0.5, "{r} {g} {b}");
+}
+
+/// The size of an SVG document and its text elements' contents, in document order; panics
+/// unless the file parses as XML with an `svg` root.
+fn svg_texts(path: &Path) -> ((u32, u32), Vec<String>) {
+    let src = std::fs::read_to_string(path).unwrap();
+    let doc = roxmltree::Document::parse(&src)
+        .unwrap_or_else(|e| panic!("{} is not XML: {e}", path.display()));
+    let root = doc.root_element();
+    assert_eq!(root.tag_name().name(), "svg", "{}", path.display());
+    let dim = |a: &str| -> u32 { root.attribute(a).unwrap().parse().unwrap() };
+    let texts = root
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .map(|n| n.text().unwrap_or("").trim().to_string())
+        .collect();
+    ((dim("width"), dim("height")), texts)
+}
+
+/// Every text box lies inside a `w` × `h` canvas.
+fn assert_inside(what: &str, boxes: &[plot::TextBox], (w, h): (u32, u32)) {
+    for b in boxes {
+        let (l, t, r, btm) = b.rect;
+        assert!(
+            l >= 0 && t >= 0 && r <= w as i32 && btm <= h as i32,
+            "{what}: {:?} at {:?} leaves the {w} × {h} canvas",
+            b.text,
+            b.rect
+        );
+    }
+}
+
+#[test]
+fn every_picture_has_an_svg_twin_with_the_same_panels_and_no_text_leaves_the_canvas() {
+    // The SVG of each picture is drawn by the same code as its PNG: it parses as XML, has the
+    // PNG's size, and holds the same lines of text (panel headings, labels, legends) in the same
+    // order; every line of the PNG lies inside its canvas.
+    let report = small_run(0.3, &[0.0, 60.0], 20_000, (18, 36));
+    let lambert = NamedBrdf::new("Lambert", |_: DVec3, _: DVec3| 1.0 / std::f64::consts::PI);
+    let opts = PlotOptions {
+        models: vec![lambert],
+        ..PlotOptions::default()
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let (written, log) = plot::record_text(|| plot::plot_run(&report, tmp.path(), &opts).unwrap());
+    let mut rest = &log[..];
+    for pair in written.chunks(2) {
+        let (png_path, svg_path) = (&pair[0], &pair[1]);
+        assert_eq!(svg_path.extension().unwrap(), "svg");
+        assert_eq!(png_path.with_extension("svg"), *svg_path);
+        let (size, texts) = svg_texts(svg_path);
+        assert_eq!(size, png(png_path).dimensions(), "{}", svg_path.display());
+        assert!(texts.len() <= rest.len(), "{}", svg_path.display());
+        let (mine, later) = rest.split_at(texts.len());
+        let drawn: Vec<&str> = mine.iter().map(|b| b.text.as_str()).collect();
+        assert_eq!(drawn, texts, "{}", svg_path.display());
+        assert_inside(&png_path.display().to_string(), mine, size);
+        rest = later;
+    }
+    assert!(rest.is_empty(), "text drawn outside the pictures: {rest:?}");
+
+    // The same panels: two directions, each a plane-of-incidence polar and Cartesian panel and
+    // a cross-plane panel in lobes; one disk per direction in hemisphere, as an embedded image.
+    let (_, lobes) = svg_texts(&written[1]);
+    let count = |texts: &[String], end: &str| texts.iter().filter(|t| t.ends_with(end)).count();
+    assert_eq!(count(&lobes, ": plane of incidence"), 4);
+    assert_eq!(count(&lobes, ": cross plane"), 2);
+    let hemi = std::fs::read_to_string(&written[3]).unwrap();
+    let doc = roxmltree::Document::parse(&hemi).unwrap();
+    let images = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("image"))
+        .count();
+    assert!(images >= 2, "{images} embedded images for two disks");
+    let (_, hemi_texts) = svg_texts(&written[3]);
+    assert_eq!(
+        hemi_texts.iter().filter(|t| t.starts_with("θi = ")).count(),
+        2
+    );
+}
+
+#[test]
+fn every_lobe_panel_has_its_legend_and_a_model_never_rescales_it_away_from_the_data() {
+    // A near-mirror surface with a model a thousand times above the data, flagged as a
+    // degenerate fit: each panel's legend lies in the panel (below its heading, within its
+    // row and column), names the flag, and each polar panel's radial range, which its label
+    // states, holds the data's maximum and is set by the data, not by the model.
+    let report = small_run(0.05, &[0.0, 30.0, 75.0], 20_000, (18, 36));
+    let table = RunTable::from_report(&report);
+    let peak = plot::lobe_rows(&table, 0, &[])
+        .iter()
+        .flat_map(|r| [&r.in_plane, &r.cross_plane])
+        .flat_map(|p| p.slice.points.iter().map(|q| q.brdf))
+        .fold(0.0, f64::max);
+    let huge = 1000.0 * peak;
+    let models = vec![
+        NamedBrdf::new("Lambert", |_: DVec3, _: DVec3| 1.0 / std::f64::consts::PI),
+        NamedBrdf::new("Phong", move |_: DVec3, _: DVec3| huge).flagged("at a search bound"),
+    ];
+    let rows = plot::lobe_rows(&table, 0, &models);
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("lobes.png");
+    let (done, log) = plot::record_text(|| {
+        plot::render_lobes("test", &rows, &plot::LobeOptions::default(), &path)
+    });
+    done.unwrap();
+    let size = png(&path).dimensions();
+    assert_inside("lobes.png", &log, size);
+    let row_h = (lobes_size(2).1 - lobes_size(1).1) as i32;
+
+    let headings: Vec<&plot::TextBox> = log
+        .iter()
+        .filter(|b| b.text.ends_with(": plane of incidence") || b.text.ends_with(": cross plane"))
+        .collect();
+    let legends: Vec<&plot::TextBox> = log
+        .iter()
+        .filter(|b| b.text == "simulated, ±1 standard error")
+        .collect();
+    assert_eq!(headings.len(), 9);
+    assert_eq!(legends.len(), headings.len(), "one legend per panel");
+    let centre = |b: &plot::TextBox| (b.rect.0 + b.rect.2) / 2;
+    // Panel columns are at least 400 px wide: a legend in the heading's column starts within
+    // 250 px of its centre.
+    for h in &headings {
+        let mine = legends.iter().filter(|l| {
+            (l.rect.0 - centre(h)).abs() < 250 && l.rect.1 > h.rect.3 && l.rect.3 < h.rect.1 + row_h
+        });
+        assert_eq!(mine.count(), 1, "legend of the panel {:?}", h.text);
+    }
+    let flagged = log
+        .iter()
+        .filter(|b| b.text == "Phong (dashed: at a search bound)")
+        .count();
+    assert_eq!(
+        flagged, 9,
+        "the flagged fit is named in every panel's legend"
+    );
+
+    let ranges: Vec<f64> = log
+        .iter()
+        .filter_map(|b| {
+            b.text
+                .strip_prefix("radius: BRDF (1/sr), 0 to ")?
+                .strip_suffix(" in this panel")?
+                .parse()
+                .ok()
+        })
+        .collect();
+    let panels: Vec<&plot::LobePanel> = rows
+        .iter()
+        .flat_map(|r| [&r.in_plane, &r.cross_plane])
+        .collect();
+    assert_eq!(
+        ranges.len(),
+        panels.len(),
+        "each polar panel states its range"
+    );
+    for (hi, p) in ranges.iter().zip(&panels) {
+        let max = p.slice.points.iter().map(|q| q.brdf).fold(0.0, f64::max);
+        assert!(
+            max <= *hi && *hi <= 10.0 * max.max(0.1),
+            "range {hi} for data up to {max}"
+        );
+    }
+}
+
+#[test]
+fn the_accuracy_picture_ticks_in_one_notation_and_says_when_its_reference_is_correlated() {
+    // Ray counts tick as 20k / 1M and errors as percentages; each run's tracing time stands in
+    // one strip at the top; against the largest run the figure says that the curve is
+    // correlated with its reference, and against the exact table it does not.
+    let rows = |reference: &'static str| -> Vec<plot::accuracy::AccuracyPoint> {
+        (0..7)
+            .map(|k| {
+                let rays = 7812u64 << k;
+                plot::accuracy::AccuracyPoint {
+                    rays,
+                    trace_s: 1e-6 * rays as f64,
+                    rel_stderr: 30.0 / (rays as f64).sqrt(),
+                    ref_error: (k < 6 || reference == "exact").then(|| 35.0 / (rays as f64).sqrt()),
+                    reference,
+                }
+            })
+            .collect()
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    for reference in ["largest", "exact"] {
+        let path = tmp.path().join(format!("{reference}.png"));
+        let (done, log) =
+            plot::record_text(|| plot::accuracy::render_accuracy("test", &rows(reference), &path));
+        done.unwrap();
+        assert_inside(reference, &log, png(&path).dimensions());
+        let texts: Vec<&str> = log.iter().map(|b| b.text.as_str()).collect();
+        let percent = texts.iter().filter(|t| t.ends_with(" %")).count();
+        let counts = texts
+            .iter()
+            .filter(|t| {
+                let n = t.trim_end_matches(['k', 'M']);
+                !n.is_empty() && n.parse::<f64>().is_ok()
+            })
+            .count();
+        assert!(percent >= 3 && counts >= 3, "{texts:?}");
+        assert!(
+            !texts.iter().any(|t| t.contains("e-") || t.contains("1e")),
+            "{texts:?}"
+        );
+        let times: Vec<&plot::TextBox> = log.iter().filter(|b| b.text.ends_with(" s")).collect();
+        assert_eq!(times.len(), 7, "{texts:?}");
+        assert!(times.iter().all(|b| b.rect.1 == times[0].rect.1));
+        for w in times.windows(2) {
+            assert!(w[0].rect.2 < w[1].rect.0, "{:?} overlaps {:?}", w[0], w[1]);
+        }
+        let note = texts.iter().any(|t| t.contains("correlated"));
+        assert_eq!(note, reference == "largest", "{texts:?}");
+    }
 }

@@ -92,7 +92,13 @@ fn cli_writes_one_row_per_alpha_and_angle_and_refuses_bad_alphas() {
     let dir = tmp.path().join("st");
     assert_eq!(
         common::names(&dir),
-        [".microsurf", "smith.csv", "smith.json", "smith.png"]
+        [
+            ".microsurf",
+            "smith.csv",
+            "smith.json",
+            "smith.png",
+            "smith.svg"
+        ]
     );
     let csv = std::fs::read_to_string(dir.join("smith.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();

@@ -56,21 +56,32 @@ pub const RUN_FILES: &[&str] = &[
     "compare.csv",
     "compare.json",
     "lobes.png",
+    "lobes.svg",
     "hemisphere.png",
+    "hemisphere.svg",
     "spheres.png",
+    "spheres.svg",
 ];
 
 /// The files of a sweep directory besides its `alpha_*` run directories.
-pub const SWEEP_FILES: &[&str] = &["sweep.csv", "sweep.png", "orders.png", "retro.png"];
+pub const SWEEP_FILES: &[&str] = &[
+    "sweep.csv",
+    "sweep.png",
+    "sweep.svg",
+    "orders.png",
+    "orders.svg",
+    "retro.png",
+    "retro.svg",
+];
 
 /// The files of an accuracy study directory.
-pub const ACCURACY_FILES: &[&str] = &["accuracy.csv", "accuracy.png"];
+pub const ACCURACY_FILES: &[&str] = &["accuracy.csv", "accuracy.png", "accuracy.svg"];
 
 /// The files of a shard directory (`run --shard`, a partial merge, a checkpoint).
 pub const SHARD_FILES: &[&str] = &["shard.json", "tallies.bin"];
 
 /// The files of a Smith study directory.
-pub const SMITH_FILES: &[&str] = &["smith.csv", "smith.json", "smith.png"];
+pub const SMITH_FILES: &[&str] = &["smith.csv", "smith.json", "smith.png", "smith.svg"];
 
 /// What kind of output a directory holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -2,7 +2,7 @@
 //! the 1/√N line through the smallest run.
 
 use super::axes::{Axes, AxesSpec, Mark};
-use super::canvas::{self, palette, tick_label};
+use super::canvas::{self, palette};
 use crate::error::Result;
 use plotters::prelude::*;
 use std::path::Path;
@@ -22,7 +22,74 @@ pub struct AccuracyPoint {
     pub reference: &'static str,
 }
 
-/// Renders a ray-count study (`rows`, one per ray count) to `path`.
+/// Log-scale ticks at 1, 2 and 5 times each power of ten inside `[lo, hi]` (log10 units).
+fn ticks_125(lo: f64, hi: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    for k in (lo.floor() as i32)..=(hi.ceil() as i32) {
+        for m in [1.0f64, 2.0, 5.0] {
+            let t = f64::from(k) + m.log10();
+            if (lo - 1e-9..=hi + 1e-9).contains(&t) {
+                out.push(t);
+            }
+        }
+    }
+    out
+}
+
+/// A ray count as a tick label in one notation throughout: 500, 20k, 1M.
+fn count_label(n: f64) -> String {
+    let n = n.round();
+    let trim = |v: f64| {
+        let s = format!("{v:.1}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    };
+    if n >= 1e6 {
+        format!("{}M", trim(n / 1e6))
+    } else if n >= 1e3 {
+        format!("{}k", trim(n / 1e3))
+    } else {
+        trim(n)
+    }
+}
+
+/// A relative error as a percentage tick label: 0.5 %, 5 %, 50 %.
+fn percent_label(v: f64) -> String {
+    let p = 100.0 * v;
+    let s = if p >= 1.0 {
+        format!("{p:.0}")
+    } else {
+        let s = format!("{p:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    };
+    format!("{s} %")
+}
+
+/// The data's range in log10 units, widened by a margin so that no marker sits on the frame.
+fn log_range(v: &[f64]) -> (f64, f64) {
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    // At least a factor of 2 (0.3 in log10) is shown, and 8 % of the span on each side.
+    let pad = (0.08 * (hi - lo)).max(0.06);
+    let (lo, hi) = (lo - pad, hi + pad);
+    let mid = 0.5 * (lo + hi);
+    let half = (0.5 * (hi - lo)).max(0.15);
+    (mid - half, mid + half)
+}
+
+/// Height of the note under the axes.
+const NOTE_H: i32 = 40;
+
+/// Renders a ray-count study (`rows`, one per ray count) to `path` (and its SVG twin).
+///
+/// Both axes are logarithmic with ticks at 1, 2 and 5 per decade, ray counts written as 20k
+/// and errors as percentages. Each run's tracing time stands at the top of the plot above its
+/// ray count, away from the curves. Against the largest run as the reference, a note says that
+/// the curve is correlated with its reference: the smaller runs are prefixes of the largest
+/// run's ray stream, so in expectation their error against it is their true error times
+/// √(1 − N / N_ref) (the variance of a prefix's mean less the whole stream's is σ²(1/N − 1/N_ref)).
 pub fn render_accuracy(title: &str, rows: &[AccuracyPoint], path: &Path) -> Result<()> {
     let rays: Vec<&AccuracyPoint> = rows.iter().filter(|r| r.trace_s > 0.0).collect();
     canvas::render_png(path, (900, 620), |root| {
@@ -36,35 +103,30 @@ pub fn render_accuracy(title: &str, rows: &[AccuracyPoint], path: &Path) -> Resu
             .filter(|v| v.is_finite() && *v > 0.0)
             .map(ly)
             .collect();
-        let range = |v: &[f64]| {
-            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            if lo.is_finite() {
-                (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
-            } else {
-                (0.0, 1.0)
-            }
-        };
-        let (x0, x1) = range(&xs);
-        let (y0, y1) = range(&ys);
-        let xt: Vec<f64> = (x0 as i32..=x1 as i32).map(f64::from).collect();
-        let yt: Vec<f64> = (y0 as i32..=y1 as i32).map(f64::from).collect();
-        let fmt = |v: f64| tick_label(10f64.powf(v));
+        let (x0, x1) = log_range(&xs);
+        let (y0, y1) = log_range(&ys);
+        let xt = ticks_125(x0, x1);
+        let yt = ticks_125(y0, y1);
+        let xfmt = |v: f64| count_label(10f64.powf(v));
+        let yfmt = |v: f64| percent_label(10f64.powf(v));
         let heading = format!("What accuracy costs: {title}");
+        let (_, h) = root.dim_in_pixel();
+        let (plot, note) = root.split_vertically(h as i32 - NOTE_H);
         let ax = Axes::draw(
-            root,
+            &plot,
             &AxesSpec {
                 heading: &heading,
                 x: (x0, x1),
                 y: (y0, y1),
                 xticks: &xt,
                 yticks: &yt,
-                xfmt: &fmt,
-                yfmt: &fmt,
-                xlabel: "rays per incident direction (log scale)",
+                xfmt: &xfmt,
+                yfmt: &yfmt,
+                xlabel: "rays per incident direction (log scale); along the top: each run's tracing time",
                 ylabel: "relative lobe error (log scale)",
             },
         )?;
+        let root = &plot;
         // Errors that are not defined (infinite: no bin with two paths) are not drawn.
         let se: Vec<(f64, f64)> = rays
             .iter()
@@ -80,9 +142,9 @@ pub fn render_accuracy(title: &str, rows: &[AccuracyPoint], path: &Path) -> Resu
             })
             .collect();
         let (c0, c1, grey) = (palette(0), palette(1), RGBColor(150, 150, 150));
-        if let Some(&(x, y)) = se.first() {
-            // 1/√N: slope −1/2 in log–log.
-            ax.dashed(root, (x, y), (x1, y - 0.5 * (x1 - x)), grey)?;
+        if let (Some(&(x, y)), Some(&(xe, _))) = (se.first(), se.last()) {
+            // 1/√N through the smallest run: slope −1/2 in log–log.
+            ax.dashed(root, (x, y), (xe, y - 0.5 * (xe - x)), grey)?;
         }
         for (pts, c) in [(&se, c0), (&re, c1)] {
             ax.line(root, pts, c.stroke_width(2))?;
@@ -96,23 +158,39 @@ pub fn render_accuracy(title: &str, rows: &[AccuracyPoint], path: &Path) -> Resu
             Mark::Line(c0),
         )];
         if !re.is_empty() {
-            legend.push((
-                format!("error against the {reference} reference"),
-                Mark::Line(c1),
-            ));
+            let name = if reference == "largest" {
+                "error against the largest run (correlated, see below)".to_string()
+            } else {
+                format!("error against the {reference} reference")
+            };
+            legend.push((name, Mark::Line(c1)));
         }
-        legend.push(("1/√N".to_string(), Mark::Dashed(grey)));
-        ax.legend(root, &legend, true)?;
-        // Tracing time of each point, under the markers.
-        let small = canvas::font(10.0);
-        for r in rays.iter().filter(|r| r.rel_stderr.is_finite()) {
-            let (px, py) = ax.map((lx(r), ly(r.rel_stderr)));
-            canvas::text(
-                root,
-                &format!("{:.2} s", r.trace_s),
-                (px + 6, py + 4),
-                &small,
-            )?;
+        legend.push((
+            "1/√N through the smallest run".to_string(),
+            Mark::Dashed(grey),
+        ));
+        // Errors fall from the upper left to the lower right: the lower left stays clear.
+        ax.legend_in(root, &legend, false, true)?;
+        // Tracing time of each run along the top of the plot, above its ray count.
+        let small = canvas::font(11.0);
+        let y = ax.top + 4;
+        for r in rays.iter() {
+            let (px, _) = ax.map((lx(r), y0));
+            let t = format!("{:.2} s", r.trace_s);
+            root.draw(&PathElement::new(
+                vec![(px, ax.top), (px, ax.top + 3)],
+                grey,
+            ))?;
+            canvas::text_centred(root, &t, (px, y), &small)?;
+        }
+        if reference == "largest" && !re.is_empty() {
+            let lines = [
+                "The reference is the largest run (N_ref rays) and every smaller run is a prefix of its ray stream, so",
+                "the error against it is correlated with it: in expectation the true error times √(1 − N / N_ref).",
+            ];
+            for (k, l) in lines.iter().enumerate() {
+                canvas::text(&note, l, (ax.left, 4 + 16 * k as i32), &small)?;
+            }
         }
         Ok(())
     })

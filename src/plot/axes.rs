@@ -32,9 +32,57 @@ pub(crate) struct Axes {
 
 /// How a legend entry is drawn.
 pub(crate) enum Mark {
+    /// A model curve.
     Line(RGBColor),
+    /// A thin dashed reference line (light and mirror directions).
     Dashed(RGBColor),
+    /// A flagged (degenerate) model curve: dashed at the curves' width.
+    DashedLine(RGBColor),
+    /// Simulated points.
     Dot(RGBColor),
+}
+
+/// Draws `mark`'s sample in a legend, 20 px wide, from `x` on the centre line `y`.
+pub(crate) fn draw_mark(area: &Area, mark: &Mark, (x, y): (i32, i32)) -> DrawResult {
+    match mark {
+        Mark::Line(c) => {
+            area.draw(&PathElement::new(
+                vec![(x, y), (x + 20, y)],
+                c.stroke_width(2),
+            ))?;
+        }
+        Mark::Dashed(c) => dashed(area, (x, y), (x + 21, y), *c)?,
+        Mark::DashedLine(c) => dashed_path(area, &[(x, y), (x + 22, y)], c.stroke_width(2))?,
+        Mark::Dot(c) => {
+            area.draw(&Circle::new((x + 10, y), 3, c.filled()))?;
+        }
+    }
+    Ok(())
+}
+
+/// A legend laid out in lines from `(x0, y0)` across at most `width` pixels: each entry is its
+/// mark and label, and an entry that would cross the width starts a new line. Returns the
+/// height used.
+pub(crate) fn legend_strip(
+    area: &Area,
+    entries: &[(String, Mark)],
+    (x0, y0): (i32, i32),
+    width: i32,
+    st: &Style,
+) -> DrawResult<i32> {
+    let line_h = (st.size * 1.35).ceil() as i32;
+    let (mut x, mut y) = (x0, y0);
+    for (name, mark) in entries {
+        let w = 26 + measure(name, st).0;
+        if x > x0 && x + w > x0 + width {
+            x = x0;
+            y += line_h;
+        }
+        draw_mark(area, mark, (x, y + line_h / 2 - 1))?;
+        text(area, name, (x + 26, y), st)?;
+        x += w + 14;
+    }
+    Ok(y + line_h - y0)
 }
 
 const GRID: RGBColor = RGBColor(228, 228, 228);
@@ -123,6 +171,17 @@ impl Axes {
     /// A legend box in the upper-left (or, with `right`, upper-right) corner of the plotting
     /// rectangle.
     pub fn legend(&self, area: &Area, entries: &[(String, Mark)], right: bool) -> DrawResult {
+        self.legend_in(area, entries, right, false)
+    }
+
+    /// A legend box in a corner of the plotting rectangle: right or left, bottom or top.
+    pub fn legend_in(
+        &self,
+        area: &Area,
+        entries: &[(String, Mark)],
+        right: bool,
+        bottom: bool,
+    ) -> DrawResult {
         if entries.is_empty() {
             return Ok(());
         }
@@ -138,8 +197,12 @@ impl Axes {
         } else {
             self.left + 8
         };
-        let y0 = self.top + 8;
         let h = entries.len() as i32 * 18 + 6;
+        let y0 = if bottom {
+            self.bottom - 8 - h
+        } else {
+            self.top + 8
+        };
         area.draw(&Rectangle::new(
             [(x0, y0), (x0 + w, y0 + h)],
             WHITE.mix(0.9).filled(),
@@ -147,18 +210,7 @@ impl Axes {
         area.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], GRID))?;
         for (k, (name, mark)) in entries.iter().enumerate() {
             let y = y0 + 12 + 18 * k as i32;
-            match mark {
-                Mark::Line(c) => {
-                    area.draw(&PathElement::new(
-                        vec![(x0 + 6, y), (x0 + 26, y)],
-                        c.stroke_width(2),
-                    ))?;
-                }
-                Mark::Dashed(c) => dashed(area, (x0 + 6, y), (x0 + 27, y), *c)?,
-                Mark::Dot(c) => {
-                    area.draw(&Circle::new((x0 + 16, y), 3, c.filled()))?;
-                }
-            }
+            draw_mark(area, mark, (x0 + 6, y))?;
             text(area, name, (x0 + 32, y - 8), &st)?;
         }
         Ok(())
@@ -167,19 +219,62 @@ impl Axes {
 
 /// A dashed straight line (6 px on, 4 px off) between two pixels.
 pub(crate) fn dashed(area: &Area, a: (i32, i32), b: (i32, i32), color: RGBColor) -> DrawResult {
-    let (dx, dy) = ((b.0 - a.0) as f64, (b.1 - a.1) as f64);
-    let len = dx.hypot(dy);
-    let mut s = 0.0;
-    while s < len {
-        let e = (s + 6.0).min(len);
-        let p = |t: f64| {
+    dashed_with(area, &[a, b], color.into(), (6.0, 4.0))
+}
+
+/// A dashed polyline through `pts` (8 px on, 5 px off, measured along the line).
+pub(crate) fn dashed_path(area: &Area, pts: &[(i32, i32)], style: ShapeStyle) -> DrawResult {
+    dashed_with(area, pts, style, (8.0, 5.0))
+}
+
+fn dashed_with(
+    area: &Area,
+    pts: &[(i32, i32)],
+    style: ShapeStyle,
+    (on, off): (f64, f64),
+) -> DrawResult {
+    // Walk the polyline by arc length, collecting the "on" stretches as polylines of their own.
+    let mut phase = 0.0; // distance into the current on+off period
+    let mut dash: Vec<(i32, i32)> = Vec::new();
+    let flush = |dash: &mut Vec<(i32, i32)>| -> DrawResult {
+        if dash.len() > 1 {
+            area.draw(&PathElement::new(std::mem::take(dash), style))?;
+        }
+        dash.clear();
+        Ok(())
+    };
+    for seg in pts.windows(2) {
+        let (a, b) = (seg[0], seg[1]);
+        let (dx, dy) = ((b.0 - a.0) as f64, (b.1 - a.1) as f64);
+        let len = dx.hypot(dy);
+        let at = |t: f64| {
             (
-                a.0 + (dx * t / len).round() as i32,
-                a.1 + (dy * t / len).round() as i32,
+                a.0 + (dx * t / len.max(1e-12)).round() as i32,
+                a.1 + (dy * t / len.max(1e-12)).round() as i32,
             )
         };
-        area.draw(&PathElement::new(vec![p(s), p(e)], color))?;
-        s += 10.0;
+        let mut s = 0.0;
+        while s < len {
+            if phase < on {
+                if dash.is_empty() {
+                    dash.push(at(s));
+                }
+                let e = (s + on - phase).min(len);
+                dash.push(at(e));
+                phase += e - s;
+                s = e;
+                if phase >= on {
+                    flush(&mut dash)?;
+                }
+            } else {
+                let e = (s + on + off - phase).min(len);
+                phase += e - s;
+                s = e;
+                if phase >= on + off {
+                    phase = 0.0;
+                }
+            }
+        }
     }
-    Ok(())
+    flush(&mut dash)
 }

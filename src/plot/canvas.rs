@@ -5,42 +5,63 @@ use crate::{Error, Result};
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
+
+pub(crate) use super::backend::Backend;
 use std::sync::LazyLock;
 
 /// DejaVu Sans (Bitstream Vera licence, see assets/fonts/DejaVuSans-LICENSE.txt), embedded so
 /// that text never depends on the fonts installed on the machine.
 static FONT_TTF: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
-/// A drawing area over an RGB buffer.
-pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+/// A drawing area over a figure's RGB buffer or its SVG document.
+pub(crate) type Area<'a> = DrawingArea<Backend<'a>, Shift>;
 
 /// Errors while drawing; plotters' error types are turned into [`Error::Encode`].
 pub(crate) type DrawResult<T = ()> = std::result::Result<T, Box<dyn std::error::Error>>;
 
-/// Renders a `w` × `h` picture through `draw` onto a white canvas and writes it as a PNG to
-/// `path`, atomically.
+/// Renders a `w` × `h` picture through `draw` onto a white canvas twice: as a PNG written to
+/// `path` and as an SVG written beside it (`path` with the extension `svg`), both atomically.
+/// The same drawing code makes both, so they hold the same panels, curves and labels; in the
+/// SVG, lines and text are vectors and per-pixel maps are embedded PNG images.
 pub(crate) fn render_png(
     path: &Path,
     (w, h): (u32, u32),
-    draw: impl FnOnce(&Area) -> DrawResult,
+    draw: impl Fn(&Area) -> DrawResult,
 ) -> Result<()> {
     let what = path.file_name().map_or_else(
         || path.display().to_string(),
         |n| n.to_string_lossy().into(),
     );
+    let fail = |e: Box<dyn std::error::Error>| Error::Encode {
+        what: what.clone(),
+        message: e.to_string(),
+    };
+    let paint = |backend: Backend| -> DrawResult {
+        let root = backend.into_drawing_area();
+        root.fill(&WHITE)?;
+        draw(&root)?;
+        root.present()?;
+        Ok(())
+    };
     let mut buf = vec![255u8; w as usize * h as usize * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        draw(&root)
-            .and_then(|()| root.present().map_err(Into::into))
-            .map_err(|e| Error::Encode {
-                what: what.clone(),
-                message: e.to_string(),
-            })?;
-    }
+    paint(Backend::Bitmap(BitMapBackend::with_buffer(
+        &mut buf,
+        (w, h),
+    )))
+    .map_err(fail)?;
+    let mut svg = String::new();
+    paint(Backend::Svg(SVGBackend::with_string(&mut svg, (w, h)))).map_err(fail)?;
     let png = encode_png(&buf, w, h, &what)?;
-    crate::io::atomic::write_file_atomic(path, &png)
+    // Both files are complete before either replaces an old one.
+    crate::io::atomic::write_file_atomic(path, &png)?;
+    crate::io::atomic::write_file_atomic(&svg_path(path), svg.as_bytes())
+}
+
+/// Where the SVG twin of the PNG at `path` goes.
+pub(crate) fn svg_path(path: &Path) -> std::path::PathBuf {
+    path.with_extension("svg")
 }
 
 /// PNG bytes of an RGB8 buffer.
@@ -88,7 +109,7 @@ static GLYPHS: LazyLock<FontRef<'static>> = LazyLock::new(|| {
 /// Glyphs are placed at their advance widths plus kerning, each with its own bearings, from
 /// the font's ascent; plotters' own ab_glyph text drops the left bearings (letters after a
 /// stem drift apart) and rounds glyph tops, so all text is drawn here instead.
-fn layout(s: &str, st: &Style, mut plot: impl FnMut(i32, i32, f32)) -> (i32, i32) {
+pub(crate) fn layout(s: &str, st: &Style, mut plot: impl FnMut(i32, i32, f32)) -> (i32, i32) {
     let font = &*GLYPHS;
     let scaled = font.as_scaled(PxScale::from(st.size));
     let ascent = scaled.ascent();
@@ -115,48 +136,53 @@ pub(crate) fn measure(s: &str, st: &Style) -> (i32, i32) {
     layout(s, st, |_, _, _| {})
 }
 
-/// Draws `s` with its top-left corner at `pos` (pixels of `area`); `rotated` turns it a
-/// quarter turn counter-clockwise (reading upward) about that corner's place, which becomes
-/// the bottom-left.
-fn draw(area: &Area, s: &str, (x0, y0): (i32, i32), st: &Style, rotated: bool) -> DrawResult {
-    let mut result = Ok(());
-    layout(s, st, |x, y, cov| {
-        if result.is_err() || cov <= 0.0 {
-            return;
-        }
-        let p = if rotated {
-            (x0 + y, y0 - x)
-        } else {
-            (x0 + x, y0 + y)
-        };
-        if let Err(e) = area.draw_pixel(p, &st.color.mix(cov.min(1.0) as f64)) {
-            result = Err(e);
-        }
-    });
-    result.map_err(Into::into)
+/// Draws `s` at `pos` (pixels of `area`) anchored as `anchor` says; `rotated` turns it a
+/// quarter turn counter-clockwise (reading upward) about the anchor. The backend lays the
+/// text out with the embedded font (bitmap) or writes it as text (SVG).
+fn draw(
+    area: &Area,
+    s: &str,
+    pos: (i32, i32),
+    st: &Style,
+    anchor: (HPos, VPos),
+    rotated: bool,
+) -> DrawResult {
+    let mut style = TextStyle::from(("DejaVu Sans", f64::from(st.size)).into_font())
+        .color(&st.color)
+        .pos(Pos::new(anchor.0, anchor.1));
+    if rotated {
+        style = style.transform(FontTransform::Rotate270);
+    }
+    area.draw_text(s, &style, pos)?;
+    Ok(())
 }
 
 /// Draws `s` with its top-left corner at `pos`.
 pub(crate) fn text(area: &Area, s: &str, pos: (i32, i32), st: &Style) -> DrawResult {
-    draw(area, s, pos, st, false)
+    draw(area, s, pos, st, (HPos::Left, VPos::Top), false)
 }
 
 /// Draws `s` centred horizontally on `x`, top at `y`.
-pub(crate) fn text_centred(area: &Area, s: &str, (x, y): (i32, i32), st: &Style) -> DrawResult {
-    let (w, _) = measure(s, st);
-    draw(area, s, (x - w / 2, y), st, false)
+pub(crate) fn text_centred(area: &Area, s: &str, pos: (i32, i32), st: &Style) -> DrawResult {
+    draw(area, s, pos, st, (HPos::Center, VPos::Top), false)
 }
 
 /// Draws `s` ending at `x` (right-aligned), top at `y`.
-pub(crate) fn text_right(area: &Area, s: &str, (x, y): (i32, i32), st: &Style) -> DrawResult {
-    let (w, _) = measure(s, st);
-    draw(area, s, (x - w, y), st, false)
+pub(crate) fn text_right(area: &Area, s: &str, pos: (i32, i32), st: &Style) -> DrawResult {
+    draw(area, s, pos, st, (HPos::Right, VPos::Top), false)
 }
 
 /// Draws `s` reading upward, centred on `centre`.
 pub(crate) fn text_vertical(area: &Area, s: &str, (cx, cy): (i32, i32), st: &Style) -> DrawResult {
-    let (w, h) = measure(s, st);
-    draw(area, s, (cx - h / 2, cy + w / 2), st, true)
+    let (_, h) = measure(s, st);
+    draw(
+        area,
+        s,
+        (cx - h / 2, cy),
+        st,
+        (HPos::Center, VPos::Top),
+        true,
+    )
 }
 
 /// Colours of overlay curves, in order (Okabe–Ito, readable by colour-blind viewers).
@@ -175,30 +201,17 @@ pub(crate) fn palette(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
-/// The viridis colour map at t ∈ [0, 1] (piecewise linear through 9 samples of the original).
+/// The viridis colour map at t ∈ [0, 1] (van der Walt and Smith's perceptually uniform map,
+/// as the `colorous` crate tabulates it from matplotlib's data); t outside [0, 1] is clamped
+/// and NaN maps to the bottom.
 pub(crate) fn viridis(t: f64) -> RGBColor {
-    const STOPS: [(f64, f64, f64); 9] = [
-        (68.0, 1.0, 84.0),
-        (71.0, 44.0, 123.0),
-        (59.0, 81.0, 139.0),
-        (44.0, 113.0, 142.0),
-        (33.0, 144.0, 141.0),
-        (39.0, 173.0, 129.0),
-        (92.0, 200.0, 99.0),
-        (170.0, 220.0, 50.0),
-        (253.0, 231.0, 37.0),
-    ];
     let t = if t.is_finite() {
         t.clamp(0.0, 1.0)
     } else {
         0.0
     };
-    let x = t * (STOPS.len() - 1) as f64;
-    let i = (x as usize).min(STOPS.len() - 2);
-    let f = x - i as f64;
-    let (a, b) = (STOPS[i], STOPS[i + 1]);
-    let mix = |p: f64, q: f64| (p + (q - p) * f).round().clamp(0.0, 255.0) as u8;
-    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+    let c = colorous::VIRIDIS.eval_continuous(t);
+    RGBColor(c.r, c.g, c.b)
 }
 
 /// A map from BRDF values to [0, 1]: linear over [0, max] or logarithmic over
@@ -347,7 +360,8 @@ mod tests {
         assert!(min_x >= 0, "{min_x}");
         let mut buf = vec![255u8; 200 * 50 * 3];
         {
-            let root = BitMapBackend::with_buffer(&mut buf, (200, 50)).into_drawing_area();
+            let root = Backend::Bitmap(BitMapBackend::with_buffer(&mut buf, (200, 50)))
+                .into_drawing_area();
             text(&root, "θo 90°", (5, 10), &style).unwrap();
             text_vertical(&root, "up", (150, 25), &style).unwrap();
             root.present().unwrap();

@@ -167,7 +167,9 @@ fn draw_panel(
         &font(16.0),
     )?;
 
-    // The map.
+    // The map, as one image (embedded as such in the SVG); pixels outside the disk stay white.
+    let side = 2 * r as usize;
+    let mut map = vec![255u8; side * side * 3];
     for py in -r..r {
         for px in -r..r {
             let (x, y) = ((px as f64 + 0.5) / r as f64, -(py as f64 + 0.5) / r as f64);
@@ -177,10 +179,14 @@ fn draw_panel(
                 } else {
                     viridis(scale.unit(inc.brdf(b, channel)))
                 };
-                root.draw_pixel((cx + px, cy + py), &c)?;
+                let k = 3 * ((py + r) as usize * side + (px + r) as usize);
+                map[k..k + 3].copy_from_slice(&[c.0, c.1, c.2]);
             }
         }
     }
+    let image = BitMapElement::with_owned_buffer((cx - r, cy - r), (side as u32, side as u32), map)
+        .expect("the buffer holds side × side RGB pixels");
+    root.draw(&image)?;
     let circle = |s: f64| -> Vec<(i32, i32)> {
         (0..=240)
             .map(|j| {

@@ -10,12 +10,15 @@
 //! 3. a Cartesian companion of the plane of incidence (BRDF against signed θo) with error bars,
 //!    where values are easiest to read off.
 //!
-//! Overlay curves (fitted models) are drawn in colour on all three, with a legend in the third.
+//! Overlay curves (models) are drawn in colour on all three, each panel with its own legend in
+//! a strip under it, where it cannot cover the data; a model flagged as a degenerate or
+//! at-bound fit is drawn dashed and its legend entry says why. Each panel's scale is set by
+//! its data alone (models are clipped at its edge) and the polar panels state their range.
 //! With `log_scale`, radii and the value axis are logarithmic over `decades` decades below the
 //! largest value (rounded up to a decade); values below that range sit at the centre / bottom.
 
 use super::NamedBrdf;
-use super::axes::{Axes, AxesSpec, Mark, dashed};
+use super::axes::{Axes, AxesSpec, Mark, dashed, dashed_path, legend_strip};
 use super::canvas::{
     self, Area, DrawResult, Scale, font, palette, text, text_centred, text_right, tick_label,
 };
@@ -78,8 +81,9 @@ pub fn lobe_rows(table: &RunTable, channel: usize, models: &[NamedBrdf]) -> Vec<
             let curves = |pos: f64, neg: f64| {
                 models
                     .iter()
-                    .map(|m| {
-                        slice::model_curve(&m.name, m.brdf.as_ref(), i, pos, neg, CURVE_STEP_DEG)
+                    .map(|m| Curve {
+                        flag: m.flag.clone(),
+                        ..slice::model_curve(&m.name, m.brdf.as_ref(), i, pos, neg, CURVE_STEP_DEG)
                     })
                     .collect()
             };
@@ -100,8 +104,10 @@ pub fn lobe_rows(table: &RunTable, channel: usize, models: &[NamedBrdf]) -> Vec<
 
 const POLAR_W: u32 = 470;
 const CART_W: u32 = 520;
-const ROW_H: u32 = 320;
+const ROW_H: u32 = 340;
 const TITLE_H: u32 = 44;
+/// Height of the legend strip under a Cartesian panel.
+const LEGEND_H: i32 = 56;
 
 /// Pixel size of lobes.png for `rows` rows.
 pub fn lobes_size(rows: usize) -> (u32, u32) {
@@ -163,13 +169,19 @@ fn panel_scale(panel: &LobePanel, opts: &LobeOptions) -> Scale {
         .iter()
         .map(|p| p.brdf)
         .fold(0.0, f64::max);
+    // A slice with no value above zero (no path left through it) keeps the scale of its error
+    // bars, or 1 1/sr: never a model's, which would squash the data against the centre.
     if max <= 0.0 {
         max = panel
-            .overlays
+            .slice
+            .points
             .iter()
-            .flat_map(|c| c.values.iter().map(|v| v.1))
+            .map(|p| p.brdf + p.stderr)
             .filter(|v| v.is_finite())
             .fold(0.0, f64::max);
+    }
+    if max <= 0.0 {
+        max = 1.0;
     }
     Scale::new(max, opts.log_scale, opts.decades)
 }
@@ -190,23 +202,46 @@ fn shown(scale: &Scale, v: f64) -> bool {
     !scale.log || v > scale.lo
 }
 
-/// Polylines through the points, broken at every `None`.
+/// Polylines through the points, broken at every `None`; dashed when `dash` is set.
 fn broken_line(
     area: &Area,
     pts: impl Iterator<Item = Option<(i32, i32)>>,
     style: ShapeStyle,
+    dash: bool,
 ) -> DrawResult {
     let mut run: Vec<(i32, i32)> = Vec::new();
     for p in pts.chain(std::iter::once(None)) {
         match p {
             Some(p) => run.push(p),
             None if run.len() > 1 => {
-                area.draw(&PathElement::new(std::mem::take(&mut run), style))?;
+                if dash {
+                    dashed_path(area, &run, style)?;
+                    run.clear();
+                } else {
+                    area.draw(&PathElement::new(std::mem::take(&mut run), style))?;
+                }
             }
             None => run.clear(),
         }
     }
     Ok(())
+}
+
+/// A model curve's legend entry: its name, and for a flagged fit the reason it is drawn
+/// dashed.
+fn curve_entry(c: &Curve, color: RGBColor) -> (String, Mark) {
+    match &c.flag {
+        Some(why) => (
+            format!("{} (dashed: {why})", c.name),
+            Mark::DashedLine(color),
+        ),
+        None => (c.name.clone(), Mark::Line(color)),
+    }
+}
+
+/// The legend entry of the simulated points.
+fn data_entry() -> (String, Mark) {
+    ("simulated, ±1 standard error".to_string(), Mark::Dot(DATA))
 }
 
 /// A polar lobe panel (see the module documentation). `mirror_of`: θi of the incident direction
@@ -237,7 +272,7 @@ pub(crate) fn draw_polar(
     )?;
 
     let top = 52;
-    let bottom = 44;
+    let bottom = 90;
     let radius = ((w - 96) / 2).min(h - top - bottom).max(10);
     let (cx, cy) = (w / 2, top + radius);
     let scale = panel_scale(panel, opts);
@@ -276,12 +311,20 @@ pub(crate) fn draw_polar(
         area.draw(&PathElement::new(vec![(x, cy), (x, cy + 4)], MARK))?;
         text_centred(area, &tick_label(v), (x, cy + 6), &font(12.0))?;
     }
+    // Each panel has its own radial scale (cross planes are often far below the plane of
+    // incidence); the label says so.
     let axis = if opts.log_scale {
-        "BRDF (1/sr), log radius"
+        format!(
+            "radius: BRDF (1/sr), log, this panel {}",
+            tick_label(scale.hi)
+        )
     } else {
-        "BRDF (1/sr)"
+        format!(
+            "radius: BRDF (1/sr), 0 to {} in this panel",
+            tick_label(scale.hi)
+        )
     };
-    text_centred(area, axis, (cx + radius / 2, cy + 22), &small)?;
+    text_centred(area, &axis, (cx + radius / 2, cy + 20), &small)?;
 
     if let Some(ti) = mirror_of {
         // Labels sit beside the lines, inside the rim, on the outer side of each line.
@@ -303,13 +346,13 @@ pub(crate) fn draw_polar(
             .values
             .iter()
             .map(|&(t, v)| in_range(&scale, v).then(|| at(t, scale.unit(v))));
-        broken_line(area, pts, palette(k).stroke_width(2))?;
+        broken_line(area, pts, palette(k).stroke_width(2), c.flag.is_some())?;
     }
     let line = s
         .points
         .iter()
         .map(|p| shown(&scale, p.brdf).then(|| at(p.theta_deg, scale.unit(p.brdf))));
-    broken_line(area, line, DATA.mix(0.5).into())?;
+    broken_line(area, line, DATA.mix(0.5).into(), false)?;
     for p in &s.points {
         let (lo, hi) = (scale.unit(p.brdf - p.stderr), scale.unit(p.brdf + p.stderr));
         if hi > lo {
@@ -327,6 +370,17 @@ pub(crate) fn draw_polar(
             DATA.filled(),
         ))?;
     }
+
+    // The panel's own legend, under its scale.
+    let mut legend = vec![data_entry()];
+    legend.extend(
+        panel
+            .overlays
+            .iter()
+            .enumerate()
+            .map(|(k, c)| curve_entry(c, palette(k))),
+    );
+    legend_strip(area, &legend, (8, cy + 38), w - 16, &font(11.0))?;
     Ok(())
 }
 
@@ -352,6 +406,10 @@ pub(crate) fn draw_cartesian(
     let yticks: Vec<f64> = scale.ticks().into_iter().map(y).collect();
     let xticks: Vec<f64> = (-3..=3).map(|k| k as f64 * 30.0).collect();
     let log = scale.log;
+    // The legend goes in a strip under the axes, where it cannot cover the data.
+    let (_, h) = area.dim_in_pixel();
+    let (plot, strip) = area.split_vertically(h as i32 - LEGEND_H);
+    let area = &plot;
     let ax = Axes::draw(
         area,
         &AxesSpec {
@@ -378,8 +436,8 @@ pub(crate) fn draw_cartesian(
             .values
             .iter()
             .map(|&(t, v)| in_range(&scale, v).then(|| ax.map((t, y(v)))));
-        broken_line(area, pts, palette(k).stroke_width(2))?;
-        legend.push((c.name.clone(), Mark::Line(palette(k))));
+        broken_line(area, pts, palette(k).stroke_width(2), c.flag.is_some())?;
+        legend.push(curve_entry(c, palette(k)));
     }
     for p in &panel.slice.points {
         if p.stderr > 0.0 {
@@ -398,23 +456,18 @@ pub(crate) fn draw_cartesian(
             DATA.filled(),
         ))?;
     }
-    legend.insert(
-        0,
-        ("simulated, ±1 standard error".to_string(), Mark::Dot(DATA)),
-    );
+    legend.insert(0, data_entry());
     legend.push((
         "light (−θi) and mirror (+θi)".to_string(),
         Mark::Dashed(MARK),
     ));
-    // The legend goes in the upper corner over the half with the lower values.
-    let half_max = |side: f64| {
-        panel
-            .slice
-            .points
-            .iter()
-            .filter(|p| p.theta_deg * side > 0.0)
-            .map(|p| y(p.brdf))
-            .fold(f64::NEG_INFINITY, f64::max)
-    };
-    ax.legend(area, &legend, half_max(1.0) < half_max(-1.0))
+    let (w, _) = strip.dim_in_pixel();
+    legend_strip(
+        &strip,
+        &legend,
+        (ax.left, 0),
+        w as i32 - ax.left - 8,
+        &font(11.0),
+    )?;
+    Ok(())
 }

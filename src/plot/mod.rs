@@ -21,6 +21,7 @@
 
 pub mod accuracy;
 mod axes;
+mod backend;
 mod canvas;
 pub mod hemisphere;
 pub mod lobes;
@@ -32,6 +33,7 @@ pub mod spheres;
 pub mod sweep;
 
 pub use crate::analytic::{Brdf, TableBrdf};
+pub use backend::{TextBox, record_text};
 pub use hemisphere::{HemisphereOptions, render_hemisphere};
 pub use lobes::{LobeOptions, LobePanel, LobeRow, lobe_rows, render_lobes};
 pub use orders::{FigureText, OrderPanel, OrderSeries, render_orders};
@@ -50,6 +52,10 @@ pub struct NamedBrdf {
     pub name: String,
     /// The model, evaluated in 1/sr in the crate's (wi, wo) convention.
     pub brdf: Box<dyn Brdf + Send + Sync>,
+    /// Why the model should not be read as a description of the table (a fit whose
+    /// parameters ended at a bound of their range, or that reflects more than it receives):
+    /// such curves are drawn dashed and the legend names the reason. `None` for a sound model.
+    pub flag: Option<String>,
 }
 
 impl NamedBrdf {
@@ -58,7 +64,14 @@ impl NamedBrdf {
         Self {
             name: name.into(),
             brdf: Box::new(brdf),
+            flag: None,
         }
+    }
+
+    /// The same model flagged as degenerate for `reason` (see [`NamedBrdf::flag`]).
+    pub fn flagged(mut self, reason: impl Into<String>) -> Self {
+        self.flag = Some(reason.into());
+        self
     }
 }
 
@@ -66,6 +79,7 @@ impl std::fmt::Debug for NamedBrdf {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("NamedBrdf")
             .field("name", &self.name)
+            .field("flag", &self.flag)
             .finish_non_exhaustive()
     }
 }
@@ -100,17 +114,32 @@ impl Default for PlotOptions {
     }
 }
 
-/// The picture files [`plot_table`] writes, in order.
-pub const PICTURES: [&str; 3] = ["lobes.png", "hemisphere.png", "spheres.png"];
+/// The picture files [`plot_table`] writes, in order: each figure as PNG and as SVG.
+pub const PICTURES: [&str; 6] = [
+    "lobes.png",
+    "lobes.svg",
+    "hemisphere.png",
+    "hemisphere.svg",
+    "spheres.png",
+    "spheres.svg",
+];
 
-/// Writes lobes.png, hemisphere.png and spheres.png for a fresh run into `dir` (which must
-/// exist). Returns the paths written.
+/// The files a figure drawn to `png` makes: the PNG and its SVG twin beside it.
+pub fn figure_files(png: &str) -> [String; 2] {
+    [
+        png.to_string(),
+        canvas::svg_path(Path::new(png)).display().to_string(),
+    ]
+}
+
+/// Writes lobes, hemisphere and spheres (PNG and SVG, [`PICTURES`]) for a fresh run into `dir`
+/// (which must exist). Returns the paths written.
 pub fn plot_run(report: &RunReport, dir: &Path, opts: &PlotOptions) -> Result<Vec<PathBuf>> {
     plot_table(&RunTable::from_report(report), dir, opts)
 }
 
-/// Writes lobes.png, hemisphere.png and spheres.png for `table` into `dir` (which must exist).
-/// Returns the paths written.
+/// Writes lobes, hemisphere and spheres (PNG and SVG, [`PICTURES`]) for `table` into `dir`
+/// (which must exist). Returns the paths written.
 pub fn plot_table(table: &RunTable, dir: &Path, opts: &PlotOptions) -> Result<Vec<PathBuf>> {
     let channels = table.channels().len();
     if opts.channel >= channels {
@@ -142,7 +171,7 @@ pub fn plot_table(table: &RunTable, dir: &Path, opts: &PlotOptions) -> Result<Ve
         decades: opts.decades,
         ..HemisphereOptions::default()
     };
-    render_hemisphere(&title, table, opts.channel, &hemi, &paths[1])?;
+    render_hemisphere(&title, table, opts.channel, &hemi, &paths[2])?;
 
     // The simulated row in colour when the material has r, g and b channels; the models are
     // fitted to one channel and drawn grey.
@@ -159,14 +188,23 @@ pub fn plot_table(table: &RunTable, dir: &Path, opts: &PlotOptions) -> Result<Ve
     } else {
         "simulated".to_string()
     };
+    // A flagged fit's row says so, as its lobes legend does.
+    let names: Vec<String> = opts
+        .models
+        .iter()
+        .map(|m| match &m.flag {
+            Some(why) => format!("{} (flagged: {why})", m.name),
+            None => m.name.clone(),
+        })
+        .collect();
     let mut rows: Vec<(&str, Vec<&dyn Brdf>)> = vec![(
         label.as_str(),
         simulated.iter().map(|b| b as &dyn Brdf).collect(),
     )];
-    for m in &opts.models {
-        rows.push((&m.name, vec![m.brdf.as_ref()]));
+    for (m, name) in opts.models.iter().zip(&names) {
+        rows.push((name, vec![m.brdf.as_ref()]));
     }
-    spheres::render_sphere_rows(&title, &rows, &opts.lights, &paths[2])?;
+    spheres::render_sphere_rows(&title, &rows, &opts.lights, &paths[4])?;
     Ok(paths)
 }
 

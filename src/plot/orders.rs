@@ -8,7 +8,7 @@
 //!
 //! All inputs are plain data supplied by the caller (the comparison lives elsewhere).
 
-use super::axes::{Axes, AxesSpec, Mark};
+use super::axes::{self, Axes, AxesSpec, Mark};
 use super::canvas::{self, Area, DrawResult, font, palette, text_centred, tick_label};
 use crate::Result;
 use plotters::prelude::*;
@@ -171,13 +171,7 @@ fn key(area: &Area, p: &OrderPanel, reference: &str, (cx, y): (i32, i32)) -> Dra
         .collect();
     let mut x = cx - widths.iter().sum::<i32>() / 2;
     for ((t, m), w) in items.iter().zip(widths) {
-        match m {
-            Mark::Dot(c) => area.draw(&Circle::new((x + 10, y), 4, c.filled()))?,
-            Mark::Line(c) | Mark::Dashed(c) => area.draw(&PathElement::new(
-                vec![(x, y), (x + 20, y)],
-                c.stroke_width(2),
-            ))?,
-        }
+        axes::draw_mark(area, m, (x, y))?;
         canvas::text(area, t, (x + 26, y - 8), &st)?;
         x += w;
     }

@@ -45,6 +45,9 @@ pub struct Slice {
 pub struct Curve {
     /// The legend label (the model's name).
     pub name: String,
+    /// Why the model is degenerate, if it is ([`super::NamedBrdf::flag`]): drawn dashed, with
+    /// the reason in the legend.
+    pub flag: Option<String>,
     /// (signed θo in degrees, BRDF in 1/sr), ordered by angle.
     pub values: Vec<(f64, f64)>,
 }
@@ -162,6 +165,7 @@ pub fn model_curve(
         .collect();
     Curve {
         name: name.to_string(),
+        flag: None,
         values,
     }
 }

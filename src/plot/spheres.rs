@@ -337,31 +337,64 @@ pub fn render_sphere_rows(
 /// Space left and right of a row label.
 const LABEL_PAD: i32 = 12;
 
-/// `label` broken at spaces into lines at most `width` pixels wide in `style` (a word wider
-/// than that alone is cut to fit), so that no label runs into the spheres.
+/// `label` broken at spaces into lines at most `width` pixels wide in `style`, so that no label
+/// runs into the spheres; a word wider than a line breaks after its hyphens, and a piece still
+/// too wide wherever it must. Nothing is dropped.
 fn wrap_label(label: &str, width: i32, style: &canvas::Style) -> Vec<String> {
     let fits = |s: &str| canvas::measure(s, style).0 <= width;
     let mut lines: Vec<String> = Vec::new();
     for word in label.split_whitespace() {
-        let joined = match lines.last() {
-            Some(l) => format!("{l} {word}"),
-            None => word.to_string(),
-        };
-        if lines.is_empty() || !fits(&joined) {
-            let mut w = word.to_string();
-            while !fits(&w) && w.chars().count() > 1 {
-                w.pop();
+        for (k, piece) in split_to_fit(word, &fits).into_iter().enumerate() {
+            if let Some(l) = lines.last_mut() {
+                let joined = if k == 0 {
+                    format!("{l} {piece}")
+                } else {
+                    format!("{l}{piece}")
+                };
+                if fits(&joined) {
+                    *l = joined;
+                    continue;
+                }
             }
-            if lines.is_empty() && fits(&joined) {
-                lines.push(joined);
-            } else {
-                lines.push(w);
-            }
-        } else {
-            *lines.last_mut().expect("not empty") = joined;
+            lines.push(piece);
         }
     }
     lines
+}
+
+/// `word` in pieces that each fit: the word itself, else its parts after each hyphen, a part
+/// still too wide cut into the longest runs of characters that fit (at least one each).
+fn split_to_fit(word: &str, fits: &dyn Fn(&str) -> bool) -> Vec<String> {
+    if fits(word) {
+        return vec![word.to_string()];
+    }
+    let mut parts = Vec::new();
+    let mut cur = String::new();
+    for c in word.chars() {
+        cur.push(c);
+        if c == '-' {
+            parts.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        parts.push(cur);
+    }
+    let mut out = Vec::new();
+    for p in parts {
+        let mut cur = String::new();
+        for c in p.chars() {
+            cur.push(c);
+            if !fits(&cur) && cur.chars().count() > 1 {
+                cur.pop();
+                out.push(std::mem::take(&mut cur));
+                cur.push(c);
+            }
+        }
+        if !cur.is_empty() {
+            out.push(cur);
+        }
+    }
+    out
 }
 
 /// Draws one sphere: `imgs` is one image (grey) or three (red, green, blue).
@@ -375,20 +408,18 @@ fn draw_sphere(
     let byte = |img: &SphereImage, i: usize| {
         (img.display(i, exposure) * 255.0).round().clamp(0.0, 255.0) as u8
     };
-    for j in 0..n {
-        for i in 0..n {
-            let k = (j * n + i) as usize;
-            let c = match imgs {
-                [r, g, b] => RGBColor(byte(r, k), byte(g, k), byte(b, k)),
-                [grey, ..] => {
-                    let v = byte(grey, k);
-                    RGBColor(v, v, v)
-                }
-                [] => RGBColor(0, 0, 0),
-            };
-            root.draw_pixel((x0 + i, y0 + j), &c)?;
-        }
+    // One image (embedded as such in the SVG).
+    let mut pixels = Vec::with_capacity(3 * (n * n) as usize);
+    for k in 0..(n * n) as usize {
+        pixels.extend_from_slice(&match imgs {
+            [r, g, b] => [byte(r, k), byte(g, k), byte(b, k)],
+            [grey, ..] => [byte(grey, k); 3],
+            [] => [0; 3],
+        });
     }
+    let image = BitMapElement::with_owned_buffer((x0, y0), (n as u32, n as u32), pixels)
+        .expect("the buffer holds n × n RGB pixels");
+    root.draw(&image)?;
     Ok(())
 }
 
@@ -503,7 +534,9 @@ mod tests {
             for l in &lines {
                 assert!(canvas::measure(l, &st).0 <= width, "{label}: {l:?}");
             }
-            // Nothing is lost but what a single too-long word had to give up.
+            // Nothing is lost: the lines hold the label's characters in order.
+            let squeezed = |s: &str| s.split_whitespace().collect::<String>();
+            assert_eq!(squeezed(&lines.concat()), squeezed(label), "{lines:?}");
             if label
                 .split_whitespace()
                 .all(|w| canvas::measure(w, &st).0 <= width)
@@ -511,6 +544,9 @@ mod tests {
                 assert_eq!(lines.join(" "), label);
             }
         }
+        // A long hyphenated word breaks after a hyphen.
+        let lines = wrap_label("Phong (flagged: kd-plus-ks-above-1)", width, &st);
+        assert!(lines.iter().any(|l| l.ends_with('-')), "{lines:?}");
         assert_eq!(wrap_label("simulated", width, &st), ["simulated"]);
         assert!(wrap_label("Beckmann/Smith, measured α", width, &st).len() >= 2);
     }

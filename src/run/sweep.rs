@@ -151,24 +151,39 @@ pub fn overlays(c: &Comparison, table: &RunTable, channel: usize) -> Vec<NamedBr
     let mut v = Vec::new();
     let models: &[(ModelKind, &str)] = match table.scene.material.facet {
         crate::scene::FacetModel::Lambertian => &[
-            (ModelKind::Lambert, "Lambert fit"),
-            (ModelKind::OrenNayar, "Oren-Nayar"),
-            (ModelKind::OrenNayarQualitative, "Oren-Nayar qual."),
+            (ModelKind::Lambert, "Lambert, whole-table fit"),
+            (ModelKind::OrenNayar, "Oren-Nayar, whole-table fit"),
+            (
+                ModelKind::OrenNayarQualitative,
+                "Oren-Nayar qual., whole-table fit",
+            ),
         ],
         crate::scene::FacetModel::Mirror => &[
-            (ModelKind::Lambert, "Lambert fit"),
-            (ModelKind::Phong, "Phong fit"),
-            (ModelKind::BeckmannMeasured, "Beckmann/Smith, measured α"),
+            (ModelKind::Lambert, "Lambert, whole-table fit"),
+            (ModelKind::Phong, "Phong, whole-table fit"),
+            (
+                ModelKind::BeckmannMeasured,
+                "Beckmann/Smith at the measured α (no fit)",
+            ),
         ],
     };
     for &(kind, label) in models {
-        if let Some(m) = c
-            .overall_fit(kind)
-            .and_then(|f| f.brdf(&table.scene.material.fresnel, channel))
-        {
-            v.push(NamedBrdf::new(label, move |wi, wo| {
-                crate::analytic::Brdf::eval(&m, wi, wo)
-            }));
+        let Some(fit) = c.overall_fit(kind) else {
+            continue;
+        };
+        if let Some(m) = fit.brdf(&table.scene.material.fresnel, channel) {
+            let named =
+                NamedBrdf::new(label, move |wi, wo| crate::analytic::Brdf::eval(&m, wi, wo));
+            v.push(match fit.flags.first() {
+                Some(_) => named.flagged(
+                    fit.flags
+                        .iter()
+                        .map(|f| f.name())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                ),
+                None => named,
+            });
         }
     }
     v
