@@ -275,6 +275,10 @@ enum Command {
         /// Logarithmic lobes (hemisphere maps are logarithmic either way).
         #[arg(long)]
         log: bool,
+        /// Also every lobe panel as a figure of its own, a paper's column wide
+        /// (panel-lobes-ti<θi>-plane/cross/cartesian .png and .svg).
+        #[arg(long)]
+        panels: bool,
         #[command(flatten)]
         spheres: SphereArgs,
     },
@@ -570,6 +574,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
         Some(Command::Plot {
             run_dir,
             log,
+            panels,
             spheres,
         }) => {
             let table = microsurf::io::read::read_run_dir(&run_dir)?;
@@ -582,6 +587,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
                 log_lobes: log,
                 lights: spheres.lights(),
                 models,
+                panels,
                 ..Default::default()
             };
             for p in plot::plot_table(&table, &run_dir, &opts)? {

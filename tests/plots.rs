@@ -579,3 +579,75 @@ fn the_accuracy_picture_ticks_in_one_notation_and_says_when_its_reference_is_cor
         assert_eq!(note, reference == "largest", "{texts:?}");
     }
 }
+
+#[test]
+fn panel_figures_are_a_column_wide_with_text_of_at_least_8_pt() {
+    // plot --panels: every lobe panel as its own figure, PANEL_W pixels wide. Set a column
+    // wide (3.33 in = 240 pt, the narrowest common column), its smallest text must be ≥ 8 pt:
+    // a text box's height is DejaVu Sans's ascent + descent, 2384/2048 em.
+    let report = small_run(0.3, &[0.0, 45.0], 20_000, (18, 36));
+    let flagged = NamedBrdf::new("Phong, whole-table fit", |_: DVec3, _: DVec3| 0.2)
+        .flagged("kd-plus-ks-above-1");
+    let opts = PlotOptions {
+        models: vec![flagged],
+        panels: true,
+        ..PlotOptions::default()
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let (written, log) = plot::record_text(|| {
+        plot::plot_table(&RunTable::from_report(&report), tmp.path(), &opts).unwrap()
+    });
+    let panels: Vec<&std::path::PathBuf> = written[plot::PICTURES.len()..].iter().collect();
+    let mut expected: Vec<String> = report
+        .incidents
+        .iter()
+        .flat_map(|i| plot::lobes::lobe_panel_names(i.incident))
+        .flat_map(|n| plot::figure_files(&n))
+        .collect();
+    let mut names: Vec<String> = panels
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 12);
+    names.sort();
+    expected.sort();
+    assert_eq!(names, expected);
+    // The panels' text is the log's tail, after the three full figures'.
+    let full: usize = written[..plot::PICTURES.len()]
+        .iter()
+        .filter(|p| p.extension().unwrap() == "svg")
+        .map(|p| svg_texts(p).1.len())
+        .sum();
+    let mut rest = &log[full..];
+    for pair in panels.chunks(2) {
+        let (size, texts) = svg_texts(pair[1]);
+        assert_eq!(size, png(pair[0]).dimensions());
+        assert_eq!(size.0, plot::lobes::PANEL_W);
+        let (mine, later) = rest.split_at(texts.len());
+        assert_inside(&pair[0].display().to_string(), mine, size);
+        for b in mine {
+            let em_px = (b.rect.3 - b.rect.1) as f64 * 2048.0 / 2384.0;
+            let pt = em_px * 240.0 / size.0 as f64;
+            assert!(
+                pt >= 8.0,
+                "{}: {:?} is {pt:.2} pt",
+                pair[0].display(),
+                b.text
+            );
+        }
+        // The flagged fit's legend entry, wrapped onto lines of its own where it is too wide.
+        let all: Vec<&str> = mine.iter().map(|b| b.text.as_str()).collect();
+        assert!(
+            all.join(" ")
+                .contains("Phong, whole-table fit (dashed: kd-plus-ks-above-1)"),
+            "{all:?}"
+        );
+        rest = later;
+    }
+    assert!(rest.is_empty());
+    // They belong to the run directory: a later run into it replaces them.
+    let out = tmp.path().join("run");
+    microsurf::io::write_run_dir(&report, None, &out).unwrap();
+    plot::plot_table(&RunTable::from_report(&report), &out, &opts).unwrap();
+    microsurf::io::write_run_dir(&report, None, &out).unwrap();
+}

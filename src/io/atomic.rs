@@ -150,6 +150,21 @@ impl DirKind {
         name == MARKER
             || self.files().contains(&name)
             || self.files().iter().any(|f| is_temp_of(name, f, "tmp"))
+            || (self == DirKind::Run && Self::is_panel_figure(name))
+    }
+
+    /// A single-panel figure of a run directory (`plot --panels`: `panel-lobes-….png` or `.svg`),
+    /// or the temporary file of an interrupted write of one.
+    fn is_panel_figure(name: &str) -> bool {
+        let figure = |f: &str| {
+            f.starts_with("panel-lobes-")
+                && (f.ends_with(".png") || f.ends_with(".svg"))
+                && !f.contains(['/', '\\'])
+        };
+        figure(name)
+            || name.rfind(".tmp-").is_some_and(|k| {
+                name.len() > 1 && figure(&name[1..k]) && is_temp_of(name, &name[1..k], "tmp")
+            })
     }
 
     /// The per-α subdirectories of a sweep are run directories.
@@ -813,6 +828,11 @@ mod tests {
         assert!(DirKind::Run.owns("lobes.png"));
         assert!(!DirKind::Run.owns(".compare.csv.tmp-123-"));
         assert!(!DirKind::Run.owns(".notes.txt.tmp-1-0"));
+        assert!(DirKind::Run.owns("panel-lobes-ti30-plane.svg"));
+        assert!(DirKind::Run.owns(".panel-lobes-ti30-plane.png.tmp-12-3"));
+        assert!(!DirKind::Run.owns("panel-lobes-notes.txt"));
+        assert!(!DirKind::Run.owns(".panel-lobes-ti30-plane.png.tmp-12-"));
+        assert!(!DirKind::Sweep.owns("panel-lobes-ti30-plane.png"));
         assert!(!DirKind::Run.owns("sweep.csv"));
         assert!(DirKind::Accuracy.owns("accuracy.png"));
     }

@@ -2,7 +2,7 @@
 //! axis titles (the y title reads upward) and a legend, all drawn with the embedded font.
 
 use super::canvas::{
-    Area, DrawResult, Style, font, measure, text, text_centred, text_right, text_vertical,
+    Area, DrawResult, Style, font, measure, text, text_centred, text_right, text_vertical, wrap,
 };
 use plotters::prelude::*;
 
@@ -60,6 +60,41 @@ pub(crate) fn draw_mark(area: &Area, mark: &Mark, (x, y): (i32, i32)) -> DrawRes
     Ok(())
 }
 
+/// Where [`legend_strip`] puts each entry (its mark's left and its first line's top, relative
+/// to the strip's corner, and its label's lines) and the strip's height. An entry too wide for
+/// the strip on its own has its label wrapped onto lines of its own.
+#[allow(clippy::type_complexity)]
+fn strip_layout(
+    entries: &[(String, Mark)],
+    width: i32,
+    st: &Style,
+) -> (Vec<((i32, i32), Vec<String>)>, i32) {
+    let line_h = (st.size * 1.35).ceil() as i32;
+    let (mut x, mut y, mut next_y) = (0, 0, 0);
+    let mut at = Vec::with_capacity(entries.len());
+    for (name, _) in entries {
+        let lines = if 26 + measure(name, st).0 <= width {
+            vec![name.clone()]
+        } else {
+            wrap(name, width - 26, st)
+        };
+        let w = 26 + lines.iter().map(|l| measure(l, st).0).max().unwrap_or(0);
+        if x > 0 && (x + w > width || lines.len() > 1) {
+            x = 0;
+            y = next_y;
+        }
+        next_y = next_y.max(y + line_h * lines.len() as i32);
+        at.push(((x, y), lines));
+        x += w + 14;
+    }
+    (at, next_y)
+}
+
+/// The height [`legend_strip`] takes for `entries` across `width` pixels.
+pub(crate) fn legend_strip_height(entries: &[(String, Mark)], width: i32, st: &Style) -> i32 {
+    strip_layout(entries, width, st).1
+}
+
 /// A legend laid out in lines from `(x0, y0)` across at most `width` pixels: each entry is its
 /// mark and label, and an entry that would cross the width starts a new line. Returns the
 /// height used.
@@ -71,18 +106,15 @@ pub(crate) fn legend_strip(
     st: &Style,
 ) -> DrawResult<i32> {
     let line_h = (st.size * 1.35).ceil() as i32;
-    let (mut x, mut y) = (x0, y0);
-    for (name, mark) in entries {
-        let w = 26 + measure(name, st).0;
-        if x > x0 && x + w > x0 + width {
-            x = x0;
-            y += line_h;
-        }
+    let (at, height) = strip_layout(entries, width, st);
+    for ((_, mark), ((x, y), lines)) in entries.iter().zip(at) {
+        let (x, y) = (x0 + x, y0 + y);
         draw_mark(area, mark, (x, y + line_h / 2 - 1))?;
-        text(area, name, (x + 26, y), st)?;
-        x += w + 14;
+        for (k, l) in lines.iter().enumerate() {
+            text(area, l, (x + 26, y + k as i32 * line_h), st)?;
+        }
     }
-    Ok(y + line_h - y0)
+    Ok(height)
 }
 
 const GRID: RGBColor = RGBColor(228, 228, 228);

@@ -136,6 +136,66 @@ pub(crate) fn measure(s: &str, st: &Style) -> (i32, i32) {
     layout(s, st, |_, _, _| {})
 }
 
+/// `label` broken at spaces into lines at most `width` pixels wide in `style`, so that no label
+/// runs into its neighbours; a word wider than a line breaks after its hyphens, and a piece still
+/// too wide wherever it must. Nothing is dropped.
+pub(crate) fn wrap(label: &str, width: i32, style: &Style) -> Vec<String> {
+    let fits = |s: &str| measure(s, style).0 <= width;
+    let mut lines: Vec<String> = Vec::new();
+    for word in label.split_whitespace() {
+        for (k, piece) in split_to_fit(word, &fits).into_iter().enumerate() {
+            if let Some(l) = lines.last_mut() {
+                let joined = if k == 0 {
+                    format!("{l} {piece}")
+                } else {
+                    format!("{l}{piece}")
+                };
+                if fits(&joined) {
+                    *l = joined;
+                    continue;
+                }
+            }
+            lines.push(piece);
+        }
+    }
+    lines
+}
+
+/// `word` in pieces that each fit: the word itself, else its parts after each hyphen, a part
+/// still too wide cut into the longest runs of characters that fit (at least one each).
+fn split_to_fit(word: &str, fits: &dyn Fn(&str) -> bool) -> Vec<String> {
+    if fits(word) {
+        return vec![word.to_string()];
+    }
+    let mut parts = Vec::new();
+    let mut cur = String::new();
+    for c in word.chars() {
+        cur.push(c);
+        if c == '-' {
+            parts.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        parts.push(cur);
+    }
+    let mut out = Vec::new();
+    for p in parts {
+        let mut cur = String::new();
+        for c in p.chars() {
+            cur.push(c);
+            if !fits(&cur) && cur.chars().count() > 1 {
+                cur.pop();
+                out.push(std::mem::take(&mut cur));
+                cur.push(c);
+            }
+        }
+        if !cur.is_empty() {
+            out.push(cur);
+        }
+    }
+    out
+}
+
 /// Draws `s` at `pos` (pixels of `area`) anchored as `anchor` says; `rotated` turns it a
 /// quarter turn counter-clockwise (reading upward) about the anchor. The backend lays the
 /// text out with the embedded font (bitmap) or writes it as text (SVG).

@@ -18,7 +18,7 @@
 //! largest value (rounded up to a decade); values below that range sit at the centre / bottom.
 
 use super::NamedBrdf;
-use super::axes::{Axes, AxesSpec, Mark, dashed, dashed_path, legend_strip};
+use super::axes::{Axes, AxesSpec, Mark, dashed, dashed_path, legend_strip, legend_strip_height};
 use super::canvas::{
     self, Area, DrawResult, Scale, font, palette, text, text_centred, text_right, tick_label,
 };
@@ -27,7 +27,7 @@ use crate::Result;
 use crate::geometry::Incident;
 use crate::report::RunTable;
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A slice with the curves drawn over it.
 #[derive(Debug, Clone, PartialEq)]
@@ -106,8 +106,102 @@ const POLAR_W: u32 = 470;
 const CART_W: u32 = 520;
 const ROW_H: u32 = 340;
 const TITLE_H: u32 = 44;
-/// Height of the legend strip under a Cartesian panel.
-const LEGEND_H: i32 = 56;
+
+/// Width of a single-panel figure ([`render_lobe_panels`]): 300 px, meant to be set a paper's
+/// column wide (3.33 in, 240 pt, or wider), where its smallest text, 12 px from ascent to
+/// descent (a 10.3 px em in DejaVu Sans), is at least 8.25 pt.
+pub const PANEL_W: u32 = 300;
+/// Height of a single-panel Cartesian figure above its legend.
+const PANEL_CART_H: i32 = 270;
+
+/// Pixel size of the single-panel polar figure of `panel`.
+pub fn polar_panel_size(panel: &LobePanel) -> (u32, u32) {
+    let w = PANEL_W as i32;
+    let radius = (w - 96) / 2;
+    (
+        PANEL_W,
+        (52 + radius + polar_bottom(&polar_legend(panel), w)) as u32,
+    )
+}
+
+/// Pixel size of the single-panel Cartesian figure of `panel`.
+pub fn cartesian_panel_size(panel: &LobePanel) -> (u32, u32) {
+    let w = PANEL_W as i32;
+    (
+        PANEL_W,
+        (PANEL_CART_H + cartesian_strip(&cartesian_legend(panel), w)) as u32,
+    )
+}
+
+/// An incident direction as part of a file name: `ti30`, or `ti30-pi45` when φi is not 0.
+pub fn incident_tag(i: Incident) -> String {
+    let t = format!("ti{}", canvas::short(i.theta_i_deg));
+    if i.phi_i_deg == 0.0 {
+        t
+    } else {
+        format!("{t}-pi{}", canvas::short(i.phi_i_deg))
+    }
+}
+
+/// The single-panel figures [`render_lobe_panels`] writes for an incident direction, in order:
+/// the polar plane of incidence, the polar cross plane and the Cartesian plane of incidence.
+pub fn lobe_panel_names(i: Incident) -> [String; 3] {
+    let tag = incident_tag(i);
+    ["plane", "cross", "cartesian"].map(|k| format!("panel-lobes-{tag}-{k}.png"))
+}
+
+/// Writes every panel of `rows` as a figure of its own, a column wide ([`PANEL_W`]), into
+/// `dir`: for each incident direction the files of [`lobe_panel_names`], each PNG with its SVG
+/// twin, for a paper's subfigures. Returns the paths written, PNG then SVG.
+pub fn render_lobe_panels(
+    rows: &[LobeRow],
+    opts: &LobeOptions,
+    dir: &Path,
+) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for row in rows {
+        let i = row.incident;
+        let head = format!(
+            "θi = {}°, φi = {}°",
+            canvas::short(i.theta_i_deg),
+            canvas::short(i.phi_i_deg)
+        );
+        let [plane, cross, cart] = lobe_panel_names(i).map(|n| dir.join(n));
+        canvas::render_png(&plane, polar_panel_size(&row.in_plane), |area| {
+            draw_polar(
+                area,
+                &row.in_plane,
+                &format!("{head}: plane of incidence"),
+                Some(i.theta_i_deg),
+                opts,
+            )
+        })?;
+        canvas::render_png(&cross, polar_panel_size(&row.cross_plane), |area| {
+            draw_polar(
+                area,
+                &row.cross_plane,
+                &format!("{head}: cross plane"),
+                None,
+                opts,
+            )
+        })?;
+        canvas::render_png(&cart, cartesian_panel_size(&row.in_plane), |area| {
+            draw_cartesian(
+                area,
+                &row.in_plane,
+                &format!("{head}: plane of incidence"),
+                i.theta_i_deg,
+                opts,
+            )
+        })?;
+        for p in [plane, cross, cart] {
+            let svg = canvas::svg_path(&p);
+            written.push(p);
+            written.push(svg);
+        }
+    }
+    Ok(written)
+}
 
 /// Pixel size of lobes.png for `rows` rows.
 pub fn lobes_size(rows: usize) -> (u32, u32) {
@@ -271,8 +365,9 @@ pub(crate) fn draw_polar(
         &small,
     )?;
 
+    let legend = polar_legend(panel);
     let top = 52;
-    let bottom = 90;
+    let bottom = polar_bottom(&legend, w);
     let radius = ((w - 96) / 2).min(h - top - bottom).max(10);
     let (cx, cy) = (w / 2, top + radius);
     let scale = panel_scale(panel, opts);
@@ -324,7 +419,10 @@ pub(crate) fn draw_polar(
             tick_label(scale.hi)
         )
     };
-    text_centred(area, &axis, (cx + radius / 2, cy + 20), &small)?;
+    // Under the right half of the disk, moved left as far as it must to stay on the canvas.
+    let half = canvas::measure(&axis, &small).0 / 2;
+    let ax_x = (cx + radius / 2).min(w - 4 - half).max(half + 4);
+    text_centred(area, &axis, (ax_x, cy + 20), &small)?;
 
     if let Some(ti) = mirror_of {
         // Labels sit beside the lines, inside the rim, on the outer side of each line.
@@ -372,6 +470,15 @@ pub(crate) fn draw_polar(
     }
 
     // The panel's own legend, under its scale.
+    legend_strip(area, &legend, (8, cy + 38), w - 16, &font(LEGEND_PX))?;
+    Ok(())
+}
+
+/// Size of legend text (with the tick labels, the smallest text of a lobe panel).
+const LEGEND_PX: f64 = 12.0;
+
+/// A polar panel's legend: the data, then each overlay.
+fn polar_legend(panel: &LobePanel) -> Vec<(String, Mark)> {
     let mut legend = vec![data_entry()];
     legend.extend(
         panel
@@ -380,8 +487,27 @@ pub(crate) fn draw_polar(
             .enumerate()
             .map(|(k, c)| curve_entry(c, palette(k))),
     );
-    legend_strip(area, &legend, (8, cy + 38), w - 16, &font(11.0))?;
-    Ok(())
+    legend
+}
+
+/// A Cartesian panel's legend: the polar one and the light and mirror lines.
+fn cartesian_legend(panel: &LobePanel) -> Vec<(String, Mark)> {
+    let mut legend = polar_legend(panel);
+    legend.push((
+        "light (−θi) and mirror (+θi)".to_string(),
+        Mark::Dashed(MARK),
+    ));
+    legend
+}
+
+/// Space under a polar panel's disk, `w` pixels wide: its scale labels and its legend.
+fn polar_bottom(legend: &[(String, Mark)], w: i32) -> i32 {
+    42 + legend_strip_height(legend, w - 16, &font(LEGEND_PX))
+}
+
+/// Height of a Cartesian panel's legend strip, `w` pixels wide.
+fn cartesian_strip(legend: &[(String, Mark)], w: i32) -> i32 {
+    6 + legend_strip_height(legend, w - 16, &font(LEGEND_PX))
 }
 
 /// A Cartesian lobe panel: BRDF against signed θo with ±1 standard error bars, overlays, a
@@ -407,8 +533,9 @@ pub(crate) fn draw_cartesian(
     let xticks: Vec<f64> = (-3..=3).map(|k| k as f64 * 30.0).collect();
     let log = scale.log;
     // The legend goes in a strip under the axes, where it cannot cover the data.
-    let (_, h) = area.dim_in_pixel();
-    let (plot, strip) = area.split_vertically(h as i32 - LEGEND_H);
+    let legend = cartesian_legend(panel);
+    let (w, h) = area.dim_in_pixel();
+    let (plot, strip) = area.split_vertically(h as i32 - cartesian_strip(&legend, w as i32));
     let area = &plot;
     let ax = Axes::draw(
         area,
@@ -430,14 +557,12 @@ pub(crate) fn draw_cartesian(
     )?;
     ax.dashed(area, (-theta_i_deg, y0), (-theta_i_deg, y1), MARK)?;
     ax.dashed(area, (theta_i_deg, y0), (theta_i_deg, y1), MARK)?;
-    let mut legend = Vec::new();
     for (k, c) in panel.overlays.iter().enumerate() {
         let pts = c
             .values
             .iter()
             .map(|&(t, v)| in_range(&scale, v).then(|| ax.map((t, y(v)))));
         broken_line(area, pts, palette(k).stroke_width(2), c.flag.is_some())?;
-        legend.push(curve_entry(c, palette(k)));
     }
     for p in &panel.slice.points {
         if p.stderr > 0.0 {
@@ -456,18 +581,7 @@ pub(crate) fn draw_cartesian(
             DATA.filled(),
         ))?;
     }
-    legend.insert(0, data_entry());
-    legend.push((
-        "light (−θi) and mirror (+θi)".to_string(),
-        Mark::Dashed(MARK),
-    ));
     let (w, _) = strip.dim_in_pixel();
-    legend_strip(
-        &strip,
-        &legend,
-        (ax.left, 0),
-        w as i32 - ax.left - 8,
-        &font(11.0),
-    )?;
+    legend_strip(&strip, &legend, (8, 0), w as i32 - 16, &font(LEGEND_PX))?;
     Ok(())
 }

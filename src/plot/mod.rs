@@ -99,6 +99,9 @@ pub struct PlotOptions {
     pub models: Vec<NamedBrdf>,
     /// Lights and viewer of spheres.png.
     pub lights: SphereLights,
+    /// Also each lobe panel as a figure of its own, a paper's column wide
+    /// ([`lobes::render_lobe_panels`]).
+    pub panels: bool,
 }
 
 impl Default for PlotOptions {
@@ -110,6 +113,7 @@ impl Default for PlotOptions {
             decades: 4.0,
             models: Vec::new(),
             lights: SphereLights::default(),
+            panels: false,
         }
     }
 }
@@ -159,12 +163,12 @@ pub fn plot_table(table: &RunTable, dir: &Path, opts: &PlotOptions) -> Result<Ve
     let title = title(table, opts.channel);
     let paths: Vec<PathBuf> = PICTURES.iter().map(|n| dir.join(n)).collect();
 
-    let rows = lobe_rows(table, opts.channel, &opts.models);
+    let lobes_by_row = lobe_rows(table, opts.channel, &opts.models);
     let lobe_opts = LobeOptions {
         log_scale: opts.log_lobes,
         decades: opts.decades,
     };
-    render_lobes(&title, &rows, &lobe_opts, &paths[0])?;
+    render_lobes(&title, &lobes_by_row, &lobe_opts, &paths[0])?;
 
     let hemi = HemisphereOptions {
         log_scale: opts.log_hemisphere,
@@ -205,7 +209,12 @@ pub fn plot_table(table: &RunTable, dir: &Path, opts: &PlotOptions) -> Result<Ve
         rows.push((name, vec![m.brdf.as_ref()]));
     }
     spheres::render_sphere_rows(&title, &rows, &opts.lights, &paths[4])?;
-    Ok(paths)
+    let panels = if opts.panels {
+        lobes::render_lobe_panels(&lobes_by_row, &lobe_opts, dir)?
+    } else {
+        Vec::new()
+    };
+    Ok(paths.into_iter().chain(panels).collect())
 }
 
 /// The headline every picture of a run carries.

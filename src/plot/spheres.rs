@@ -310,7 +310,7 @@ pub fn render_sphere_rows(
         }
         for (r, (name, brdf)) in brdfs.iter().enumerate() {
             let y = HEAD_H + r as i32 * cell;
-            let lines = wrap_label(name, LABEL_W - 2 * LABEL_PAD, &font(16.0));
+            let lines = canvas::wrap(name, LABEL_W - 2 * LABEL_PAD, &font(16.0));
             let top = y + setup.size as i32 / 2 - 10 * lines.len() as i32;
             for (k, line) in lines.iter().enumerate() {
                 text(root, line, (LABEL_PAD, top + 20 * k as i32), &font(16.0))?;
@@ -336,66 +336,6 @@ pub fn render_sphere_rows(
 
 /// Space left and right of a row label.
 const LABEL_PAD: i32 = 12;
-
-/// `label` broken at spaces into lines at most `width` pixels wide in `style`, so that no label
-/// runs into the spheres; a word wider than a line breaks after its hyphens, and a piece still
-/// too wide wherever it must. Nothing is dropped.
-fn wrap_label(label: &str, width: i32, style: &canvas::Style) -> Vec<String> {
-    let fits = |s: &str| canvas::measure(s, style).0 <= width;
-    let mut lines: Vec<String> = Vec::new();
-    for word in label.split_whitespace() {
-        for (k, piece) in split_to_fit(word, &fits).into_iter().enumerate() {
-            if let Some(l) = lines.last_mut() {
-                let joined = if k == 0 {
-                    format!("{l} {piece}")
-                } else {
-                    format!("{l}{piece}")
-                };
-                if fits(&joined) {
-                    *l = joined;
-                    continue;
-                }
-            }
-            lines.push(piece);
-        }
-    }
-    lines
-}
-
-/// `word` in pieces that each fit: the word itself, else its parts after each hyphen, a part
-/// still too wide cut into the longest runs of characters that fit (at least one each).
-fn split_to_fit(word: &str, fits: &dyn Fn(&str) -> bool) -> Vec<String> {
-    if fits(word) {
-        return vec![word.to_string()];
-    }
-    let mut parts = Vec::new();
-    let mut cur = String::new();
-    for c in word.chars() {
-        cur.push(c);
-        if c == '-' {
-            parts.push(std::mem::take(&mut cur));
-        }
-    }
-    if !cur.is_empty() {
-        parts.push(cur);
-    }
-    let mut out = Vec::new();
-    for p in parts {
-        let mut cur = String::new();
-        for c in p.chars() {
-            cur.push(c);
-            if !fits(&cur) && cur.chars().count() > 1 {
-                cur.pop();
-                out.push(std::mem::take(&mut cur));
-                cur.push(c);
-            }
-        }
-        if !cur.is_empty() {
-            out.push(cur);
-        }
-    }
-    out
-}
 
 /// Draws one sphere: `imgs` is one image (grey) or three (red, green, blue).
 fn draw_sphere(
@@ -529,7 +469,7 @@ mod tests {
             "Oren-Nayar qual.",
             "an extraordinarily-long-single-word-that-cannot-fit",
         ] {
-            let lines = wrap_label(label, width, &st);
+            let lines = canvas::wrap(label, width, &st);
             assert!(!lines.is_empty(), "{label}");
             for l in &lines {
                 assert!(canvas::measure(l, &st).0 <= width, "{label}: {l:?}");
@@ -545,10 +485,10 @@ mod tests {
             }
         }
         // A long hyphenated word breaks after a hyphen.
-        let lines = wrap_label("Phong (flagged: kd-plus-ks-above-1)", width, &st);
+        let lines = canvas::wrap("Phong (flagged: kd-plus-ks-above-1)", width, &st);
         assert!(lines.iter().any(|l| l.ends_with('-')), "{lines:?}");
-        assert_eq!(wrap_label("simulated", width, &st), ["simulated"]);
-        assert!(wrap_label("Beckmann/Smith, measured α", width, &st).len() >= 2);
+        assert_eq!(canvas::wrap("simulated", width, &st), ["simulated"]);
+        assert!(canvas::wrap("Beckmann/Smith, measured α", width, &st).len() >= 2);
     }
 
     #[test]
