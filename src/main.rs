@@ -275,8 +275,9 @@ enum Command {
         /// Logarithmic lobes (hemisphere maps are logarithmic either way).
         #[arg(long)]
         log: bool,
-        /// Also every lobe panel as a figure of its own, a paper's column wide
-        /// (panel-lobes-ti<θi>-plane/cross/cartesian .png and .svg).
+        /// Also every lobe panel and hemisphere map as a figure of its own, a paper's column
+        /// wide (panel-lobes-ti<θi>-plane/cross/cartesian and panel-hemisphere-ti<θi>, .png
+        /// and .svg).
         #[arg(long)]
         panels: bool,
         #[command(flatten)]

@@ -602,17 +602,24 @@ fn panel_figures_are_a_column_wide_with_text_of_at_least_8_pt() {
         .incidents
         .iter()
         .flat_map(|i| plot::lobes::lobe_panel_names(i.incident))
+        .chain(
+            report
+                .incidents
+                .iter()
+                .map(|i| plot::hemisphere::hemisphere_panel_name(i.incident)),
+        )
         .flat_map(|n| plot::figure_files(&n))
         .collect();
     let mut names: Vec<String> = panels
         .iter()
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 12);
+    assert_eq!(names.len(), 16);
     names.sort();
     expected.sort();
     assert_eq!(names, expected);
-    // The panels' text is the log's tail, after the three full figures'.
+    // The panels' text is the log's tail, after the three full figures'. Lobe panels come
+    // first, then hemisphere panels, as written.
     let full: usize = written[..plot::PICTURES.len()]
         .iter()
         .filter(|p| p.extension().unwrap() == "svg")
@@ -623,6 +630,7 @@ fn panel_figures_are_a_column_wide_with_text_of_at_least_8_pt() {
         let (size, texts) = svg_texts(pair[1]);
         assert_eq!(size, png(pair[0]).dimensions());
         assert_eq!(size.0, plot::lobes::PANEL_W);
+        assert_eq!(size.0, plot::hemisphere::HEMI_PANEL_W);
         let (mine, later) = rest.split_at(texts.len());
         assert_inside(&pair[0].display().to_string(), mine, size);
         for b in mine {
@@ -635,13 +643,19 @@ fn panel_figures_are_a_column_wide_with_text_of_at_least_8_pt() {
                 b.text
             );
         }
-        // The flagged fit's legend entry, wrapped onto lines of its own where it is too wide.
+        // A lobe panel's flagged fit has its legend entry, wrapped onto lines of its own where
+        // it is too wide; a hemisphere panel has its colour bar's unit.
         let all: Vec<&str> = mine.iter().map(|b| b.text.as_str()).collect();
-        assert!(
-            all.join(" ")
-                .contains("Phong, whole-table fit (dashed: kd-plus-ks-above-1)"),
-            "{all:?}"
-        );
+        let name = pair[0].file_name().unwrap().to_string_lossy();
+        if name.starts_with("panel-lobes-") {
+            assert!(
+                all.join(" ")
+                    .contains("Phong, whole-table fit (dashed: kd-plus-ks-above-1)"),
+                "{all:?}"
+            );
+        } else {
+            assert!(all.contains(&"1/sr (log)"), "{all:?}");
+        }
         rest = later;
     }
     assert!(rest.is_empty());

@@ -153,11 +153,12 @@ impl DirKind {
             || (self == DirKind::Run && Self::is_panel_figure(name))
     }
 
-    /// A single-panel figure of a run directory (`plot --panels`: `panel-lobes-….png` or `.svg`),
+    /// A single-panel figure of a run directory (`plot --panels`: `panel-lobes-…` or
+    /// `panel-hemisphere-…`, `.png` or `.svg`),
     /// or the temporary file of an interrupted write of one.
     fn is_panel_figure(name: &str) -> bool {
         let figure = |f: &str| {
-            f.starts_with("panel-lobes-")
+            (f.starts_with("panel-lobes-") || f.starts_with("panel-hemisphere-"))
                 && (f.ends_with(".png") || f.ends_with(".svg"))
                 && !f.contains(['/', '\\'])
         };
@@ -829,6 +830,7 @@ mod tests {
         assert!(!DirKind::Run.owns(".compare.csv.tmp-123-"));
         assert!(!DirKind::Run.owns(".notes.txt.tmp-1-0"));
         assert!(DirKind::Run.owns("panel-lobes-ti30-plane.svg"));
+        assert!(DirKind::Run.owns("panel-hemisphere-ti30-pi45.png"));
         assert!(DirKind::Run.owns(".panel-lobes-ti30-plane.png.tmp-12-3"));
         assert!(!DirKind::Run.owns("panel-lobes-notes.txt"));
         assert!(!DirKind::Run.owns(".panel-lobes-ti30-plane.png.tmp-12-"));

@@ -99,8 +99,8 @@ pub struct PlotOptions {
     pub models: Vec<NamedBrdf>,
     /// Lights and viewer of spheres.png.
     pub lights: SphereLights,
-    /// Also each lobe panel as a figure of its own, a paper's column wide
-    /// ([`lobes::render_lobe_panels`]).
+    /// Also each lobe panel and each hemisphere map as a figure of its own, a paper's column
+    /// wide ([`lobes::render_lobe_panels`], [`hemisphere::render_hemisphere_panels`]).
     pub panels: bool,
 }
 
@@ -209,11 +209,16 @@ pub fn plot_table(table: &RunTable, dir: &Path, opts: &PlotOptions) -> Result<Ve
         rows.push((name, vec![m.brdf.as_ref()]));
     }
     spheres::render_sphere_rows(&title, &rows, &opts.lights, &paths[4])?;
-    let panels = if opts.panels {
-        lobes::render_lobe_panels(&lobes_by_row, &lobe_opts, dir)?
-    } else {
-        Vec::new()
-    };
+    let mut panels = Vec::new();
+    if opts.panels {
+        panels.extend(lobes::render_lobe_panels(&lobes_by_row, &lobe_opts, dir)?);
+        panels.extend(hemisphere::render_hemisphere_panels(
+            table,
+            opts.channel,
+            &hemi,
+            dir,
+        )?);
+    }
     Ok(paths.into_iter().chain(panels).collect())
 }
 
