@@ -304,6 +304,7 @@ fn a_sweep_picture_has_its_layout_size() {
             points: vec![(0.1, 0.05), (0.3, 0.1), (0.8, 0.3)],
         }],
         error_label: "RMS relative error".into(),
+        noise_floor: vec![(0.1, 0.02), (0.3, 0.03), (0.8, 0.04)],
     };
     let tmp = tempfile::tempdir().unwrap();
     let path = tmp.path().join("sweep.png");
@@ -316,6 +317,12 @@ fn a_sweep_picture_has_its_layout_size() {
     let (size, texts) = svg_texts(&path.with_extension("svg"));
     assert_eq!(size, plot::sweep::sweep_size(5));
     assert_eq!(texts.len(), log.len());
+    assert!(
+        texts
+            .iter()
+            .any(|t| t == "noise floor: a true model's error, from the standard errors"),
+        "{texts:?}"
+    );
 }
 
 #[test]

@@ -201,12 +201,68 @@ pub fn rel_rms(sets: &[&BinSet], pred: &[Vec<f64>]) -> f64 {
     (num / den).sqrt()
 }
 
+/// The [`rel_rms`] a model equal to the truth would show, from the bins' standard errors alone:
+/// sqrt(Σ Ω⊥ (σ/f_sim)² / Σ Ω⊥) over the judged bins, to leading order in σ/f (dividing by the
+/// simulated value makes the truth's own error larger by a relative 3(σ/f)², about 7 % at
+/// σ/f = 0.15). A fit error near it is as small as the table can tell apart from noise. NaN
+/// when no bin is judged.
+pub fn noise_rel_rms(sets: &[&BinSet]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for s in sets {
+        for ((e, v), o) in s.stderr.iter().zip(&s.value).zip(&s.omega) {
+            let r = e / v;
+            num += o * r * r;
+            den += o;
+        }
+    }
+    (num / den).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::analytic::{Phong, bin_average};
     use crate::scene::Incident;
     use crate::table::Counters;
+
+    #[test]
+    fn the_noise_floor_is_the_error_of_the_truth_itself() {
+        // Bins whose values scatter about the truth t by their stated standard errors (Gaussian,
+        // 1 % to 5 %, seed 5): the truth's own rel_rms is the noise floor within 2 % (the
+        // leading-order bias is under 0.5 % here; 20 000 bins make the spread about 0.5 %).
+        use rand::RngExt;
+        let mut rng = crate::engine::rng::stream(5, 0, &[]);
+        let mut s = BinSet {
+            wi: DVec3::Z,
+            bins: vec![],
+            value: vec![],
+            stderr: vec![],
+            rays: vec![],
+            omega: vec![],
+        };
+        let mut truth = Vec::new();
+        for k in 0..20_000 {
+            let t = 0.1 + (k % 7) as f64;
+            let rel = 0.01 + 0.04 * rng.random::<f64>();
+            // Box–Muller.
+            let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+            let z = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+            let v = t * (1.0 + rel * z);
+            if v <= 0.0 {
+                continue;
+            }
+            s.bins.push(k);
+            s.value.push(v);
+            s.stderr.push(rel * t);
+            s.rays.push(1000);
+            s.omega.push(0.5 + (k % 3) as f64);
+            truth.push(t);
+        }
+        let floor = noise_rel_rms(&[&s]);
+        let own = rel_rms(&[&s], &[truth]);
+        assert!((own / floor - 1.0).abs() < 0.02, "{own} against {floor}");
+        assert!(noise_rel_rms(&[]).is_nan());
+    }
 
     #[test]
     fn fit_rule_equals_the_analytic_midpoint_bin_average() {

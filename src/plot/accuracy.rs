@@ -1,7 +1,7 @@
 //! accuracy.png: lobe error and error against the reference versus tracing time, log–log, with
 //! the 1/√N line through the smallest run.
 
-use super::axes::{Axes, AxesSpec, Mark};
+use super::axes::{Axes, AxesSpec, Mark, along};
 use super::canvas::{self, palette};
 use crate::error::Result;
 use plotters::prelude::*;
@@ -169,8 +169,11 @@ pub fn render_accuracy(title: &str, rows: &[AccuracyPoint], path: &Path) -> Resu
             "1/√N through the smallest run".to_string(),
             Mark::Dashed(grey),
         ));
-        // Errors fall from the upper left to the lower right: the lower left stays clear.
-        ax.legend_in(root, &legend, false, true)?;
+        // The tracing times hold the top; of the lower corners the legend takes the one that
+        // covers least of the lines (errors fall toward the lower right: usually the left).
+        let mut pts = along(&se, 16);
+        pts.extend(along(&re, 16));
+        ax.legend_clear_among(root, &legend, &pts, &[(false, true), (true, true)])?;
         // Tracing time of each run along the top of the plot, above its ray count.
         let small = canvas::font(11.0);
         let y = ax.top + 4;

@@ -206,6 +206,72 @@ impl Axes {
         self.legend_in(area, entries, right, false)
     }
 
+    /// A legend box in the corner of the plotting rectangle that covers the fewest of `pts`
+    /// (data coordinates; the upper left, upper right, lower left, lower right in that order of
+    /// preference among equals), so that it hides as little of the data as it can.
+    pub fn legend_clear(
+        &self,
+        area: &Area,
+        entries: &[(String, Mark)],
+        pts: &[(f64, f64)],
+    ) -> DrawResult {
+        let corners = [(false, false), (true, false), (false, true), (true, true)];
+        self.legend_clear_among(area, entries, pts, &corners)
+    }
+
+    /// [`Axes::legend_clear`] among the given corners only, each (right, bottom), in order of
+    /// preference among equals.
+    pub fn legend_clear_among(
+        &self,
+        area: &Area,
+        entries: &[(String, Mark)],
+        pts: &[(f64, f64)],
+        corners: &[(bool, bool)],
+    ) -> DrawResult {
+        let (right, bottom) = self.clear_corner(entries, pts, corners);
+        self.legend_in(area, entries, right, bottom)
+    }
+
+    /// The corner (right, bottom) of `corners` whose legend box covers the fewest of `pts`.
+    fn clear_corner(
+        &self,
+        entries: &[(String, Mark)],
+        pts: &[(f64, f64)],
+        corners: &[(bool, bool)],
+    ) -> (bool, bool) {
+        let (w, h) = legend_box(entries);
+        let covered = |right: bool, bottom: bool| {
+            let (x0, y0) = self.legend_corner((w, h), right, bottom);
+            pts.iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .map(|&p| self.map(p))
+                .filter(|&(x, y)| {
+                    (x0 - 6..=x0 + w + 6).contains(&x) && (y0 - 6..=y0 + h + 6).contains(&y)
+                })
+                .count()
+        };
+        corners
+            .iter()
+            .copied()
+            .min_by_key(|&(r, b)| covered(r, b))
+            .unwrap_or((false, false))
+    }
+
+    /// The top-left pixel of a `w` × `h` legend box in a corner.
+    fn legend_corner(&self, (w, h): (i32, i32), right: bool, bottom: bool) -> (i32, i32) {
+        let x0 = if right {
+            self.right - 8 - w
+        } else {
+            self.left + 8
+        };
+        let y0 = if bottom {
+            self.bottom - 8 - h
+        } else {
+            self.top + 8
+        };
+        (x0, y0)
+    }
+
     /// A legend box in a corner of the plotting rectangle: right or left, bottom or top.
     pub fn legend_in(
         &self,
@@ -218,23 +284,8 @@ impl Axes {
             return Ok(());
         }
         let st: Style = font(12.0);
-        let w = entries
-            .iter()
-            .map(|e| measure(&e.0, &st).0)
-            .max()
-            .unwrap_or(0)
-            + 38;
-        let x0 = if right {
-            self.right - 8 - w
-        } else {
-            self.left + 8
-        };
-        let h = entries.len() as i32 * 18 + 6;
-        let y0 = if bottom {
-            self.bottom - 8 - h
-        } else {
-            self.top + 8
-        };
+        let (w, h) = legend_box(entries);
+        let (x0, y0) = self.legend_corner((w, h), right, bottom);
         area.draw(&Rectangle::new(
             [(x0, y0), (x0 + w, y0 + h)],
             WHITE.mix(0.9).filled(),
@@ -247,6 +298,34 @@ impl Axes {
         }
         Ok(())
     }
+}
+
+/// Points along the polyline through `pts` (data coordinates), `n` per segment, for
+/// [`Axes::legend_clear`] to keep a legend off the lines as well as the markers.
+pub(crate) fn along(pts: &[(f64, f64)], n: usize) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = pts.first().copied().into_iter().collect();
+    for w in pts.windows(2) {
+        for k in 1..=n {
+            let t = k as f64 / n as f64;
+            out.push((
+                w[0].0 + t * (w[1].0 - w[0].0),
+                w[0].1 + t * (w[1].1 - w[0].1),
+            ));
+        }
+    }
+    out
+}
+
+/// Width and height of the legend box [`Axes::legend_in`] draws for `entries`.
+fn legend_box(entries: &[(String, Mark)]) -> (i32, i32) {
+    let st: Style = font(12.0);
+    let w = entries
+        .iter()
+        .map(|e| measure(&e.0, &st).0)
+        .max()
+        .unwrap_or(0)
+        + 38;
+    (w, entries.len() as i32 * 18 + 6)
 }
 
 /// A dashed straight line (6 px on, 4 px off) between two pixels.
@@ -309,4 +388,38 @@ fn dashed_with(
         }
     }
     flush(&mut dash)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_legend_takes_the_corner_that_hides_the_least_data() {
+        let ax = Axes {
+            left: 60,
+            top: 30,
+            right: 660,
+            bottom: 430,
+            x: (0.0, 1.0),
+            y: (0.0, 1.0),
+        };
+        let entries = vec![("a model".to_string(), Mark::Line(BLACK))];
+        let all = [(false, false), (true, false), (false, true), (true, true)];
+        // A line falling from the upper left to the lower right leaves the other two corners
+        // free: the upper right, preferred to the lower left.
+        let falling = along(&[(0.0, 1.0), (1.0, 0.0)], 64);
+        assert_eq!(ax.clear_corner(&entries, &falling, &all), (true, false));
+        // A rising line: the upper left.
+        let rising = along(&[(0.0, 0.0), (1.0, 1.0)], 64);
+        assert_eq!(ax.clear_corner(&entries, &rising, &all), (false, false));
+        // Data along the top: a lower corner; among lower corners only, the emptier one.
+        let top = along(&[(0.0, 0.98), (1.0, 0.98)], 64);
+        assert_eq!(ax.clear_corner(&entries, &top, &all), (false, true));
+        let low_left = along(&[(0.0, 0.02), (0.3, 0.02)], 64);
+        assert_eq!(
+            ax.clear_corner(&entries, &low_left, &[(false, true), (true, true)]),
+            (true, true)
+        );
+    }
 }

@@ -12,7 +12,7 @@
 //!
 //! All inputs are plain data supplied by the caller (the fits live elsewhere).
 
-use super::axes::{Axes, AxesSpec, Mark};
+use super::axes::{Axes, AxesSpec, Mark, along};
 use super::canvas::{self, Area, DrawResult, font, palette, text_centred, tick_label};
 use super::lobes::{LobeOptions, LobePanel, draw_polar};
 use crate::Result;
@@ -63,12 +63,15 @@ pub struct SweepData {
     pub fit_errors: Vec<FitErrors>,
     /// What the fit error is (axis label), e.g. "RMS relative error".
     pub error_label: String,
+    /// (α, error) of a model equal to the truth, from the tables' standard errors alone
+    /// ([`crate::compare::bins::noise_rel_rms`]): drawn dashed as the noise floor.
+    pub noise_floor: Vec<(f64, f64)>,
 }
 
 const POLAR_W: u32 = 470;
 const ROW_H: u32 = 320;
 const PLOT_H: u32 = 380;
-const TITLE_H: u32 = 56;
+const TITLE_H: u32 = 40;
 const COLUMNS: usize = 4;
 
 /// Pixel size of sweep.png for `n` lobes.
@@ -89,7 +92,6 @@ pub fn render_sweep(title: &str, data: &SweepData, opts: &LobeOptions, path: &Pa
             (w / 2, 12),
             &font(18.0),
         )?;
-        key(root, data, (w / 2, 32))?;
         let rows = n.div_ceil(COLUMNS) as u32;
         let (grid, plots) = root.margin(TITLE_H, 0, 0, 0).split_vertically(rows * ROW_H);
         for (k, lobe) in data.lobes.iter().enumerate() {
@@ -106,39 +108,14 @@ pub fn render_sweep(title: &str, data: &SweepData, opts: &LobeOptions, path: &Pa
         }
         let (left, right) = plots.split_horizontally(plots.dim_in_pixel().0 / 2);
         draw_exponents(&left, &data.blinn_phong)?;
-        draw_errors(&right, &data.fit_errors, &data.error_label)?;
+        draw_errors(
+            &right,
+            &data.fit_errors,
+            &data.noise_floor,
+            &data.error_label,
+        )?;
         Ok(())
     })
-}
-
-/// One line naming the lobe overlays' colours (from the first lobe), centred on `centre`.
-fn key(area: &Area, data: &SweepData, (cx, y): (i32, i32)) -> DrawResult {
-    let st = font(12.0);
-    let names: Vec<&str> = data
-        .lobes
-        .first()
-        .map(|l| l.panel.overlays.iter().map(|c| c.name.as_str()).collect())
-        .unwrap_or_default();
-    let simulated = "simulated, ±1 standard error";
-    let width = |s: &str| canvas::measure(s, &st).0 + 40;
-    let total = width(simulated) + names.iter().map(|n| width(n)).sum::<i32>();
-    let mut x = cx - total / 2;
-    area.draw(&Circle::new(
-        (x + 10, y + 8),
-        3,
-        RGBColor(20, 20, 20).filled(),
-    ))?;
-    canvas::text(area, simulated, (x + 20, y), &st)?;
-    x += width(simulated);
-    for (k, name) in names.iter().enumerate() {
-        area.draw(&PathElement::new(
-            vec![(x, y + 8), (x + 18, y + 8)],
-            palette(k).stroke_width(2),
-        ))?;
-        canvas::text(area, name, (x + 24, y), &st)?;
-        x += width(name);
-    }
-    Ok(())
 }
 
 /// An axis over `values`: (lo, hi, ticks) in plotted units (log10 when `log`).
@@ -244,18 +221,14 @@ fn draw_exponents(area: &Area, points: &[ExponentPoint]) -> DrawResult {
     if flagged {
         legend.push(("hollow: at a search bound".to_string(), Mark::Line(c)));
     }
-    ax.legend(area, &legend, false)
+    let placed: Vec<(f64, f64)> = pts.iter().map(|&(x, p)| (f(x), f(p.n))).collect();
+    ax.legend_clear(area, &legend, &placed)
 }
 
-fn draw_errors(area: &Area, series: &[FitErrors], label: &str) -> DrawResult {
-    let alphas: Vec<f64> = series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.0))
-        .collect();
-    let errs: Vec<f64> = series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .collect();
+fn draw_errors(area: &Area, series: &[FitErrors], floor: &[(f64, f64)], label: &str) -> DrawResult {
+    let all = || series.iter().flat_map(|s| s.points.iter()).chain(floor);
+    let alphas: Vec<f64> = all().map(|p| p.0).collect();
+    let errs: Vec<f64> = all().map(|p| p.1).collect();
     if !alphas.iter().any(|a| a.is_finite()) {
         return no_data(area, "fit errors: no data");
     }
@@ -288,5 +261,25 @@ fn draw_errors(area: &Area, series: &[FitErrors], label: &str) -> DrawResult {
         }
         legend.push((s.name.clone(), Mark::Line(c)));
     }
-    ax.legend(area, &legend, false)
+    let grey = RGBColor(120, 120, 120);
+    let floor: Vec<(f64, f64)> = floor
+        .iter()
+        .copied()
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .collect();
+    if !floor.is_empty() {
+        for w in floor.windows(2) {
+            ax.dashed(area, w[0], w[1], grey)?;
+        }
+        for &p in &floor {
+            area.draw(&Circle::new(ax.map(p), 3, grey.filled()))?;
+        }
+        legend.push((
+            "noise floor: a true model's error, from the standard errors".to_string(),
+            Mark::Dashed(grey),
+        ));
+    }
+    let mut pts: Vec<(f64, f64)> = series.iter().flat_map(|s| along(&s.points, 16)).collect();
+    pts.extend(along(&floor, 16));
+    ax.legend_clear(area, &legend, &pts)
 }

@@ -310,6 +310,23 @@ pub fn run_sweep_with(
                 pts.push((a, f.rel_rms));
             }
         }
+        // The error a true model would show on these bins: the floor under every fit error.
+        let sets: Vec<crate::compare::bins::BinSet> = table
+            .incidents
+            .iter()
+            .map(|inc| {
+                crate::compare::bins::BinSet::new(
+                    inc,
+                    &table.binning,
+                    opts.compare.channel,
+                    opts.compare.min_rays,
+                )
+            })
+            .collect();
+        let floor = crate::compare::bins::noise_rel_rms(&sets.iter().collect::<Vec<_>>());
+        if floor.is_finite() {
+            data.noise_floor.push((a, floor));
+        }
         rows.push(SweepRow {
             alpha_requested: a,
             alpha_measured: c.alpha_measured,
@@ -317,6 +334,7 @@ pub fn run_sweep_with(
             comparison: c,
         });
     }
+    data.noise_floor.sort_by(|x, y| x.0.total_cmp(&y.0));
     for (_, name, mut points) in errs {
         points.sort_by(|x, y| x.0.total_cmp(&y.0));
         data.fit_errors.push(plot::FitErrors {
