@@ -200,12 +200,6 @@ impl Axes {
         dashed(area, self.map(a), self.map(b), color)
     }
 
-    /// A legend box in the upper-left (or, with `right`, upper-right) corner of the plotting
-    /// rectangle.
-    pub fn legend(&self, area: &Area, entries: &[(String, Mark)], right: bool) -> DrawResult {
-        self.legend_in(area, entries, right, false)
-    }
-
     /// A legend box in the corner of the plotting rectangle that covers the fewest of `pts`
     /// (data coordinates; the upper left, upper right, lower left, lower right in that order of
     /// preference among equals), so that it hides as little of the data as it can.

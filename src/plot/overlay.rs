@@ -8,7 +8,7 @@
 //! ±1 standard error bar and the dots of a run joined; bins below the scale are left out. The
 //! light (−θi) and mirror (+θi) directions are dashed.
 
-use super::axes::{Axes, AxesSpec, Mark};
+use super::axes::{Axes, AxesSpec, Mark, along};
 use super::canvas::{self, Scale, font, palette, text_centred, tick_label};
 use super::slice::{Slice, in_plane};
 use crate::Result;
@@ -126,6 +126,7 @@ fn draw_panel(area: &canvas::Area, panel: &OverlayPanel) -> canvas::DrawResult {
     ax.dashed(area, (-t, y0), (-t, y1), mark)?;
     ax.dashed(area, (t, y0), (t, y1), mark)?;
     let mut legend = Vec::new();
+    let mut drawn: Vec<(f64, f64)> = Vec::new();
     for (k, c) in panel.curves.iter().enumerate() {
         let colour = palette(k);
         let shown: Vec<(f64, f64, f64)> = c
@@ -135,7 +136,9 @@ fn draw_panel(area: &canvas::Area, panel: &OverlayPanel) -> canvas::DrawResult {
             .filter(|p| p.brdf > scale.lo && p.brdf.is_finite())
             .map(|p| (p.theta_deg, p.brdf, p.stderr))
             .collect();
-        let line: Vec<(i32, i32)> = shown.iter().map(|&(t, v, _)| ax.map((t, y(v)))).collect();
+        let data: Vec<(f64, f64)> = shown.iter().map(|&(t, v, _)| (t, y(v))).collect();
+        drawn.extend(along(&data, 4));
+        let line: Vec<(i32, i32)> = data.iter().map(|&p| ax.map(p)).collect();
         if line.len() > 1 {
             area.draw(&PathElement::new(line, colour.stroke_width(1)))?;
         }
@@ -152,7 +155,7 @@ fn draw_panel(area: &canvas::Area, panel: &OverlayPanel) -> canvas::DrawResult {
         "±1 standard error; light (−θi) and mirror (+θi) dashed".to_string(),
         Mark::Dashed(mark),
     ));
-    ax.legend(area, &legend, false)
+    ax.legend_clear(area, &legend, &drawn)
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 //!
 //! The input is plain series (the study that computes them lives in `crate::run::smith`).
 
-use super::axes::{Axes, AxesSpec, Mark};
+use super::axes::{Axes, AxesSpec, Mark, along};
 use super::canvas::{self, Area, DrawResult, font, palette, text_centred, tick_label};
 use crate::Result;
 use plotters::prelude::*;
@@ -100,6 +100,7 @@ fn panel(area: &Area, heading: &str, series: &[GapSeries], y: (f64, f64, &[f64])
     let grey = RGBColor(120, 120, 120);
     ax.dashed(area, (0.0, 0.0), (90.0, 0.0), grey)?;
     let mut legend = Vec::new();
+    let mut drawn: Vec<(f64, f64)> = Vec::new();
     let n = series.len().max(1) as f64;
     for (k, s) in series.iter().enumerate() {
         let c = palette(k);
@@ -112,6 +113,7 @@ fn panel(area: &Area, heading: &str, series: &[GapSeries], y: (f64, f64, &[f64])
             .map(|(&t, &g)| (t + dx, g))
             .collect();
         ax.line(area, &pts, c.stroke_width(2))?;
+        drawn.extend(along(&pts, 8));
         for (&(t, g), &e) in pts.iter().zip(&s.stderr) {
             if !(t.is_finite() && g.is_finite()) {
                 continue;
@@ -131,5 +133,5 @@ fn panel(area: &Area, heading: &str, series: &[GapSeries], y: (f64, f64, &[f64])
         legend.push((s.label.clone(), Mark::Line(c)));
     }
     legend.push(("no gap".to_string(), Mark::Dashed(grey)));
-    ax.legend(area, &legend, false)
+    ax.legend_clear(area, &legend, &drawn)
 }
