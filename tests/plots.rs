@@ -672,3 +672,50 @@ fn panel_figures_are_a_column_wide_with_text_of_at_least_8_pt() {
     plot::plot_table(&RunTable::from_report(&report), &out, &opts).unwrap();
     microsurf::io::write_run_dir(&report, None, &out).unwrap();
 }
+
+#[test]
+fn the_smith_and_overlay_pictures_name_every_series_and_keep_their_text_on_the_canvas() {
+    // smith.png: two panels, each with a legend naming every α and the zero line; the overlay
+    // figure: a legend naming every run. Every text inside the canvas, the SVG's the same.
+    let series = |alpha: f64, scale: f64| plot::smith::GapSeries {
+        label: format!("α = {alpha}"),
+        theta: vec![0.0, 30.0, 60.0, 80.0],
+        gap: vec![0.0, 0.001 * scale, 0.004 * scale, 0.02 * scale],
+        stderr: vec![0.0005; 4],
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("smith.png");
+    let (done, log) = plot::record_text(|| {
+        plot::smith::render_smith(
+            "test",
+            &[series(0.1, 1.0), series(0.3, 2.0)],
+            &[series(0.1, -1.0), series(0.3, -2.0)],
+            &path,
+        )
+    });
+    done.unwrap();
+    assert_inside("smith.png", &log, plot::smith::SIZE);
+    let count = |t: &str| log.iter().filter(|b| b.text == t).count();
+    assert_eq!(
+        (count("α = 0.1"), count("α = 0.3"), count("no gap")),
+        (2, 2, 2)
+    );
+    let (size, texts) = svg_texts(&path.with_extension("svg"));
+    assert_eq!(size, plot::smith::SIZE);
+    assert_eq!(
+        texts,
+        log.iter().map(|b| b.text.clone()).collect::<Vec<_>>()
+    );
+
+    let a = RunTable::from_report(&small_run(0.2, &[0.0, 45.0], 5_000, (18, 36)));
+    let b = RunTable::from_report(&small_run(0.5, &[45.0], 5_000, (18, 36)));
+    let panels = plot::overlay::overlay_panels(&[("glossy".into(), &a), ("rough".into(), &b)]);
+    let path = tmp.path().join("overlay.png");
+    let (done, log) = plot::record_text(|| plot::overlay::render_overlay("test", &panels, &path));
+    done.unwrap();
+    let (size, texts) = svg_texts(&path.with_extension("svg"));
+    assert_eq!(size, png(&path).dimensions());
+    assert_inside("overlay.png", &log, size);
+    assert_eq!(texts.len(), log.len());
+    assert!(texts.iter().any(|t| t == "glossy") && texts.iter().any(|t| t == "rough"));
+}

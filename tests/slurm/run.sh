@@ -310,7 +310,7 @@ job_ok "$merge_id" 1
 for ((k = 0; k < shards; k++)); do
   [[ -d $work/shards/shard-$k ]] || fail "shard directory $work/shards/shard-$k is missing"
 done
-for f in run.json table.csv table.exr lobes.png hemisphere.png spheres.png; do
+for f in run.json table.csv table.exr lobes.png lobes.svg hemisphere.png hemisphere.svg spheres.png spheres.svg; do
   [[ -f $work/merged/$f ]] || fail "the merged run directory has no $f"
 done
 
