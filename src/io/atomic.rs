@@ -46,7 +46,8 @@ const MARKER_MAX_BYTES: u64 = 4096;
 /// At most this many unexpected files are named in a refusal.
 const NAMED_EXTRAS: usize = 10;
 
-/// The files of a run directory: what `run`, `compare` and `plot` write into it.
+/// The files of a run directory besides its pictures ([`RUN_PICTURES`]): what `run` and
+/// `compare` write into it.
 pub const RUN_FILES: &[&str] = &[
     "run.json",
     "table.csv",
@@ -55,6 +56,11 @@ pub const RUN_FILES: &[&str] = &[
     "surface.ply",
     "compare.csv",
     "compare.json",
+];
+
+/// The pictures of a run directory (`run`, `plot`), each as PNG and as SVG, in the order they
+/// are drawn; a run directory holds them beside [`RUN_FILES`].
+pub const RUN_PICTURES: [&str; 6] = [
     "lobes.png",
     "lobes.svg",
     "hemisphere.png",
@@ -147,9 +153,14 @@ impl DirKind {
     /// microsurf writes there: one of the kind's files, the marker, or the temporary file of an
     /// interrupted atomic write of one of them (`.{file}.tmp-{pid}-{n}`).
     pub fn owns(self, name: &str) -> bool {
+        let pictures: &[&str] = if self == DirKind::Run {
+            &RUN_PICTURES
+        } else {
+            &[]
+        };
+        let files = || self.files().iter().chain(pictures);
         name == MARKER
-            || self.files().contains(&name)
-            || self.files().iter().any(|f| is_temp_of(name, f, "tmp"))
+            || files().any(|f| *f == name || is_temp_of(name, f, "tmp"))
             || (self == DirKind::Run && Self::is_panel_figure(name))
     }
 

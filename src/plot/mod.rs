@@ -119,14 +119,7 @@ impl Default for PlotOptions {
 }
 
 /// The picture files [`plot_table`] writes, in order: each figure as PNG and as SVG.
-pub const PICTURES: [&str; 6] = [
-    "lobes.png",
-    "lobes.svg",
-    "hemisphere.png",
-    "hemisphere.svg",
-    "spheres.png",
-    "spheres.svg",
-];
+pub const PICTURES: [&str; 6] = crate::io::atomic::RUN_PICTURES;
 
 /// The files a figure drawn to `png` makes: the PNG and its SVG twin beside it.
 pub fn figure_files(png: &str) -> [String; 2] {
