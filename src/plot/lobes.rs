@@ -428,14 +428,18 @@ pub(crate) fn draw_polar(
         // Labels sit beside the lines, inside the rim, on the outer side of each line.
         let mark = font(12.0).color(&MARK);
         dashed(area, (cx, cy), at(ti, 1.0), MARK)?;
-        let (x, y) = at(ti, 0.9);
-        text(area, "mirror", (x + 6, y - 6), &mark)?;
         area.draw(&PathElement::new(
             vec![(cx, cy), at(-ti, 1.0)],
             MARK.stroke_width(2),
         ))?;
-        let (x, y) = at(-ti, 0.9);
-        text_right(area, "light", (x - 6, y - 6), &mark)?;
+        // Near normal incidence the two lines coincide along the lobe's axis, where labels
+        // would sit on the data: they are left out there (the heading gives θi).
+        if ti.abs() >= 5.0 {
+            let (x, y) = at(ti, 0.9);
+            text(area, "mirror", (x + 6, y - 6), &mark)?;
+            let (x, y) = at(-ti, 0.9);
+            text_right(area, "light", (x - 6, y - 6), &mark)?;
+        }
     }
 
     // Overlays, then the data on top; lines break where they leave the scale.
