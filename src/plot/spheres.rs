@@ -293,6 +293,21 @@ pub fn render_sphere_rows(
     setup: &SphereLights,
     path: &Path,
 ) -> Result<()> {
+    // Shaded once, before drawing: the PNG and the SVG pass draw the same images.
+    let shaded: Vec<Vec<Vec<SphereImage>>> = brdfs
+        .iter()
+        .map(|(_, brdf)| {
+            setup
+                .lights
+                .iter()
+                .map(|light| {
+                    brdf.iter()
+                        .map(|b| shade_sphere(*b, light, setup))
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
     canvas::render_png(path, spheres_size(brdfs.len(), setup), |root| {
         let (w, h) = root.dim_in_pixel();
         text_centred(
@@ -308,19 +323,15 @@ pub fn render_sphere_rows(
             text_centred(root, light.name(), (x, 52), &font(16.0))?;
             text_centred(root, &describe(light), (x, 70), &font(12.0))?;
         }
-        for (r, (name, brdf)) in brdfs.iter().enumerate() {
+        for (r, ((name, _), row)) in brdfs.iter().zip(&shaded).enumerate() {
             let y = HEAD_H + r as i32 * cell;
             let lines = canvas::wrap(name, LABEL_W - 2 * LABEL_PAD, &font(16.0));
             let top = y + setup.size as i32 / 2 - 10 * lines.len() as i32;
             for (k, line) in lines.iter().enumerate() {
                 text(root, line, (LABEL_PAD, top + 20 * k as i32), &font(16.0))?;
             }
-            for (c, light) in setup.lights.iter().enumerate() {
-                let imgs: Vec<SphereImage> = brdf
-                    .iter()
-                    .map(|b| shade_sphere(*b, light, setup))
-                    .collect();
-                draw_sphere(root, &imgs, setup.exposure, (LABEL_W + c as i32 * cell, y))?;
+            for (c, imgs) in row.iter().enumerate() {
+                draw_sphere(root, imgs, setup.exposure, (LABEL_W + c as i32 * cell, y))?;
             }
         }
         let foot = format!(
