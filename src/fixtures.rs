@@ -58,6 +58,8 @@ pub(crate) mod io {
             beam: Beam {
                 rays: 100,
                 incident: incident.clone(),
+                sampling: crate::scene::Sampling::Independent,
+                replicates: 1,
             },
             table: TableSpec {
                 theta_bins: 2,
@@ -260,6 +262,8 @@ pub(crate) mod tables {
                 beam: Beam {
                     rays: 1000,
                     incident: incidents,
+                    sampling: crate::scene::Sampling::Independent,
+                    replicates: 1,
                 },
                 table: TableSpec {
                     theta_bins: bins.0,

@@ -341,6 +341,13 @@ enum Command {
         /// Also vary the point count (points/256 … points, at the scene's ray count).
         #[arg(long)]
         points: bool,
+        /// Beam samplings to compare, comma-separated: independent, stratified, sobol, or all.
+        #[arg(long, default_value = "all")]
+        sampling: String,
+        /// Where no exact reference exists, the reference is an independent run of this many
+        /// times the scene's rays on its own streams; 0 uses each sampling's largest run.
+        #[arg(long, default_value_t = 16)]
+        reference_factor: u64,
         /// Worker threads (default: all cores).
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: Option<u16>,
@@ -631,11 +638,19 @@ fn real_main_run(cli: Cli) -> Result<()> {
             out,
             force,
             points,
+            sampling,
+            reference_factor,
             threads,
         }) => {
             let s = Scene::load(&scene)
                 .with_context(|| format!("loading scene {}", scene.display()))?;
-            accuracy(&s, &out, force, points, threads.map(usize::from))
+            let opts = microsurf::run::accuracy::StudyOptions {
+                levels: 7,
+                points_levels: if points { 5 } else { 0 },
+                samplings: samplings(&sampling)?,
+                reference_factor,
+            };
+            accuracy(&s, &out, force, &opts, threads.map(usize::from))
         }
         Some(Command::Smith {
             scene,
@@ -1248,21 +1263,39 @@ fn sweep(scene: &Scene, out: &Path, opts: &microsurf::run::sweep::SweepOptions) 
     Ok(())
 }
 
+/// `--sampling`: comma-separated names, or "all".
+fn samplings(arg: &str) -> Result<Vec<microsurf::scene::Sampling>> {
+    use microsurf::scene::Sampling;
+    if arg == "all" {
+        return Ok(microsurf::engine::gonio::sampling::ALL.to_vec());
+    }
+    let mut out = Vec::new();
+    for name in arg.split(',') {
+        let s = Sampling::from_name(name.trim()).ok_or_else(|| {
+            microsurf::Error::field(
+                "--sampling",
+                format!("{arg:?}"),
+                "\"all\" or a comma-separated list of independent, stratified, sobol",
+            )
+        })?;
+        if !out.contains(&s) {
+            out.push(s);
+        }
+    }
+    Ok(out)
+}
+
 fn accuracy(
     scene: &Scene,
     out: &Path,
     force: bool,
-    points: bool,
+    opts: &microsurf::run::accuracy::StudyOptions,
     threads: Option<usize>,
 ) -> Result<()> {
     pipeline::check_memory(scene)?;
     let stage = Staging::create(out, DirKind::Accuracy, force)?;
     let rows = in_pool(threads, || {
-        Ok(microsurf::run::accuracy::study(
-            scene,
-            7,
-            if points { 5 } else { 0 },
-        )?)
+        Ok(microsurf::run::accuracy::study_with(scene, opts)?)
     })?;
     stage.write_file("accuracy.csv", |w| {
         microsurf::run::accuracy::write_csv(&rows, w)
@@ -1280,8 +1313,15 @@ fn accuracy(
     )?;
     stage.commit()?;
     println!(
-        "{:>7} {:>9} {:>11} {:>10} {:>12} {:>14} {:>12}",
-        "study", "points", "rays", "trace s", "lobe error", "albedo stderr", "vs reference"
+        "{:>7} {:>12} {:>9} {:>11} {:>10} {:>12} {:>14} {:>12}",
+        "study",
+        "sampling",
+        "points",
+        "rays",
+        "trace s",
+        "lobe error",
+        "albedo stderr",
+        "vs reference"
     );
     let pct = |v: f64| {
         if v.is_finite() {
@@ -1296,8 +1336,9 @@ fn accuracy(
             .map(|e| format!("{} ({})", pct(e), r.reference))
             .unwrap_or_else(|| "reference".into());
         println!(
-            "{:>7} {:>9} {:>11} {:>10.3} {:>13} {:>14.2e} {:>12}",
+            "{:>7} {:>12} {:>9} {:>11} {:>10.3} {:>13} {:>14.2e} {:>12}",
             r.study,
+            r.sampling,
             r.points,
             r.rays,
             r.trace_s,

@@ -551,6 +551,7 @@ fn the_accuracy_picture_ticks_in_one_notation_and_says_when_its_reference_is_cor
                     rel_stderr: 30.0 / (rays as f64).sqrt(),
                     ref_error: (k < 6 || reference == "exact").then(|| 35.0 / (rays as f64).sqrt()),
                     reference,
+                    sampling: "independent",
                 }
             })
             .collect()

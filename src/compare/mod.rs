@@ -869,9 +869,7 @@ impl Ctx<'_> {
             min_rays: self.opts.min_rays,
             fitted_params: f.fitted_params,
         };
-        if let Ok(t) =
-            chi2_vs_prediction_with_dof(est, self.table.ensemble.stderr_dof(), &preds, &w)
-        {
+        if let Ok(t) = chi2_vs_prediction_with_dof(est, self.table.stderr_dof(), &preds, &w) {
             f.chi2 = t.statistic;
             f.dof = t.dof;
             f.chi2_per_dof = t.statistic / t.dof as f64;

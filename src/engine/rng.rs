@@ -24,6 +24,11 @@ pub mod tag {
     /// A chunk of walks on the Smith microsurface (`analytic::heitz`): indices (direction,
     /// chunk).
     pub const SMITH_WALK: u64 = 9;
+    /// The scrambles of a stratified or Sobol beam: indices (incident direction), then
+    /// (replicate).
+    pub const SCRAMBLE: u64 = 10;
+    /// The beam of an accuracy study's independent reference run: no indices.
+    pub const REFERENCE: u64 = 11;
 }
 
 /// The seed of realization `r` of a scene seeded `seed`: `seed` itself for realization 0 (so a
@@ -54,6 +59,16 @@ pub fn path_uniforms(key: u64, bounce: u32) -> (f64, f64) {
     let b = mix(a);
     let unit = |z: u64| (z >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
     (unit(a), unit(b))
+}
+
+/// A 64-bit key for work item `indices` of kind `tag` under `seed` (a counter-based hash, where
+/// a value rather than a stream is needed: a replicate's scramble).
+pub fn stream_key(seed: u64, tag: u64, indices: &[u64]) -> u64 {
+    let mut a = mix(seed ^ mix(tag));
+    for &i in indices {
+        a = mix(a ^ mix(i));
+    }
+    a
 }
 
 /// SplitMix64 finaliser: a bijective mix of 64 bits.

@@ -18,8 +18,10 @@ pub struct AccuracyPoint {
     pub rel_stderr: f64,
     /// Error against the reference, if this run is not the reference.
     pub ref_error: Option<f64>,
-    /// What the reference is ("exact" or "largest"), for the legend.
+    /// What the reference is ("exact", "independent" or "largest"), for the legend.
     pub reference: &'static str,
+    /// The beam's sampling: one pair of curves per sampling.
+    pub sampling: &'static str,
 }
 
 /// Log-scale ticks at 1, 2 and 5 times each power of ten inside `[lo, hi]` (log10 units).
@@ -127,43 +129,72 @@ pub fn render_accuracy(title: &str, rows: &[AccuracyPoint], path: &Path) -> Resu
             },
         )?;
         let root = &plot;
-        // Errors that are not defined (infinite: no bin with two paths) are not drawn.
-        let se: Vec<(f64, f64)> = rays
-            .iter()
-            .filter(|r| r.rel_stderr.is_finite())
-            .map(|r| (lx(r), ly(r.rel_stderr)))
-            .collect();
-        let re: Vec<(f64, f64)> = rays
-            .iter()
-            .filter_map(|r| {
-                r.ref_error
-                    .filter(|e| e.is_finite())
-                    .map(|e| (lx(r), ly(e)))
-            })
-            .collect();
-        let (c0, c1, grey) = (palette(0), palette(1), RGBColor(150, 150, 150));
-        if let (Some(&(x, y)), Some(&(xe, _))) = (se.first(), se.last()) {
-            // 1/√N through the smallest run: slope −1/2 in log–log.
-            ax.dashed(root, (x, y), (xe, y - 0.5 * (xe - x)), grey)?;
-        }
-        for (pts, c) in [(&se, c0), (&re, c1)] {
-            ax.line(root, pts, c.stroke_width(2))?;
-            for &p in pts.iter() {
-                root.draw(&Circle::new(ax.map(p), 4, c.filled()))?;
+        // One pair of curves per sampling, in the order the rows give them.
+        let mut modes: Vec<&'static str> = Vec::new();
+        for r in &rays {
+            if !modes.contains(&r.sampling) {
+                modes.push(r.sampling);
             }
         }
+        let several = modes.len() > 1;
+        let grey = RGBColor(150, 150, 150);
         let reference = rays.first().map_or("reference", |r| r.reference);
-        let mut legend = vec![(
-            "standard error (energy-weighted)".to_string(),
-            Mark::Line(c0),
-        )];
-        if !re.is_empty() {
-            let name = if reference == "largest" {
-                "error against the largest run (correlated, see below)".to_string()
+        let mut legend = Vec::new();
+        let mut pts = Vec::new();
+        let mut any_re = false;
+        for (k, mode) in modes.iter().enumerate() {
+            let of_mode = || rays.iter().filter(|r| r.sampling == *mode);
+            // Errors that are not defined (infinite: no bin with two paths) are not drawn.
+            let se: Vec<(f64, f64)> = of_mode()
+                .filter(|r| r.rel_stderr.is_finite())
+                .map(|r| (lx(r), ly(r.rel_stderr)))
+                .collect();
+            let re: Vec<(f64, f64)> = of_mode()
+                .filter_map(|r| {
+                    r.ref_error
+                        .filter(|e| e.is_finite())
+                        .map(|e| (lx(r), ly(e)))
+                })
+                .collect();
+            let (cs, ce) = if several {
+                (palette(k), palette(k))
             } else {
-                format!("error against the {reference} reference")
+                (palette(0), palette(1))
             };
-            legend.push((name, Mark::Line(c1)));
+            if let (0, Some(&(x, y)), Some(&(xe, _))) = (k, se.first(), se.last()) {
+                // 1/√N through the first sampling's smallest run: slope −1/2 in log–log.
+                ax.dashed(root, (x, y), (xe, y - 0.5 * (xe - x)), grey)?;
+            }
+            // The reported standard error: a thin line through open circles; the measured
+            // error: a thick line through filled ones.
+            ax.line(root, &se, cs.stroke_width(1))?;
+            for &p in se.iter() {
+                root.draw(&Circle::new(ax.map(p), 4, cs.stroke_width(1)))?;
+            }
+            ax.line(root, &re, ce.stroke_width(2))?;
+            for &p in re.iter() {
+                root.draw(&Circle::new(ax.map(p), 4, ce.filled()))?;
+            }
+            let prefix = if several {
+                format!("{mode}: ")
+            } else {
+                String::new()
+            };
+            legend.push((
+                format!("{prefix}standard error (energy-weighted)"),
+                Mark::Dot(cs),
+            ));
+            if !re.is_empty() {
+                any_re = true;
+                let name = match reference {
+                    "largest" => "error against the largest run (correlated, see below)".into(),
+                    "independent" => "error against an independent run (its noise removed)".into(),
+                    r => format!("error against the {r} reference"),
+                };
+                legend.push((format!("{prefix}{name}"), Mark::Line(ce)));
+            }
+            pts.extend(along(&se, 16));
+            pts.extend(along(&re, 16));
         }
         legend.push((
             "1/√N through the smallest run".to_string(),
@@ -171,13 +202,14 @@ pub fn render_accuracy(title: &str, rows: &[AccuracyPoint], path: &Path) -> Resu
         ));
         // The tracing times hold the top; of the lower corners the legend takes the one that
         // covers least of the lines (errors fall toward the lower right: usually the left).
-        let mut pts = along(&se, 16);
-        pts.extend(along(&re, 16));
         ax.legend_clear_among(root, &legend, &pts, &[(false, true), (true, true)])?;
         // Tracing time of each run along the top of the plot, above its ray count.
         let small = canvas::font(11.0);
         let y = ax.top + 4;
-        for r in rays.iter() {
+        // With several samplings, the first one's times (the others' differ by little and would
+        // overprint them; accuracy.csv has every run's).
+        let first = rays.first().map(|r| r.sampling);
+        for r in rays.iter().filter(|r| Some(r.sampling) == first) {
             let (px, _) = ax.map((lx(r), y0));
             let t = format!("{:.2} s", r.trace_s);
             root.draw(&PathElement::new(
@@ -186,7 +218,7 @@ pub fn render_accuracy(title: &str, rows: &[AccuracyPoint], path: &Path) -> Resu
             ))?;
             canvas::text_centred(root, &t, (px, y), &small)?;
         }
-        if reference == "largest" && !re.is_empty() {
+        if reference == "largest" && any_re {
             let lines = [
                 "The reference is the largest run (N_ref rays) and every smaller run is a prefix of its ray stream, so",
                 "the error against it is correlated with it: in expectation the true error times √(1 − N / N_ref).",

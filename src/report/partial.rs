@@ -405,7 +405,7 @@ impl PartialRun {
                 };
                 results.push(IncidentResult::single(
                     self.scene.beam.incident[d],
-                    tally,
+                    self.scene.fold_replicates(&tally),
                     segments,
                 ));
             }

@@ -115,6 +115,19 @@ pub struct RunTable {
 }
 
 impl RunTable {
+    /// Degrees of freedom of the table's standard errors: R − 1 for an ensemble of R tiles
+    /// (the spread between them), K − 1 for one tile traced in K replicates (a stratified or
+    /// Sobol beam, [`crate::table::replicates`]), infinite for one tile of independent rays.
+    pub fn stderr_dof(&self) -> f64 {
+        let r = self.ensemble.realizations;
+        let k = self.scene.beam().replicates as usize;
+        if r <= 1 && k > 1 {
+            (k - 1) as f64
+        } else {
+            self.ensemble.stderr_dof()
+        }
+    }
+
     /// The table of a fresh run.
     pub fn from_report(r: &RunReport) -> Self {
         Self {

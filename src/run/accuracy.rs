@@ -15,7 +15,7 @@ use crate::error::Result;
 use crate::gonio::{direction, exact};
 use crate::report::IncidentResult;
 use crate::run::pipeline::trace;
-use crate::scene::Scene;
+use crate::scene::{Sampling, Scene};
 use crate::table::Binning;
 use crate::tile::build_surface;
 use crate::trace::Grid;
@@ -64,6 +64,34 @@ pub fn lobe_rel_error(results: &[IncidentResult], reference: &[Vec<f64>]) -> f64
     }
 }
 
+/// Energy-weighted relative RMS difference of `results` from an independent `reference` with
+/// standard errors `reference_se` (per direction and bin, first channel), and the reference's
+/// own energy-weighted relative standard error with the same weights: in expectation the
+/// first squared is the results' error squared plus the second squared.
+pub fn lobe_rel_error_against(
+    results: &[IncidentResult],
+    reference: &[Vec<f64>],
+    reference_se: &[Vec<f64>],
+) -> (f64, f64) {
+    let (mut num, mut own, mut den) = (0.0, 0.0, 0.0);
+    for ((r, refs), ses) in results.iter().zip(reference).zip(reference_se) {
+        let t = &r.tally;
+        for (b, (&fr, &sr)) in refs.iter().zip(ses).enumerate() {
+            if fr > 0.0 {
+                let p = fr * t.binning.projected_solid_angle(b / t.binning.phi_bins);
+                num += p * ((t.brdf(b, 0) - fr) / fr).powi(2);
+                own += p * (sr / fr).powi(2);
+                den += p;
+            }
+        }
+    }
+    if den > 0.0 {
+        ((num / den).sqrt(), (own / den).sqrt())
+    } else {
+        (f64::INFINITY, f64::INFINITY)
+    }
+}
+
 /// Tracing time for a target lobe error, from a run's error and time (1/√N scaling).
 pub fn time_for_error(rel_stderr: f64, trace_s: f64, target: f64) -> f64 {
     trace_s * (rel_stderr / target).powi(2)
@@ -79,6 +107,10 @@ pub const MIN_RAYS: u64 = 2;
 pub struct AccuracyRow {
     /// "rays" (ray count varied on one surface) or "points" (point count varied).
     pub study: &'static str,
+    /// The beam's sampling ([`Sampling::name`]).
+    pub sampling: &'static str,
+    /// Its replicates (`beam.replicates`; 1 for independent rays).
+    pub replicates: u32,
     /// Mesh vertices of the surface traced (sample points after duplicates were merged).
     pub points: usize,
     /// Rays traced per incident direction.
@@ -97,9 +129,15 @@ pub struct AccuracyRow {
     /// Error against the reference; None for the run that is the reference. Infinite when the
     /// reference reflects nothing into any bin (an empty field in the file).
     pub ref_error: Option<f64>,
+    /// The reference's own energy-weighted standard error with the weights of `ref_error`
+    /// (0 for the exact reference, None for the largest run).
+    pub ref_stderr: Option<f64>,
+    /// Rays per direction of an independent reference.
+    pub reference_rays: Option<u64>,
     /// √((αx² + αy²)/2) measured on the traced mesh; it changes along the "points" study.
     pub alpha_measured: f64,
-    /// What the reference is: "exact" (the mesh's NDF-only prediction) or "largest".
+    /// What the reference is: "exact" (the mesh's NDF-only prediction), "independent" (a run
+    /// of `reference_rays` rays on its own streams) or "largest".
     pub reference: &'static str,
 }
 
@@ -112,17 +150,52 @@ impl AccuracyRow {
             rel_stderr: self.rel_stderr,
             ref_error: self.ref_error,
             reference: self.reference,
+            sampling: self.sampling,
         }
     }
+}
+
+/// What [`study_with`] runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyOptions {
+    /// Ray counts rays/2^(levels−1), …, rays/2, rays.
+    pub levels: u32,
+    /// With more than 0, also point counts points/4^k for k = points_levels−1 … 0.
+    pub points_levels: u32,
+    /// The beam samplings the ray study runs, each at every ray count (the point study uses
+    /// the scene's own).
+    pub samplings: Vec<Sampling>,
+    /// Where no exact reference exists, a factor F > 0 makes the reference an independent run
+    /// of F × rays rays with a beam stream of its own; 0 makes it each sampling's largest run.
+    pub reference_factor: u64,
 }
 
 /// Runs `scene` at `levels` ray counts rays/2^(levels−1), …, rays/2, rays on one surface, and
 /// with `points_levels > 0` also at point counts points/4^(k) for k = points_levels−1 … 0 at
 /// the scene's ray count (each count rounded down to at least 1 ray, and to at least 3 points
-/// but never more than the scene's, and each distinct count run once). The reference is the exact NDF-only prediction when shadowing and
-/// masking are off and max_bounces = 1 (ray study only), and otherwise the largest run.
-/// `beam.rays` below [`MIN_RAYS`] is an error.
+/// but never more than the scene's, and each distinct count run once), with the scene's own
+/// sampling and the largest run as the reference where none is exact ([`study_with`]).
 pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<AccuracyRow>> {
+    study_with(
+        scene,
+        &StudyOptions {
+            levels,
+            points_levels,
+            samplings: vec![scene.beam().sampling],
+            reference_factor: 0,
+        },
+    )
+}
+
+/// The accuracy study of `opts`. The reference is the exact NDF-only prediction when shadowing
+/// and masking are off and max_bounces = 1 (ray study only); otherwise an independent run of
+/// `reference_factor` × rays rays whose beam has its own streams (so no run shares rays with
+/// it), or with factor 0 each sampling's largest run. Against an independent run the error is
+/// corrected for the reference's own noise: √(max(0, d² − e_ref²)), d the energy-weighted RMS
+/// difference and e_ref the reference's energy-weighted standard error with the same weights.
+/// `beam.rays` below [`MIN_RAYS`] is an error.
+pub fn study_with(scene: &Scene, opts: &StudyOptions) -> Result<Vec<AccuracyRow>> {
+    let (levels, points_levels) = (opts.levels, opts.points_levels);
     if scene.beam.rays < MIN_RAYS {
         return Err(crate::Error::field(
             "beam.rays",
@@ -151,40 +224,74 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
             })
             .collect()
     });
+    // An independent reference: the scene's own sampling at F × rays, on a beam stream no run
+    // of the study uses.
+    let independent_ref: Option<(Vec<IncidentResult>, u64)> =
+        match (&exact_ref, opts.reference_factor) {
+            (None, f) if f > 0 => {
+                let rays = scene.beam.rays.saturating_mul(f);
+                let s = scene.with_rays(rays)?;
+                let seed = crate::rng::stream_key(scene.seed, crate::rng::tag::REFERENCE, &[]);
+                let (res, _) =
+                    crate::run::pipeline::trace_with(&s, seed, &surface.mesh, &grid, rays, &|_| {});
+                Some((res, rays))
+            }
+            _ => None,
+        };
+    let ref_table = independent_ref.as_ref().map(|(r, _)| brdf_table(r));
+    let ref_se = independent_ref.as_ref().map(|(r, _)| stderr_table(r));
     let mut counts: Vec<u64> = (0..levels)
         .rev()
         .map(|k| scene.beam.rays.checked_shr(k).unwrap_or(0).max(1))
         .collect();
     counts.dedup();
-    let mut runs = Vec::new();
-    for rays in counts {
-        let t = Instant::now();
-        let (res, trace_s) = trace(scene, &surface.mesh, &grid, rays);
-        runs.push((rays, res, trace_s, t.elapsed().as_secs_f64()));
-    }
-    let largest = runs.last().map(|r| brdf_table(&r.1)).unwrap_or_default();
-    let n = runs.len();
-    for (i, (rays, res, trace_s, wall_s)) in runs.into_iter().enumerate() {
-        let (reference, err) = match &exact_ref {
-            Some(e) => ("exact", Some(lobe_rel_error(&res, e))),
-            None => (
-                "largest",
-                (i + 1 < n).then(|| lobe_rel_error(&res, &largest)),
-            ),
-        };
-        rows.push(AccuracyRow {
-            study: "rays",
-            points: surface.report.points,
-            rays,
-            trace_s,
-            wall_s,
-            rel_stderr: lobe_rel_stderr(&res),
-            albedo: res[0].tally.albedo()[0],
-            albedo_stderr: res[0].tally.albedo_stderr()[0],
-            ref_error: err,
-            alpha_measured: surface.report.alpha_measured,
-            reference,
-        });
+    for &sampling in &opts.samplings {
+        let s = scene.with_sampling(sampling)?;
+        let mut runs = Vec::new();
+        for &rays in &counts {
+            // A count too small for the replicates is left out of this sampling's curve.
+            let Ok(sr) = s.with_rays(rays) else { continue };
+            let t = Instant::now();
+            let (res, trace_s) = trace(&sr, &surface.mesh, &grid, rays);
+            runs.push((rays, res, trace_s, t.elapsed().as_secs_f64()));
+        }
+        let largest = runs.last().map(|r| brdf_table(&r.1)).unwrap_or_default();
+        let n = runs.len();
+        for (i, (rays, res, trace_s, wall_s)) in runs.into_iter().enumerate() {
+            let (reference, err, ref_stderr) = match (&exact_ref, &ref_table, &ref_se) {
+                (Some(e), _, _) => ("exact", Some(lobe_rel_error(&res, e)), Some(0.0)),
+                (None, Some(t), Some(se)) => {
+                    let (d, e) = lobe_rel_error_against(&res, t, se);
+                    (
+                        "independent",
+                        Some((d * d - e * e).max(0.0).sqrt()),
+                        Some(e),
+                    )
+                }
+                _ => (
+                    "largest",
+                    (i + 1 < n).then(|| lobe_rel_error(&res, &largest)),
+                    None,
+                ),
+            };
+            rows.push(AccuracyRow {
+                study: "rays",
+                sampling: sampling.name(),
+                replicates: s.beam.replicates,
+                points: surface.report.points,
+                rays,
+                trace_s,
+                wall_s,
+                rel_stderr: lobe_rel_stderr(&res),
+                albedo: res[0].tally.albedo()[0],
+                albedo_stderr: res[0].tally.albedo_stderr()[0],
+                ref_error: err,
+                ref_stderr,
+                reference_rays: independent_ref.as_ref().map(|r| r.1),
+                alpha_measured: surface.report.alpha_measured,
+                reference,
+            });
+        }
     }
     if points_levels > 0 {
         let mut counts: Vec<usize> = (0..points_levels)
@@ -209,6 +316,8 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
         for (i, (rep, res, trace_s, wall_s)) in runs.into_iter().enumerate() {
             rows.push(AccuracyRow {
                 study: "points",
+                sampling: scene.beam.sampling.name(),
+                replicates: scene.beam.replicates,
                 points: rep.points,
                 rays: scene.beam.rays,
                 trace_s,
@@ -217,6 +326,8 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
                 albedo: res[0].tally.albedo()[0],
                 albedo_stderr: res[0].tally.albedo_stderr()[0],
                 ref_error: (i + 1 < n).then(|| lobe_rel_error(&res, &largest)),
+                ref_stderr: None,
+                reference_rays: None,
                 alpha_measured: rep.alpha_measured,
                 reference: "largest",
             });
@@ -237,8 +348,20 @@ fn brdf_table(results: &[IncidentResult]) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// First-channel standard error per incident direction and bin.
+fn stderr_table(results: &[IncidentResult]) -> Vec<Vec<f64>> {
+    results
+        .iter()
+        .map(|r| {
+            (0..r.tally.binning.len())
+                .map(|b| r.tally.brdf_stderr(b, 0))
+                .collect()
+        })
+        .collect()
+}
+
 /// Header of accuracy.csv.
-pub const CSV_HEADER: &str = "study,points,rays,trace_s,wall_s,rel_stderr,albedo,albedo_stderr,ref_error,reference,alpha_measured";
+pub const CSV_HEADER: &str = "study,points,rays,trace_s,wall_s,rel_stderr,albedo,albedo_stderr,ref_error,reference,alpha_measured,sampling,replicates,ref_stderr,reference_rays";
 
 /// A number for accuracy.csv: empty when not finite.
 fn field(v: f64) -> String {
@@ -257,7 +380,7 @@ pub fn write_csv<W: Write>(rows: &[AccuracyRow], w: &mut W) -> std::io::Result<(
         let e = r.ref_error.map(field).unwrap_or_default();
         writeln!(
             w,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.study,
             r.points,
             r.rays,
@@ -268,7 +391,11 @@ pub fn write_csv<W: Write>(rows: &[AccuracyRow], w: &mut W) -> std::io::Result<(
             field(r.albedo_stderr),
             e,
             r.reference,
-            r.alpha_measured
+            r.alpha_measured,
+            r.sampling,
+            r.replicates,
+            r.ref_stderr.map(field).unwrap_or_default(),
+            r.reference_rays.map(|n| n.to_string()).unwrap_or_default()
         )?;
     }
     Ok(())

@@ -208,7 +208,8 @@ pub fn execute(
                 b.seed,
             )
             .with_facet(scene.material.facet)
-            .with_orders(scene.table.orders);
+            .with_orders(scene.table.orders)
+            .with_sampling(scene.beam.sampling, scene.beam.replicates as usize);
             for &(d, batch) in work {
                 let t = Instant::now();
                 let before = *done;
@@ -301,7 +302,8 @@ pub fn trace_with(
         binning,
         seed,
     )
-    .with_facet(scene.material.facet);
+    .with_facet(scene.material.facet)
+    .with_sampling(scene.beam.sampling, scene.beam.replicates as usize);
     let t_trace = Instant::now();
     let mut incidents = Vec::with_capacity(scene.beam.incident.len());
     for (k, inc) in scene.beam.incident.iter().enumerate() {

@@ -286,8 +286,8 @@ fn row(
     let s2: f64 = norm2(&|k| se[k]);
     let (albedo_correlated, albedo_separable) = (albedo(fc), albedo(fs));
     let (albedo_sim, albedo_sim_stderr) = (inc.albedo[0], inc.albedo_stderr[0]);
-    let (chi_c, p_c, dof) = chi2(&f, &se, &inc.rays, fc, table.ensemble.stderr_dof());
-    let (chi_s, p_s, _) = chi2(&f, &se, &inc.rays, fs, table.ensemble.stderr_dof());
+    let (chi_c, p_c, dof) = chi2(&f, &se, &inc.rays, fc, table.stderr_dof());
+    let (chi_s, p_s, _) = chi2(&f, &se, &inc.rays, fs, table.stderr_dof());
     let gap_c = albedo_sim - albedo_correlated;
     let gap_s = albedo_sim - albedo_separable;
     SmithRow {

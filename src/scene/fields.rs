@@ -312,6 +312,25 @@ pub const FIELDS: &[FieldDoc] = &[
         "Azimuth of one listed incident direction.",
     ),
     field(
+        "beam.sampling",
+        "string",
+        "`\"independent\"`",
+        "`\"independent\"`, `\"stratified\"`, `\"sobol\"`",
+        "Where the rays start on the tile: independent uniform points, one jittered point per \
+         stratum of a grid, or Owen-scrambled Sobol points. Stratified and Sobol starts spread \
+         the rays evenly and their errors come from independent replicates \
+         (`beam.replicates`); see [sampling](sampling.md).",
+    ),
+    field(
+        "beam.replicates",
+        "integer",
+        "1 (independent); 8 for one tile, 2 for an ensemble",
+        "1 with `\"independent\"`; 2 to 64 otherwise, at most `beam.rays` / realizations",
+        "Independent replicates the rays of each direction and tile are dealt into (ray g into \
+         replicate g mod K, each with its own scramble); the spread between them is the \
+         standard error, with K − 1 degrees of freedom.",
+    ),
+    field(
         "table.theta_bins",
         "integer",
         "`45`",

@@ -5,11 +5,14 @@ use super::field::{
     MAX_INCIDENT, MAX_RAYS, MAX_THETA_I_DEG, MAX_TOTAL_RAYS, fmt_num, integer, number,
 };
 use super::raw::{NumOrList, RawBeam, RawIncident};
-use super::{Beam, Incident};
+use super::{Beam, Incident, Sampling};
 use crate::{Error, Result};
 
-/// Validates `[beam]`.
-pub(super) fn beam(raw: RawBeam) -> Result<Beam> {
+/// Most replicates of a stratified or Sobol beam.
+pub const MAX_REPLICATES: u64 = 64;
+
+/// Validates `[beam]` of a scene with `realizations` tiles.
+pub(super) fn beam(raw: RawBeam, realizations: usize) -> Result<Beam> {
     let rays = integer("beam.rays", raw.rays, 1_000_000, 1, MAX_RAYS)?;
     let incident = match (&raw.incident, &raw.theta_i_deg, &raw.phi_i_deg) {
         (Some(list), None, None) => explicit_incident(list)?,
@@ -56,7 +59,72 @@ pub(super) fn beam(raw: RawBeam) -> Result<Beam> {
         }
     };
     let rays = check_rays("beam.rays", rays, incident.len())?;
-    Ok(Beam { rays, incident })
+    let (sampling, replicates) = sampling(&raw, rays, realizations)?;
+    Ok(Beam {
+        rays,
+        incident,
+        sampling,
+        replicates,
+    })
+}
+
+/// `beam.replicates` when the scene does not give it: 1 for independent rays, else 8 for one
+/// tile (whose errors come from the replicates alone) and 2 for an ensemble (whose errors come
+/// from the spread between tiles; the replicates give each tile's ray error).
+pub fn default_replicates(sampling: Sampling, realizations: usize) -> u32 {
+    match sampling {
+        Sampling::Independent => 1,
+        _ if realizations > 1 => 2,
+        _ => 8,
+    }
+}
+
+/// `beam.sampling` and `beam.replicates`: independent rays have one replicate; stratified and
+/// Sobol beams 2 to [`MAX_REPLICATES`] (8 by default for one tile, whose errors come from them
+/// alone, and 2 for an ensemble, whose errors come from the spread between tiles), and every
+/// replicate of every realization needs a ray.
+fn sampling(raw: &RawBeam, rays: u64, realizations: usize) -> Result<(Sampling, u32)> {
+    let sampling = match raw.sampling.as_deref() {
+        None => Sampling::Independent,
+        Some(s) => Sampling::from_name(s).ok_or_else(|| {
+            Error::field(
+                "beam.sampling",
+                format!("{s:?}"),
+                "\"independent\", \"stratified\" or \"sobol\"",
+            )
+        })?,
+    };
+    if sampling == Sampling::Independent {
+        return match raw.replicates {
+            None | Some(1) => Ok((sampling, 1)),
+            Some(v) => Err(Error::field(
+                "beam.replicates",
+                v,
+                "1 or absent with beam.sampling = \"independent\" (independent rays give their \
+                 own standard errors; replicates are for \"stratified\" and \"sobol\")",
+            )),
+        };
+    }
+    let default = default_replicates(sampling, realizations) as u64;
+    let k = integer(
+        "beam.replicates",
+        raw.replicates,
+        default,
+        2,
+        MAX_REPLICATES,
+    )?;
+    let per_tile = rays / realizations.max(1) as u64;
+    if per_tile < k {
+        return Err(Error::field(
+            "beam.replicates",
+            k,
+            format!(
+                "at most the rays of each realization ({per_tile} = beam.rays / \
+                 surface.realizations): every replicate needs a ray"
+            ),
+        ));
+    }
+    Ok((sampling, k as u32))
 }
 
 /// `rays` per incident direction for `directions` directions, within the beam's limits: 1 to

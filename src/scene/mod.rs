@@ -13,6 +13,7 @@
 mod field;
 pub mod fields;
 mod incident;
+pub use incident::{MAX_REPLICATES, default_replicates};
 mod presets;
 mod raw;
 mod validate;
@@ -27,6 +28,7 @@ pub use validate::{
 
 pub use crate::fresnel::Fresnel;
 pub use crate::geometry::Incident;
+pub use crate::gonio::sampling::Sampling;
 pub use crate::gonio::{Effects, FacetModel};
 pub use crate::surface::{MAX_CORRELATION_LENGTH, Pattern, Spectrum, SurfaceSpec, axis_lengths};
 pub use crate::table::TableSpec;
@@ -66,6 +68,12 @@ pub struct Beam {
     pub rays: u64,
     /// Distinct incident directions, in the order they are traced and reported.
     pub incident: Vec<Incident>,
+    /// How the rays' start points are placed on the tile (`beam.sampling`).
+    pub sampling: Sampling,
+    /// Independent replicates the rays of each direction and realization are dealt into, for
+    /// the standard errors of stratified and Sobol starts (`beam.replicates`; 1 for independent
+    /// starts).
+    pub replicates: u32,
 }
 
 /// A validated scene.
@@ -283,6 +291,15 @@ impl Scene {
         self.edit(|p| p.beam.rays = rays)
     }
 
+    /// The same scene with its rays' starts placed by `sampling`, in the default number of
+    /// replicates for it ([`default_replicates`]).
+    pub fn with_sampling(&self, sampling: Sampling) -> Result<Scene> {
+        self.edit(|p| {
+            p.beam.sampling = sampling;
+            p.beam.replicates = incident::default_replicates(sampling, p.surface.realizations);
+        })
+    }
+
     /// The same scene with another seed.
     pub fn with_seed(&self, seed: u64) -> Result<Scene> {
         self.edit(|p| p.seed = seed)
@@ -302,12 +319,38 @@ impl Scene {
     /// material's again for each scattering order ([`crate::table::ORDERS`]), so a tally's
     /// channel `(1 + k) · C + c` holds channel c of the paths of order k + 1.
     pub fn tally_channels(&self) -> usize {
-        let c = self.channel_count();
+        self.channel_count() * (self.tally_groups() + self.replicate_groups())
+    }
+
+    /// Channel groups of a run's tables: the total, and with `table.orders` one per
+    /// scattering order.
+    pub fn tally_groups(&self) -> usize {
         if self.table.orders {
-            c * (1 + crate::table::ORDERS)
+            1 + crate::table::ORDERS
         } else {
-            c
+            1
         }
+    }
+
+    /// Replicate groups a tally holds after [`Scene::tally_groups`] while it is traced: one per
+    /// replicate of a stratified or Sobol beam, none for independent rays.
+    pub fn replicate_groups(&self) -> usize {
+        if self.beam.replicates > 1 {
+            self.beam.replicates as usize
+        } else {
+            0
+        }
+    }
+
+    /// A traced tally (of [`Scene::tally_channels`]) with its replicate groups folded into the
+    /// total's standard errors ([`crate::table::replicates::fold`]).
+    pub fn fold_replicates(&self, t: &crate::table::Tally) -> crate::table::Tally {
+        crate::table::replicates::fold(
+            t,
+            self.channel_count(),
+            self.tally_groups(),
+            self.replicate_groups(),
+        )
     }
 
     /// The scene as TOML that [`Scene::from_toml_str`] reads back to an equal scene: every

@@ -120,6 +120,10 @@ pub(crate) struct RawBeam {
     pub phi_i_deg: Option<NumOrList>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub incident: Option<Vec<RawIncident>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sampling: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replicates: Option<i64>,
 }
 
 /// One entry of `beam.incident`.
@@ -320,6 +324,8 @@ impl From<&Scene> for RawScene {
         }
         let mut beam = RawBeam {
             rays: Some(saturating_i64(scene.beam.rays)),
+            sampling: Some(scene.beam.sampling.name().to_string()),
+            replicates: Some(i64::from(scene.beam.replicates)),
             ..RawBeam::default()
         };
         match as_product(&scene.beam.incident) {

@@ -117,7 +117,7 @@ pub(crate) fn resolve_in(raw: RawScene, base: Option<&std::path::Path>) -> Resul
     };
     let effects = effects(raw.effects.unwrap_or_default())?;
     let material = material(raw.material.unwrap_or_default())?;
-    let beam = super::incident::beam(raw.beam.unwrap_or_default())?;
+    let beam = super::incident::beam(raw.beam.unwrap_or_default(), surface.realizations)?;
     let table = table(raw.table.unwrap_or_default())?;
     check_realization_rays("beam.rays", beam.rays, surface.realizations)?;
     Ok(Scene {

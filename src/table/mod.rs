@@ -7,6 +7,7 @@
 
 mod ensemble;
 pub mod exact;
+pub mod replicates;
 mod result;
 pub use ensemble::{Ensemble, stderr_dof};
 pub use result::IncidentResult;

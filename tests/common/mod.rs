@@ -73,6 +73,8 @@ pub fn parts(
                     phi_i_deg: 0.0,
                 })
                 .collect(),
+            sampling: microsurf::scene::Sampling::Independent,
+            replicates: 1,
         },
         table: TableSpec {
             theta_bins: bins.0,

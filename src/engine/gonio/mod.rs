@@ -16,6 +16,7 @@
 pub mod alias;
 pub mod exact;
 pub mod path;
+pub mod sampling;
 
 use crate::fresnel::Fresnel;
 use crate::geometry::Incident;
@@ -30,6 +31,7 @@ pub use path::FacetModel;
 use path::{End, MAX_CHANNELS, PathContext, PathState, PathStats};
 use rand::RngExt;
 use rayon::prelude::*;
+use sampling::{Sampling, StartPoints};
 use serde::Serialize;
 use std::ops::Range;
 
@@ -91,6 +93,8 @@ pub struct Gonio<'a> {
     seed: u64,
     facet: FacetModel,
     orders: bool,
+    sampling: Sampling,
+    replicates: usize,
 }
 
 /// The facet lighting used when shadowing is off: facets drawn ∝ projected area toward wi.
@@ -112,6 +116,8 @@ struct Start {
 struct ChunkOut {
     counters: Counters,
     escapes: Vec<(u32, u32)>,
+    /// The replicate of each escaped path (empty with one replicate).
+    reps: Vec<u32>,
     weights: Vec<f64>,
     segments: u64,
     edge_skips: u64,
@@ -146,6 +152,21 @@ impl<'a> Gonio<'a> {
             seed,
             facet: FacetModel::Mirror,
             orders: false,
+            sampling: Sampling::Independent,
+            replicates: 1,
+        }
+    }
+
+    /// The same gonioreflectometer with beam starts placed by `sampling` and dealt into
+    /// `replicates` independent replicates ([`sampling`]; 1 for independent starts). With more
+    /// than one replicate the tallies of [`Gonio::run_batches`] hold one more group of channels
+    /// per replicate ([`crate::table::replicates`]), which [`Gonio::run_incident`] folds into
+    /// the total's standard errors.
+    pub fn with_sampling(self, sampling: Sampling, replicates: usize) -> Self {
+        Self {
+            sampling,
+            replicates: replicates.max(1),
+            ..self
         }
     }
 
@@ -163,13 +184,31 @@ impl<'a> Gonio<'a> {
         Self { orders, ..self }
     }
 
-    /// Channels of this gonioreflectometer's tallies.
-    pub fn tally_channels(&self) -> usize {
-        if self.orders {
-            self.channels * (1 + ORDERS)
+    /// Channel groups of this gonioreflectometer's tallies before the replicates: the total,
+    /// then with orders one group per scattering order.
+    pub fn groups(&self) -> usize {
+        if self.orders { 1 + ORDERS } else { 1 }
+    }
+
+    /// Replicate groups after those ([`Gonio::with_sampling`]): 0 with one replicate.
+    fn replicate_groups(&self) -> usize {
+        if self.replicates > 1 {
+            self.replicates
         } else {
-            self.channels
+            0
         }
+    }
+
+    /// Channels of this gonioreflectometer's tallies: [`Gonio::groups`] and the replicate
+    /// groups, each of the material's channels.
+    pub fn tally_channels(&self) -> usize {
+        self.channels * (self.groups() + self.replicate_groups())
+    }
+
+    /// A tally of [`Gonio::run_batches`] with its replicate groups folded into the total's
+    /// standard errors ([`crate::table::replicates::fold`]).
+    pub fn fold(&self, t: &Tally) -> Tally {
+        crate::table::replicates::fold(t, self.channels, self.groups(), self.replicate_groups())
     }
 
     /// Shoots `rays` rays from `inc` (incident direction number `index`, which selects the random
@@ -182,7 +221,7 @@ impl<'a> Gonio<'a> {
         progress: &(dyn Fn(u64) + Sync),
     ) -> IncidentResult {
         let part = self.run_batches(index, inc, rays, 0..batches(rays), progress);
-        IncidentResult::single(inc, part.tally.round(), part.segments)
+        IncidentResult::single(inc, self.fold(&part.tally.round()), part.segments)
     }
 
     /// Traces batches `range` (of [`batches`]`(rays)`) of the `rays` rays from `inc`: the part
@@ -216,9 +255,18 @@ impl<'a> Gonio<'a> {
         let mut exact = ExactTally::empty_like(&empty);
         let mut segments = 0;
         let mut done = 0;
+        let points = StartPoints::new(
+            self.sampling,
+            rays,
+            self.replicates as u64,
+            self.seed,
+            index as u64,
+        );
+        let groups = self.groups();
+        let split = self.orders || self.replicates > 1;
         for batch in range.start..range.end.min(batches(rays)) {
             let n = batch_rays(rays, batch);
-            let starts = self.starts(index, batch, n, lit.as_ref());
+            let starts = self.starts(index, batch, n, lit.as_ref(), &points);
             let outs: Vec<ChunkOut> = starts
                 .par_chunks(CHUNK as usize)
                 .enumerate()
@@ -230,13 +278,19 @@ impl<'a> Gonio<'a> {
             let mut tally = empty.clone();
             for o in &outs {
                 let paths = o.escapes.iter().zip(o.weights.chunks_exact(self.channels));
-                if self.orders {
+                if split {
                     let c = self.channels;
-                    for (e, w) in paths {
-                        let k = (e.1.max(1) as usize).min(ORDERS);
+                    for (p, (e, w)) in paths.enumerate() {
                         wide.fill(0.0);
                         wide[..c].copy_from_slice(w);
-                        wide[k * c..(k + 1) * c].copy_from_slice(w);
+                        if self.orders {
+                            let k = (e.1.max(1) as usize).min(ORDERS);
+                            wide[k * c..(k + 1) * c].copy_from_slice(w);
+                        }
+                        if let Some(&j) = o.reps.get(p) {
+                            let g = groups + j as usize;
+                            wide[g * c..(g + 1) * c].copy_from_slice(w);
+                        }
                         tally.add_escaped(e.0 as usize, e.1, &wide);
                     }
                 } else {
@@ -277,8 +331,16 @@ impl<'a> Gonio<'a> {
 
     /// The `n` path starts of batch `batch`, sorted for locality. The batch's stream is drawn
     /// in parallel pieces, each generator advanced to its piece's place in the stream, so the
-    /// numbers are those of drawing them one after another.
-    fn starts(&self, index: usize, batch: u64, n: u64, lit: Option<&Lit>) -> Vec<Start> {
+    /// numbers are those of drawing them one after another; `points` places each start from
+    /// its two numbers (as they are for independent starts).
+    fn starts(
+        &self,
+        index: usize,
+        batch: u64,
+        n: u64,
+        lit: Option<&Lit>,
+        points: &StartPoints,
+    ) -> Vec<Start> {
         let stream = rng::stream(self.seed, rng::tag::STARTS, &[index as u64, batch]);
         let mut v = vec![
             Start {
@@ -298,7 +360,8 @@ impl<'a> Gonio<'a> {
                 // Two draws of one 64-bit step each per start.
                 r.advance(u128::from(2 * first));
                 for (k, (s, key)) in v.iter_mut().zip(keys.iter_mut()).enumerate() {
-                    let (a, b): (f64, f64) = (r.random(), r.random());
+                    let (u, w): (f64, f64) = (r.random(), r.random());
+                    let (a, b) = points.point(batch * BATCH_RAYS + first + k as u64, u, w);
                     let place = match lit {
                         None => {
                             let q = |x: f64| ((x * 65536.0) as u32).min(65535);
@@ -332,6 +395,7 @@ impl<'a> Gonio<'a> {
         let mut out = ChunkOut {
             counters: Counters::default(),
             escapes: Vec::with_capacity(starts.len()),
+            reps: Vec::new(),
             weights: Vec::with_capacity(starts.len() * self.channels),
             segments: 0,
             edge_skips: 0,
@@ -418,6 +482,12 @@ impl<'a> Gonio<'a> {
                     End::Escaped { bin, bounces } => {
                         out.counters.escaped += 1;
                         out.escapes.push((bin, bounces));
+                        if self.replicates > 1 {
+                            // The start's number among the direction's rays (the low 32 bits
+                            // of its key are its number in the batch).
+                            let g = (chunk / BATCH) * BATCH_RAYS + (wave[i].key & 0xFFFF_FFFF);
+                            out.reps.push((g % self.replicates as u64) as u32);
+                        }
                         out.weights.extend_from_slice(&w[i * ch..(i + 1) * ch]);
                     }
                     End::Terminated => out.counters.terminated += 1,
@@ -489,7 +559,8 @@ mod tests {
             };
             let mut want = Tally::new(binning, 3, 8);
             let mut segments = 0;
-            let starts = gonio.starts(2, 0, rays, lit.as_ref());
+            let points = StartPoints::new(Sampling::Independent, rays, 1, 11, 2);
+            let starts = gonio.starts(2, 0, rays, lit.as_ref(), &points);
             let (zmin, zmax) = grid.height_range();
             let z_top = zmax + (1e-6 * (zmax - zmin)).max(1e-9);
             for (c, chunk) in starts.chunks(CHUNK as usize).enumerate() {
@@ -580,7 +651,8 @@ mod tests {
             4,
         );
         let n = 2 * CHUNK + 5;
-        let got = gonio.starts(3, 1, n, None);
+        let points = StartPoints::new(Sampling::Independent, 2 * BATCH_RAYS, 1, 4, 3);
+        let got = gonio.starts(3, 1, n, None, &points);
         let mut r = rng::stream(4, rng::tag::STARTS, &[3, 1]);
         let mut want: Vec<(f64, f64)> = (0..n).map(|_| (r.random(), r.random())).collect();
         let mut got: Vec<(f64, f64)> = got.iter().map(|s| (s.a, s.b)).collect();

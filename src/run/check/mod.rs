@@ -289,6 +289,8 @@ impl<'a> Context<'a> {
                         phi_i_deg: p,
                     })
                     .collect(),
+                sampling: crate::scene::Sampling::Independent,
+                replicates: 1,
             },
             table: TableSpec {
                 theta_bins: bins.0,
