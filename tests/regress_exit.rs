@@ -271,13 +271,16 @@ fn accuracy_rejects_one_ray_and_writes_distinct_finite_rows() {
         .skip(1)
         .map(|l| l.split(',').collect())
         .collect();
-    let rays: Vec<&str> = rows
-        .iter()
-        .filter(|r| r[0] == "rays")
-        .map(|r| r[2])
-        .collect();
-    // 10 >> 6 … 10 >> 0, at least 1: 1, 1, 1, 1, 2, 5, 10 → four distinct counts.
-    assert_eq!(rays, ["1", "2", "5", "10"], "{csv}");
+    let rays = |sampling: &str| -> Vec<&str> {
+        rows.iter()
+            .filter(|r| r[0] == "rays" && r[11] == sampling)
+            .map(|r| r[2])
+            .collect()
+    };
+    // 10 >> 6 … 10 >> 0, at least 1: 1, 1, 1, 1, 2, 5, 10 → four distinct counts. A sampling
+    // with 8 replicates runs only the counts that give each replicate a ray.
+    assert_eq!(rays("independent"), ["1", "2", "5", "10"], "{csv}");
+    assert_eq!(rays("sobol"), ["10"], "{csv}");
     let points: Vec<&str> = rows
         .iter()
         .filter(|r| r[0] == "points")

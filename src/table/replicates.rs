@@ -1,5 +1,5 @@
 //! Standard errors from independent replicates, for beams whose rays are not independent
-//! (stratified or Sobol starts, [`crate::gonio::sampling`]).
+//! (stratified or Sobol starts, `beam.sampling`).
 //!
 //! The N rays of one incident direction (of one realization) are dealt into K replicates,
 //! ray g into replicate g mod K, so replicate j has n_j rays (⌊N/K⌋ or one more). The tally
@@ -23,6 +23,12 @@
 
 use super::Tally;
 
+/// Rays g < `rays` with g mod `replicates` = `j`: the rays of replicate j.
+pub fn replicate_rays(rays: u64, replicates: u64, j: u64) -> u64 {
+    let k = replicates.max(1);
+    rays / k + u64::from(j < rays % k)
+}
+
 /// The tally `t`, whose channels are `groups` groups of `c` followed by `replicates` replicate
 /// groups of `c`, as a plain tally of the `groups` groups alone with replicate errors on group
 /// 0 (see the module docs). With `replicates` ≤ 1 the tally is returned as it is.
@@ -43,7 +49,7 @@ pub fn fold(t: &Tally, c: usize, groups: usize, replicates: usize) -> Tally {
     let n = t.counters.launched as f64;
     let k = replicates as u64;
     let sizes: Vec<f64> = (0..k)
-        .map(|j| crate::gonio::sampling::replicate_rays(t.counters.launched, k, j) as f64)
+        .map(|j| replicate_rays(t.counters.launched, k, j) as f64)
         .collect();
     // Σw² that gives the replicate variance of a total with sum `s` and replicate sums `s_j`.
     let equivalent = |s: f64, s_j: &mut dyn Iterator<Item = f64>| -> f64 {

@@ -168,11 +168,7 @@ impl StartPoints {
     }
 }
 
-/// Rays g < `rays` with g mod `replicates` = `j`.
-pub fn replicate_rays(rays: u64, replicates: u64, j: u64) -> u64 {
-    let k = replicates.max(1);
-    rays / k + u64::from(j < rays % k)
-}
+pub use crate::table::replicates::replicate_rays;
 
 /// The stratified grid of `n` points: kx = ⌊√n⌋ columns and ⌊n/kx⌋ rows (kx·ky ≤ n).
 pub fn strata(n: u64) -> (u64, u64) {
