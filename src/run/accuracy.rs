@@ -16,7 +16,7 @@ use crate::gonio::{direction, exact};
 use crate::report::IncidentResult;
 use crate::run::pipeline::trace;
 use crate::scene::{Sampling, Scene};
-use crate::table::Binning;
+use crate::table::{Binning, Tally};
 use crate::tile::build_surface;
 use crate::trace::Grid;
 use std::io::Write;
@@ -338,25 +338,19 @@ pub fn study_with(scene: &Scene, opts: &StudyOptions) -> Result<Vec<AccuracyRow>
 
 /// First-channel BRDF per incident direction and bin.
 fn brdf_table(results: &[IncidentResult]) -> Vec<Vec<f64>> {
-    results
-        .iter()
-        .map(|r| {
-            (0..r.tally.binning.len())
-                .map(|b| r.tally.brdf(b, 0))
-                .collect()
-        })
-        .collect()
+    per_bin(results, |t, b| t.brdf(b, 0))
 }
 
 /// First-channel standard error per incident direction and bin.
 fn stderr_table(results: &[IncidentResult]) -> Vec<Vec<f64>> {
+    per_bin(results, |t, b| t.brdf_stderr(b, 0))
+}
+
+/// `f(tally, bin)` per incident direction and bin.
+fn per_bin(results: &[IncidentResult], f: impl Fn(&Tally, usize) -> f64) -> Vec<Vec<f64>> {
     results
         .iter()
-        .map(|r| {
-            (0..r.tally.binning.len())
-                .map(|b| r.tally.brdf_stderr(b, 0))
-                .collect()
-        })
+        .map(|r| (0..r.tally.binning.len()).map(|b| f(&r.tally, b)).collect())
         .collect()
 }
 

@@ -51,15 +51,16 @@ pub fn fold(t: &Tally, c: usize, groups: usize, replicates: usize) -> Tally {
     let sizes: Vec<f64> = (0..k)
         .map(|j| replicate_rays(t.counters.launched, k, j) as f64)
         .collect();
-    // Σw² that gives the replicate variance of a total with sum `s` and replicate sums `s_j`.
-    let equivalent = |s: f64, s_j: &mut dyn Iterator<Item = f64>| -> f64 {
+    // Σw² that gives the replicate variance of a total with sum `s` whose replicate j sums to
+    // `s_j(j)`.
+    let equivalent = |s: f64, s_j: &dyn Fn(usize) -> f64| -> f64 {
         if n < 2.0 {
             return 0.0;
         }
         let m = s / n;
-        let ss: f64 = s_j
+        let ss: f64 = (0..replicates)
             .zip(&sizes)
-            .map(|(x, &nj)| (x - nj * m) * (x - nj * m))
+            .map(|(j, &nj)| (s_j(j) - nj * m).powi(2))
             .sum();
         let v = replicates as f64 / (replicates as f64 - 1.0) * ss / (n * n);
         s * s / n + n * (n - 1.0) * v
@@ -71,14 +72,12 @@ pub fn fold(t: &Tally, c: usize, groups: usize, replicates: usize) -> Tally {
         .zip(sum_w2.chunks_exact_mut(keep))
     {
         for ch in 0..c {
-            let mut reps = (0..replicates).map(|j| row[(groups + j) * c + ch]);
-            out[ch] = equivalent(row[ch], &mut reps);
+            out[ch] = equivalent(row[ch], &|j| row[(groups + j) * c + ch]);
         }
     }
     let mut albedo_w2 = t.albedo_w2[..keep].to_vec();
     for (ch, out) in albedo_w2.iter_mut().enumerate().take(c) {
-        let mut reps = (0..replicates).map(|j| t.albedo_w[(groups + j) * c + ch]);
-        *out = equivalent(t.albedo_w[ch], &mut reps);
+        *out = equivalent(t.albedo_w[ch], &|j| t.albedo_w[(groups + j) * c + ch]);
     }
     Tally {
         binning: t.binning,
