@@ -175,6 +175,11 @@ fn sobol_shards_merge_to_the_one_process_run_byte_for_byte() {
         let b = std::fs::read(d.join("merged").join(f)).unwrap();
         assert!(a == b, "{f} differs");
     }
+    // The run directory reads back: its replicate errors pass the reader's bounds (a
+    // replicate spread may exceed the independent-path bound, and did before the reader knew
+    // replicates), so compare and plot accept it.
+    ok(&["compare", "merged"]);
+    ok(&["plot", "whole"]);
 }
 
 #[test]
@@ -224,4 +229,22 @@ fn bad_sampling_keys_are_refused_naming_the_field() {
     );
     let back = Scene::from_toml_str(&s.to_toml_string(), "back.toml").unwrap();
     assert_eq!(back, s);
+    // A ray count that leaves a tile fewer rays than replicates lowers them (here 8 → 5 for
+    // one tile of 5 rays), and below 2 rays per tile the beam becomes independent.
+    let one = Scene::from_toml_str(
+        "[surface]\nalpha = 0.3\n[beam]\nsampling = \"sobol\"\n",
+        "t.toml",
+    )
+    .unwrap();
+    assert_eq!(one.beam().replicates, 8);
+    let five = one.with_rays(5).unwrap();
+    assert_eq!(
+        (five.beam().sampling, five.beam().replicates),
+        (Sampling::Sobol, 5)
+    );
+    let single = one.with_rays(1).unwrap();
+    assert_eq!(
+        (single.beam().sampling, single.beam().replicates),
+        (Sampling::Independent, 1)
+    );
 }

@@ -455,6 +455,22 @@ fn check_version(version: &str, path: &Path) -> Result<()> {
 }
 
 /// Rounding allowance of a sum of `n` terms (module doc).
+/// The largest variance of a bin's mean flux fraction P over n paths with weights in
+/// [0, w_max], as a multiple of w_max · P. Independent paths: 1/(n − 1) (the sample variance of
+/// values in [0, w_max] with mean P is at most n · w_max · P / (n − 1)). K ≥ 2 replicates of
+/// at most ⌈n/K⌉ paths each, whose sums S_j lie in [0, w_max n_j]: the ratio estimator
+/// K/(K − 1) · Σ (S_j − n_j P)² / n² is at most K ⌈n/K⌉ / ((K − 1) n), because
+/// Σ (S_j − n_j P)² ≤ (w_max − 2P) Σ n_j S_j + P² Σ n_j² ≤ ⌈n/K⌉ n w_max P (S_j² ≤ w_max n_j S_j
+/// and Σ n_j S_j ≤ ⌈n/K⌉ n P).
+fn variance_factor(n: u64, replicates: u64) -> f64 {
+    if replicates <= 1 {
+        1.0 / (n.max(2) - 1) as f64
+    } else {
+        let k = replicates as f64;
+        k * n.div_ceil(replicates) as f64 / ((k - 1.0) * n as f64)
+    }
+}
+
 fn tolerance(n: u64) -> f64 {
     (4.0 * n as f64 + 64.0) * f64::EPSILON
 }
@@ -917,6 +933,7 @@ fn read_table_csv<R: Read>(
     // q = ⌊rays / R⌋, so a mean over realizations of rays_r / n_r is at most rays / (R q).
     let q = scene.beam.rays / realizations as u64;
     let ensemble_slack = scene.beam.rays as f64 / (realizations as u64 * q) as f64;
+    let replicates = u64::from(scene.beam.replicates);
     let mut row = 0usize;
     let mut lineno = 1;
     loop {
@@ -1013,15 +1030,17 @@ fn read_table_csv<R: Read>(
         // Ray-only: at most √(w_max · P / (n − 1)) for one tile of n paths, and for R tiles of
         // at least q paths √(w_max · P / (R (q − 1))). Between realizations (R ≥ 2): R values
         // in [0, w_max] with mean P have a sample variance of at most R · w_max · P / (R − 1).
+        // With K replicates (a stratified or Sobol beam) 1/(n − 1) becomes
+        // K ⌈n/K⌉ / ((K − 1) n): see `variance_factor`.
         let p = p.max(0.0);
         let se_ray_max = if realizations == 1 {
             if launched >= 2 {
-                (wm * p / (launched - 1) as f64).sqrt()
+                (wm * p * variance_factor(launched, replicates)).sqrt()
             } else {
                 0.0
             }
         } else {
-            (wm * p * ensemble_slack / (realizations as u64 * q.saturating_sub(1).max(1)) as f64)
+            (wm * p * ensemble_slack * variance_factor(q.max(2), replicates) / realizations as f64)
                 .sqrt()
         };
         let se_max = if realizations == 1 {

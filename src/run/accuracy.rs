@@ -249,10 +249,13 @@ pub fn study_with(scene: &Scene, opts: &StudyOptions) -> Result<Vec<AccuracyRow>
         let s = scene.with_sampling(sampling)?;
         let mut runs = Vec::new();
         for &rays in &counts {
-            // A count too small for the replicates is left out of this sampling's curve.
-            let Ok(sr) = s.with_rays(rays) else { continue };
+            // A count too small for the replicates is left out of this sampling's curve (the
+            // study traces one tile).
+            if rays < u64::from(s.beam.replicates) {
+                continue;
+            }
             let t = Instant::now();
-            let (res, trace_s) = trace(&sr, &surface.mesh, &grid, rays);
+            let (res, trace_s) = trace(&s, &surface.mesh, &grid, rays);
             runs.push((rays, res, trace_s, t.elapsed().as_secs_f64()));
         }
         let largest = runs.last().map(|r| brdf_table(&r.1)).unwrap_or_default();

@@ -316,15 +316,15 @@ pub const FIELDS: &[FieldDoc] = &[
         "string",
         "`\"independent\"`",
         "`\"independent\"`, `\"stratified\"`, `\"sobol\"`",
-        "Where the rays start on the tile: independent uniform points, one jittered point per \
-         stratum of a grid, or Owen-scrambled Sobol points. Stratified and Sobol starts spread \
-         the rays evenly and their errors come from independent replicates \
+        "Where the rays start on the tile: Owen-scrambled Sobol points, one multi-jittered \
+         point per stratum of a grid, or independent uniform points. Sobol and stratified \
+         starts spread the rays evenly and their errors come from independent replicates \
          (`beam.replicates`); see [sampling](sampling.md).",
     ),
     field(
         "beam.replicates",
         "integer",
-        "1 (independent); 8 for one tile, 2 for an ensemble",
+        "1 (independent); 8 for one tile, 2 for an ensemble, at most the rays per tile",
         "1 with `\"independent\"`; 2 to 64 otherwise, at most `beam.rays` / realizations",
         "Independent replicates the rays of each direction and tile are dealt into (ray g into \
          replicate g mod K, each with its own scramble); the spread between them is the \

@@ -68,22 +68,25 @@ pub(super) fn beam(raw: RawBeam, realizations: usize) -> Result<Beam> {
     })
 }
 
-/// `beam.replicates` when the scene does not give it: 1 for independent rays, else 8 for one
-/// tile (whose errors come from the replicates alone) and 2 for an ensemble (whose errors come
-/// from the spread between tiles; the replicates give each tile's ray error).
-pub fn default_replicates(sampling: Sampling, realizations: usize) -> u32 {
-    match sampling {
-        Sampling::Independent => 1,
+/// `beam.replicates` when the scene does not give it, for `per_tile` rays per direction and
+/// tile: 1 for independent rays, else 8 for one tile (whose errors come from the replicates
+/// alone) and 2 for an ensemble (whose errors come from the spread between tiles; the
+/// replicates give each tile's ray error), but never more than `per_tile` (each replicate
+/// needs a ray).
+pub fn default_replicates(sampling: Sampling, realizations: usize, per_tile: u64) -> u32 {
+    let k = match sampling {
+        Sampling::Independent => return 1,
         _ if realizations > 1 => 2,
         _ => 8,
-    }
+    };
+    k.min(per_tile.min(u64::from(u32::MAX)) as u32).max(1)
 }
 
 /// `beam.sampling` and `beam.replicates`: independent rays have one replicate; stratified and
-/// Sobol beams 2 to [`MAX_REPLICATES`] (8 by default for one tile, whose errors come from them
-/// alone, and 2 for an ensemble, whose errors come from the spread between tiles), and every
+/// Sobol beams 2 to [`MAX_REPLICATES`] ([`default_replicates`] when absent), and every
 /// replicate of every realization needs a ray.
 fn sampling(raw: &RawBeam, rays: u64, realizations: usize) -> Result<(Sampling, u32)> {
+    let per_tile = rays / realizations.max(1) as u64;
     let sampling = match raw.sampling.as_deref() {
         None => Sampling::Independent,
         Some(s) => Sampling::from_name(s).ok_or_else(|| {
@@ -105,7 +108,7 @@ fn sampling(raw: &RawBeam, rays: u64, realizations: usize) -> Result<(Sampling, 
             )),
         };
     }
-    let default = default_replicates(sampling, realizations) as u64;
+    let default = u64::from(default_replicates(sampling, realizations, per_tile)).max(2);
     let k = integer(
         "beam.replicates",
         raw.replicates,
@@ -113,7 +116,6 @@ fn sampling(raw: &RawBeam, rays: u64, realizations: usize) -> Result<(Sampling, 
         2,
         MAX_REPLICATES,
     )?;
-    let per_tile = rays / realizations.max(1) as u64;
     if per_tile < k {
         return Err(Error::field(
             "beam.replicates",

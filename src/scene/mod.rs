@@ -287,16 +287,32 @@ impl Scene {
     }
 
     /// The same scene with `rays` rays per incident direction.
+    ///
+    /// Replicates that the new count cannot give a ray each in every tile are lowered to what
+    /// it can (stratified and Sobol beams become independent below 2 rays per tile).
     pub fn with_rays(&self, rays: u64) -> Result<Scene> {
-        self.edit(|p| p.beam.rays = rays)
+        self.edit(|p| {
+            p.beam.rays = rays;
+            let per_tile = rays / p.surface.realizations.max(1) as u64;
+            if p.beam.sampling != Sampling::Independent && u64::from(p.beam.replicates) > per_tile {
+                if per_tile < 2 {
+                    p.beam.sampling = Sampling::Independent;
+                    p.beam.replicates = 1;
+                } else {
+                    p.beam.replicates = per_tile as u32;
+                }
+            }
+        })
     }
 
     /// The same scene with its rays' starts placed by `sampling`, in the default number of
     /// replicates for it ([`default_replicates`]).
     pub fn with_sampling(&self, sampling: Sampling) -> Result<Scene> {
         self.edit(|p| {
+            let per_tile = p.beam.rays / p.surface.realizations.max(1) as u64;
             p.beam.sampling = sampling;
-            p.beam.replicates = incident::default_replicates(sampling, p.surface.realizations);
+            p.beam.replicates =
+                incident::default_replicates(sampling, p.surface.realizations, per_tile);
         })
     }
 
