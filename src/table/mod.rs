@@ -284,6 +284,33 @@ impl Tally {
         self.counters.escaped += 1;
     }
 
+    /// Records one escaped path whose per-channel weight `w` (one group of channels) counts in
+    /// each channel group of `groups` (group g is channels g·|w| .. (g + 1)·|w|) and is zero in
+    /// every other: the same tally as [`Tally::add_escaped`] of the full-width weight with `w`
+    /// in those groups and zeros elsewhere (adding +0 leaves a sum of non-negative weights as
+    /// it is), without the work for the zeros. The bounce histogram takes `w[0]`, the first
+    /// group's first channel, so `groups[0]` must be 0.
+    #[inline]
+    pub fn add_escaped_to(&mut self, bin: usize, bounces: u32, w: &[f64], groups: &[usize]) {
+        let c = w.len();
+        debug_assert!(groups.first() == Some(&0) && self.channels.is_multiple_of(c));
+        let base = bin * self.channels;
+        for &g in groups {
+            debug_assert!((g + 1) * c <= self.channels);
+            for (k, &wc) in w.iter().enumerate() {
+                let i = g * c + k;
+                self.sum_w[base + i] += wc;
+                self.sum_w2[base + i] += wc * wc;
+                self.albedo_w[i] += wc;
+                self.albedo_w2[i] += wc * wc;
+            }
+        }
+        self.rays[bin] += 1;
+        let b = (bounces.max(1) as usize - 1).min(self.by_bounce.len() - 1);
+        self.by_bounce[b] += w[0];
+        self.counters.escaped += 1;
+    }
+
     /// Adds another tally of the same binning and channels.
     pub fn merge(&mut self, o: &Tally) {
         assert_eq!(
@@ -401,6 +428,30 @@ mod tests {
     use super::*;
     use crate::rng;
     use rand::RngExt;
+
+    /// A path added to some channel groups is the full-width path with zeros in the others,
+    /// bit for bit.
+    #[test]
+    fn adding_to_groups_is_adding_the_zero_padded_weight() {
+        let binning = Binning::new(3, 4);
+        let (c, groups) = (3usize, 6usize);
+        let mut r = rng::stream(5, 0, &[]);
+        let mut a = Tally::new(binning, c * groups, 4);
+        let mut b = a.clone();
+        for _ in 0..500 {
+            let w: Vec<f64> = (0..c).map(|_| r.random::<f64>()).collect();
+            let bin = r.random_range(0..binning.len());
+            let bounces = r.random_range(1..6u32);
+            let to = [0, r.random_range(1..3usize), r.random_range(3..groups)];
+            let mut wide = vec![0.0; c * groups];
+            for &g in &to {
+                wide[g * c..(g + 1) * c].copy_from_slice(&w);
+            }
+            a.add_escaped(bin, bounces, &wide);
+            b.add_escaped_to(bin, bounces, &w, &to);
+        }
+        assert_eq!(a, b);
+    }
 
     #[test]
     fn angle_approximations_are_within_half_the_margin() {

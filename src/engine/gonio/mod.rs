@@ -86,6 +86,9 @@ pub struct Gonio<'a> {
     mesh: &'a Mesh,
     grid: &'a Grid,
     normals: Vec<DVec3>,
+    /// Half the unnormalised normal of each facet (area × unit normal), for lighting facets by
+    /// projected area without shadowing; empty with shadowing.
+    area_normals: Vec<DVec3>,
     effects: Effects,
     fresnel: Fresnel,
     channels: usize,
@@ -140,11 +143,21 @@ impl<'a> Gonio<'a> {
         seed: u64,
     ) -> Self {
         assert!((1..=MAX_CHANNELS).contains(&channels), "1..=32 channels");
-        let normals = (0..mesh.triangles.len()).map(|t| mesh.normal(t)).collect();
+        let n = mesh.triangles.len();
+        let normals = (0..n).into_par_iter().map(|t| mesh.normal(t)).collect();
+        let area_normals = if effects.shadowing {
+            Vec::new()
+        } else {
+            (0..n)
+                .into_par_iter()
+                .map(|t| 0.5 * mesh.cross(t))
+                .collect()
+        };
         Self {
             mesh,
             grid,
             normals,
+            area_normals,
             effects,
             fresnel,
             channels,
@@ -251,7 +264,6 @@ impl<'a> Gonio<'a> {
             self.tally_channels(),
             self.effects.max_bounces,
         );
-        let mut wide = vec![0.0; self.tally_channels()];
         let mut exact = ExactTally::empty_like(&empty);
         let mut segments = 0;
         let mut done = 0;
@@ -279,19 +291,19 @@ impl<'a> Gonio<'a> {
             for o in &outs {
                 let paths = o.escapes.iter().zip(o.weights.chunks_exact(self.channels));
                 if split {
-                    let c = self.channels;
+                    // Each path counts in the total's group, its order's and its replicate's.
                     for (p, (e, w)) in paths.enumerate() {
-                        wide.fill(0.0);
-                        wide[..c].copy_from_slice(w);
+                        let mut to = [0usize; 3];
+                        let mut n = 1;
                         if self.orders {
-                            let k = (e.1.max(1) as usize).min(ORDERS);
-                            wide[k * c..(k + 1) * c].copy_from_slice(w);
+                            to[n] = (e.1.max(1) as usize).min(ORDERS);
+                            n += 1;
                         }
                         if let Some(&j) = o.reps.get(p) {
-                            let g = groups + j as usize;
-                            wide[g * c..(g + 1) * c].copy_from_slice(w);
+                            to[n] = groups + j as usize;
+                            n += 1;
                         }
-                        tally.add_escaped(e.0 as usize, e.1, &wide);
+                        tally.add_escaped_to(e.0 as usize, e.1, w, &to[..n]);
                     }
                 } else {
                     for (e, w) in paths {
@@ -318,8 +330,11 @@ impl<'a> Gonio<'a> {
     }
 
     fn lit_facets(&self, wi: DVec3) -> Lit {
-        let w: Vec<f64> = (0..self.mesh.triangles.len())
-            .map(|t| (0.5 * self.mesh.cross(t).dot(wi)).max(0.0))
+        // (½ c)·wi is ½ (c·wi) exactly: halving is exact.
+        let w: Vec<f64> = self
+            .area_normals
+            .par_iter()
+            .map(|h| h.dot(wi).max(0.0))
             .collect();
         let total: f64 = w.iter().sum();
         // A_macro = 1 (the unit tile).

@@ -89,6 +89,9 @@ pub struct StartPoints {
     scrambles: Vec<(u64, u64)>,
     /// The strata grid (kx, ky) of each replicate (stratified only).
     grids: Vec<(u64, u64)>,
+    /// log2 of `replicates` when it is a power of two: the replicate and the point's place in
+    /// it are then a mask and a shift, not a division.
+    shift: Option<u32>,
 }
 
 impl StartPoints {
@@ -117,13 +120,25 @@ impl StartPoints {
             replicates,
             scrambles,
             grids,
+            shift: replicates
+                .is_power_of_two()
+                .then(|| replicates.trailing_zeros()),
+        }
+    }
+
+    /// Ray `g`'s replicate j = g mod K and its point's number i = g div K in that replicate.
+    #[inline]
+    fn split(&self, g: u64) -> (u64, u64) {
+        match self.shift {
+            Some(s) => (g & (self.replicates - 1), g >> s),
+            None => (g % self.replicates, g / self.replicates),
         }
     }
 
     /// The replicate of ray `g` (its number among the direction's rays, from 0).
     #[inline]
     pub fn replicate(&self, g: u64) -> u64 {
-        g % self.replicates
+        self.split(g).0
     }
 
     /// Rays in replicate `j`: those g < rays with g mod K = j.
@@ -139,8 +154,7 @@ impl StartPoints {
         match self.sampling {
             Sampling::Independent => (u, v),
             Sampling::Stratified => {
-                let j = self.replicate(g);
-                let i = g / self.replicates;
+                let (j, i) = self.split(g);
                 let (kx, ky) = self.grids[j as usize];
                 if i >= kx * ky {
                     return (u, v);
@@ -158,11 +172,16 @@ impl StartPoints {
                 )
             }
             Sampling::Sobol => {
-                let j = self.replicate(g);
-                let i = g / self.replicates;
-                let (x, y) = sobol2(i);
+                let (j, i) = self.split(g);
+                // In digit-reversed form (the first digit in bit 0) both the sequence and the
+                // scramble need no bit reversal but the last: the same numbers as
+                // scramble(sobol2(i)), with two reversals instead of five.
+                let (x, y) = sobol2_reversed(i);
                 let (kx, ky) = self.scrambles[j as usize];
-                (unit(scramble(x, kx)), unit(scramble(y, ky)))
+                (
+                    unit(scramble_reversed(x, kx).reverse_bits()),
+                    unit(scramble_reversed(y, ky).reverse_bits()),
+                )
             }
         }
     }
@@ -249,13 +268,47 @@ pub fn sobol2(i: u64) -> (u64, u64) {
     (x, y)
 }
 
+/// The digits of [`sobol2`]`(i)` reversed (digit 1 in bit 0): dimension 0 is i itself and
+/// dimension 1 the XOR of the reversed direction numbers of i's set bits, without a branch per
+/// digit.
+#[inline]
+pub fn sobol2_reversed(i: u64) -> (u64, u64) {
+    let mut y = 0u64;
+    let mut rest = i;
+    while rest != 0 {
+        y ^= SOBOL_Y_REVERSED[rest.trailing_zeros() as usize];
+        rest &= rest - 1;
+    }
+    (i, y)
+}
+
+/// The direction numbers of [`sobol2`]'s dimension 1, digits reversed: r_1 = 1 and
+/// r_k = r_(k−1) ⊕ (r_(k−1) · 2).
+const SOBOL_Y_REVERSED: [u64; 64] = {
+    let mut t = [0u64; 64];
+    let mut r = 1u64;
+    let mut k = 0;
+    while k < 64 {
+        t[k] = r;
+        r ^= r << 1;
+        k += 1;
+    }
+    t
+};
+
 /// A nested uniform scramble of the 64-digit fraction `x`, drawn from `seed`. In bit-reversed
 /// order (most significant digit first in bit 0) digit d is flipped by a function of digits
 /// 0..d only: adding the seed (the carry moves toward later digits) and x ⊕= x·c for even c
 /// (bit d of x·c depends on bits below d) both have that form, and so has their composition.
 #[inline]
 pub fn scramble(x: u64, seed: u64) -> u64 {
-    let mut r = x.reverse_bits();
+    scramble_reversed(x.reverse_bits(), seed).reverse_bits()
+}
+
+/// [`scramble`] on digit-reversed fractions: `scramble(x, seed)` is
+/// `scramble_reversed(x.reverse_bits(), seed).reverse_bits()`.
+#[inline]
+pub fn scramble_reversed(mut r: u64, seed: u64) -> u64 {
     r = r.wrapping_add(seed);
     let c1 = (seed.rotate_left(17) ^ 0x9E37_79B9_7F4A_7C15) << 1;
     let c2 = (seed.rotate_left(41) ^ 0xD1B5_4A32_D192_ED03) << 1;
@@ -264,7 +317,7 @@ pub fn scramble(x: u64, seed: u64) -> u64 {
     r ^= r.wrapping_mul(c2);
     r = r.wrapping_add(seed.rotate_left(32));
     r ^= r.wrapping_mul(c3);
-    r.reverse_bits()
+    r
 }
 
 #[cfg(test)]
@@ -296,6 +349,20 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The digit-reversed sequence is the sequence, reversed, for small and large indices.
+    #[test]
+    fn reversed_sobol_is_sobol_reversed() {
+        let big = (0..64).map(|k| (1u64 << k) | 0x5555_5555_5555_5555 >> (63 - k));
+        for i in (0..5000u64).chain(big).chain([u64::MAX]) {
+            let (x, y) = sobol2(i);
+            assert_eq!(
+                sobol2_reversed(i),
+                (x.reverse_bits(), y.reverse_bits()),
+                "i = {i}"
+            );
         }
     }
 
