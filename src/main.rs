@@ -344,6 +344,10 @@ enum Command {
         /// Beam samplings to compare, comma-separated: independent, stratified, sobol, or all.
         #[arg(long, default_value = "all")]
         sampling: String,
+        /// Effect sets to compare, comma-separated: scene (the scene's own), ndf-only,
+        /// shadowing, single (shadowing and masking, one bounce), full, or all (the last four).
+        #[arg(long, default_value = "scene")]
+        effects: String,
         /// Where no exact reference exists, the reference is an independent run of this many
         /// times the scene's rays on its own streams; 0 uses each sampling's largest run.
         #[arg(long, default_value_t = 16)]
@@ -639,6 +643,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
             force,
             points,
             sampling,
+            effects,
             reference_factor,
             threads,
         }) => {
@@ -648,6 +653,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
                 levels: 7,
                 points_levels: if points { 5 } else { 0 },
                 samplings: samplings(&sampling)?,
+                effects: effect_sets(&effects)?,
                 reference_factor,
             };
             accuracy(&s, &out, force, &opts, threads.map(usize::from))
@@ -1285,6 +1291,27 @@ fn samplings(arg: &str) -> Result<Vec<microsurf::scene::Sampling>> {
     Ok(out)
 }
 
+fn effect_sets(arg: &str) -> Result<Vec<microsurf::run::accuracy::EffectSet>> {
+    use microsurf::run::accuracy::EffectSet;
+    if arg == "all" {
+        return Ok(EffectSet::ALL.to_vec());
+    }
+    let mut out = Vec::new();
+    for name in arg.split(',') {
+        let s = EffectSet::from_name(name.trim()).ok_or_else(|| {
+            microsurf::Error::field(
+                "--effects",
+                format!("{arg:?}"),
+                "\"all\" or a comma-separated list of scene, ndf-only, shadowing, single, full",
+            )
+        })?;
+        if !out.contains(&s) {
+            out.push(s);
+        }
+    }
+    Ok(out)
+}
+
 fn accuracy(
     scene: &Scene,
     out: &Path,
@@ -1313,8 +1340,9 @@ fn accuracy(
     )?;
     stage.commit()?;
     println!(
-        "{:>7} {:>12} {:>9} {:>11} {:>10} {:>12} {:>14} {:>12}",
+        "{:>7} {:>9} {:>12} {:>9} {:>11} {:>10} {:>12} {:>14} {:>12}",
         "study",
+        "effects",
         "sampling",
         "points",
         "rays",
@@ -1336,8 +1364,9 @@ fn accuracy(
             .map(|e| format!("{} ({})", pct(e), r.reference))
             .unwrap_or_else(|| "reference".into());
         println!(
-            "{:>7} {:>12} {:>9} {:>11} {:>10.3} {:>13} {:>14.2e} {:>12}",
+            "{:>7} {:>9} {:>12} {:>9} {:>11} {:>10.3} {:>13} {:>14.2e} {:>12}",
             r.study,
+            r.effects,
             r.sampling,
             r.points,
             r.rays,

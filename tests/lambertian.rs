@@ -5,7 +5,7 @@
 use microsurf::report::{IncidentResult, RunReport};
 use microsurf::run::pipeline::{no_progress, simulate};
 use microsurf::scene::Scene;
-use microsurf::stats::{Estimates, WeightedOptions, chi2_vs_prediction};
+use microsurf::stats::{Estimates, WeightedOptions, chi2_vs_prediction_with_dof};
 
 /// Significance of the χ² test.
 const SIGNIFICANCE: f64 = 0.01;
@@ -40,12 +40,15 @@ fn lambertian_facets_on_a_near_flat_surface_are_lamberts_reflector() {
         let values: Vec<f64> = (0..n).map(|k| inc.brdf(k, 0)).collect();
         let stderrs: Vec<f64> = (0..n).map(|k| inc.stderr(k, 0)).collect();
         let lambert = vec![0.8 / std::f64::consts::PI; n];
-        let t = chi2_vs_prediction(
+        // The table's errors rest on K − 1 degrees of freedom (a Sobol beam in K replicates):
+        // each term is calibrated through Student's t.
+        let t = chi2_vs_prediction_with_dof(
             Estimates {
                 values: &values,
                 stderrs: &stderrs,
                 rays: &inc.tally.rays,
             },
+            out.stderr_dof(),
             &lambert,
             &WeightedOptions::default(),
         )
@@ -64,12 +67,13 @@ fn lambertian_facets_on_a_near_flat_surface_are_lamberts_reflector() {
         );
         // And the test can fail: the same table against a Lambertian of albedo 0.78.
         let off = vec![0.78 / std::f64::consts::PI; n];
-        let t = chi2_vs_prediction(
+        let t = chi2_vs_prediction_with_dof(
             Estimates {
                 values: &values,
                 stderrs: &stderrs,
                 rays: &inc.tally.rays,
             },
+            out.stderr_dof(),
             &off,
             &WeightedOptions::default(),
         )

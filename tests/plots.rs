@@ -552,6 +552,7 @@ fn the_accuracy_picture_ticks_in_one_notation_and_says_when_its_reference_is_cor
                     ref_error: (k < 6 || reference == "exact").then(|| 35.0 / (rays as f64).sqrt()),
                     reference,
                     sampling: "independent",
+                    effects: "scene",
                 }
             })
             .collect()

@@ -259,6 +259,18 @@ fn accuracy_rejects_one_ray_and_writes_distinct_finite_rows() {
         "{err}"
     );
     assert!(!d.path().join("one").exists());
+    // An effect set that does not exist is refused the same way, naming the flag.
+    let s10 = write(d.path(), "ten.toml", &scene(0.3, 256, 10, (45, 90), 1.0));
+    let (code, _, err) = microsurf(
+        &["accuracy", &s10, "--out", "bad", "--effects", "full,glossy"],
+        d.path(),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--effects") && err.contains("\"full,glossy\"") && err.contains("ndf-only"),
+        "{err}"
+    );
+    assert!(!d.path().join("bad").exists());
 
     let s = write(d.path(), "ten.toml", &scene(0.3, 256, 10, (45, 90), 1.0));
     let (code, _, err) = microsurf(&["accuracy", &s, "--out", "ten", "--points"], d.path());
@@ -278,7 +290,8 @@ fn accuracy_rejects_one_ray_and_writes_distinct_finite_rows() {
             .collect()
     };
     // 10 >> 6 … 10 >> 0, at least 1: 1, 1, 1, 1, 2, 5, 10 → four distinct counts. A sampling
-    // with 8 replicates runs only the counts that give each replicate a ray.
+    // with 10 replicates (the default 16, capped at the 10 rays) runs only the counts that give
+    // each replicate a ray.
     assert_eq!(rays("independent"), ["1", "2", "5", "10"], "{csv}");
     assert_eq!(rays("sobol"), ["10"], "{csv}");
     let points: Vec<&str> = rows

@@ -7,7 +7,7 @@
 mod common;
 
 use common::microsurf;
-use microsurf::run::accuracy::{AccuracyRow, StudyOptions, study_with};
+use microsurf::run::accuracy::{AccuracyRow, EffectSet, StudyOptions, study_with};
 use microsurf::run::pipeline::{RunOptions, run};
 use microsurf::scene::{Sampling, Scene};
 
@@ -37,7 +37,7 @@ fn assert_honest(rows: &[AccuracyRow]) {
 fn every_sampling_reports_its_error_against_the_exact_ndf_only_table() {
     // Seed 7; 4096 points (about 8200 facets), NDF-only so the table is known exactly,
     // 9 × 36 bins, θi = 35°, 100 000 to 400 000 rays. The check is an average over hundreds of
-    // busy bins of 8 replicates each: its own spread is a few per cent, far inside ±30 %.
+    // busy bins of 16 replicates each: its own spread is a few per cent, far inside ±30 %.
     let s = common::scene(
         common::spec(0.3, 4096),
         common::effects(false, false, 1),
@@ -51,6 +51,7 @@ fn every_sampling_reports_its_error_against_the_exact_ndf_only_table() {
             levels: 3,
             points_levels: 0,
             samplings: ALL.to_vec(),
+            effects: vec![EffectSet::Scene],
             reference_factor: 0,
         },
     )
@@ -67,7 +68,7 @@ fn every_sampling_reports_its_error_against_the_exact_ndf_only_table() {
     let ind = last("independent");
     for (m, most) in [("stratified", 0.75), ("sobol", 0.5)] {
         assert!(last(m) < most * ind, "{m}: {} against {ind}", last(m));
-        assert_eq!(rows_of(&rows, m)[0].replicates, 8);
+        assert_eq!(rows_of(&rows, m)[0].replicates, 16);
     }
 }
 
@@ -75,7 +76,9 @@ fn every_sampling_reports_its_error_against_the_exact_ndf_only_table() {
 fn every_sampling_reports_its_error_with_every_effect_on() {
     // Seed 7; 4096 points, shadowing, masking and 8 bounces, θi = 0° and 60°, 9 × 36 bins,
     // 200 000 rays per direction, against an independent run of 3.2 million rays on a beam
-    // stream of its own (its own noise removed from the measured error).
+    // stream of its own (its own noise removed from the measured error). The same study also
+    // runs the scene as a single-bounce set (shadowing and masking, one bounce), against an
+    // independent reference of its own, and as the NDF-only set, against the exact table.
     let s = common::scene(
         common::spec(0.5, 4096),
         common::effects(true, true, 8),
@@ -89,14 +92,29 @@ fn every_sampling_reports_its_error_with_every_effect_on() {
             levels: 1,
             points_levels: 0,
             samplings: ALL.to_vec(),
+            effects: vec![EffectSet::Full, EffectSet::SingleBounce, EffectSet::NdfOnly],
             reference_factor: 16,
         },
     )
     .unwrap();
-    assert_eq!(rows.len(), 3);
-    assert!(rows.iter().all(|r| r.reference == "independent"));
-    assert!(rows.iter().all(|r| r.reference_rays == Some(3_200_000)));
+    assert_eq!(rows.len(), 9);
+    let sets: Vec<&str> = rows.iter().map(|r| r.effects).collect();
+    assert_eq!(sets, [["full"; 3], ["single"; 3], ["ndf-only"; 3]].concat());
+    for r in &rows {
+        let exact = r.effects == "ndf-only";
+        assert_eq!(r.reference, if exact { "exact" } else { "independent" });
+        assert_eq!(r.reference_rays, (!exact).then_some(3_200_000));
+    }
     assert_honest(&rows);
+    // The sets simulate what they say (θi = 0°, white facets, first row of each set): with 8
+    // bounces nearly every path leaves (the furnace), one bounce terminates the paths that hit
+    // the surface again, and NDF-only loses only the rays that facets send below the horizon
+    // (without masking nothing sends them back up).
+    let albedo = |set: &str| rows.iter().find(|r| r.effects == set).unwrap().albedo;
+    let (full, single, ndf) = (albedo("full"), albedo("single"), albedo("ndf-only"));
+    assert!(full > 0.999, "full {full}");
+    assert!(single < full - 0.01, "single {single}, full {full}");
+    assert!(ndf < 1.0 && ndf > single, "ndf-only {ndf}, single {single}");
 }
 
 /// A one-tile scene with `sampling`, table.orders on (so the replicate channels sit after the
@@ -128,7 +146,7 @@ orders = true
 fn even_samplings_are_bit_identical_across_thread_counts() {
     for m in ["stratified", "sobol"] {
         let s = scene(m);
-        assert_eq!(s.beam().replicates, 8);
+        assert_eq!(s.beam().replicates, 16);
         let a = run(&s, &RunOptions { threads: Some(1) }).unwrap().report;
         let b = run(&s, &RunOptions { threads: Some(2) }).unwrap().report;
         for (x, y) in a.incidents.iter().zip(&b.incidents) {
@@ -191,7 +209,11 @@ fn bad_sampling_keys_are_refused_naming_the_field() {
             "beam.sampling = \"halton\"",
             "\"sobol\"",
         ),
-        ("replicates = 4", "beam.replicates = 4", "independent"),
+        (
+            "sampling = \"independent\"\nreplicates = 4",
+            "beam.replicates = 4",
+            "independent",
+        ),
         (
             "sampling = \"sobol\"\nreplicates = 1",
             "beam.replicates = 1",
@@ -229,18 +251,31 @@ fn bad_sampling_keys_are_refused_naming_the_field() {
     );
     let back = Scene::from_toml_str(&s.to_toml_string(), "back.toml").unwrap();
     assert_eq!(back, s);
-    // A ray count that leaves a tile fewer rays than replicates lowers them (here 8 → 5 for
+    // A ray count that leaves a tile fewer rays than replicates lowers them (here 16 → 5 for
     // one tile of 5 rays), and below 2 rays per tile the beam becomes independent.
     let one = Scene::from_toml_str(
         "[surface]\nalpha = 0.3\n[beam]\nsampling = \"sobol\"\n",
         "t.toml",
     )
     .unwrap();
-    assert_eq!(one.beam().replicates, 8);
+    assert_eq!(one.beam().replicates, 16);
     let five = one.with_rays(5).unwrap();
     assert_eq!(
         (five.beam().sampling, five.beam().replicates),
         (Sampling::Sobol, 5)
+    );
+    // Without `beam.sampling` the beam is Sobol in 16 replicates for one tile and 2 for an
+    // ensemble, and independent where a tile has a single ray.
+    let unsaid = |rest: &str| {
+        let s = Scene::from_toml_str(&format!("[surface]\nalpha = 0.3\n{rest}"), "t.toml").unwrap();
+        (s.beam().sampling, s.beam().replicates)
+    };
+    assert_eq!(unsaid(""), (Sampling::Sobol, 16));
+    assert_eq!(unsaid("realizations = 4\n"), (Sampling::Sobol, 2));
+    assert_eq!(unsaid("[beam]\nrays = 10\n"), (Sampling::Sobol, 10));
+    assert_eq!(
+        unsaid("realizations = 4\n[beam]\nrays = 4\n"),
+        (Sampling::Independent, 1)
     );
     let single = one.with_rays(1).unwrap();
     assert_eq!(

@@ -22,6 +22,8 @@ pub struct AccuracyPoint {
     pub reference: &'static str,
     /// The beam's sampling: one pair of curves per sampling.
     pub sampling: &'static str,
+    /// The effects simulated ([`crate::run::accuracy::EffectSet::name`]): one panel per set.
+    pub effects: &'static str,
 }
 
 /// Log-scale ticks at 1, 2 and 5 times each power of ten inside `[lo, hi]` (log10 units).
@@ -94,139 +96,168 @@ const NOTE_H: i32 = 40;
 /// √(1 − N / N_ref) (the variance of a prefix's mean less the whole stream's is σ²(1/N − 1/N_ref)).
 pub fn render_accuracy(title: &str, rows: &[AccuracyPoint], path: &Path) -> Result<()> {
     let rays: Vec<&AccuracyPoint> = rows.iter().filter(|r| r.trace_s > 0.0).collect();
-    canvas::render_png(path, (900, 620), |root| {
-        let lx = |r: &AccuracyPoint| (r.rays as f64).log10();
-        let ly = |v: f64| v.max(1e-12).log10();
-        let xs: Vec<f64> = rays.iter().map(|r| lx(r)).collect();
-        let ys: Vec<f64> = rays
-            .iter()
-            .flat_map(|r| [Some(r.rel_stderr), r.ref_error])
-            .flatten()
-            .filter(|v| v.is_finite() && *v > 0.0)
-            .map(ly)
-            .collect();
-        let (x0, x1) = log_range(&xs);
-        let (y0, y1) = log_range(&ys);
-        let xt = ticks_125(x0, x1);
-        let yt = ticks_125(y0, y1);
-        let xfmt = |v: f64| count_label(10f64.powf(v));
-        let yfmt = |v: f64| percent_label(10f64.powf(v));
-        let heading = format!("What accuracy costs: {title}");
-        let (_, h) = root.dim_in_pixel();
-        let (plot, note) = root.split_vertically(h as i32 - NOTE_H);
-        let ax = Axes::draw(
-            &plot,
-            &AxesSpec {
-                heading: &heading,
-                x: (x0, x1),
-                y: (y0, y1),
-                xticks: &xt,
-                yticks: &yt,
-                xfmt: &xfmt,
-                yfmt: &yfmt,
-                xlabel: "rays per incident direction (log scale); along the top: each run's tracing time",
-                ylabel: "relative lobe error (log scale)",
-            },
-        )?;
-        let root = &plot;
-        // One pair of curves per sampling, in the order the rows give them.
-        let mut modes: Vec<&'static str> = Vec::new();
-        for r in &rays {
-            if !modes.contains(&r.sampling) {
-                modes.push(r.sampling);
-            }
+    // One panel per effect set, in the order the rows give them, two to a row.
+    let mut sets: Vec<&'static str> = Vec::new();
+    for r in &rays {
+        if !sets.contains(&r.effects) {
+            sets.push(r.effects);
         }
-        let several = modes.len() > 1;
-        let grey = RGBColor(150, 150, 150);
-        let reference = rays.first().map_or("reference", |r| r.reference);
-        let mut legend = Vec::new();
-        let mut pts = Vec::new();
-        let mut any_re = false;
-        for (k, mode) in modes.iter().enumerate() {
-            let of_mode = || rays.iter().filter(|r| r.sampling == *mode);
-            // Errors that are not defined (infinite: no bin with two paths) are not drawn.
-            let se: Vec<(f64, f64)> = of_mode()
-                .filter(|r| r.rel_stderr.is_finite())
-                .map(|r| (lx(r), ly(r.rel_stderr)))
-                .collect();
-            let re: Vec<(f64, f64)> = of_mode()
-                .filter_map(|r| {
-                    r.ref_error
-                        .filter(|e| e.is_finite())
-                        .map(|e| (lx(r), ly(e)))
-                })
-                .collect();
-            let (cs, ce) = if several {
-                (palette(k), palette(k))
+    }
+    if sets.is_empty() {
+        sets.push("scene");
+    }
+    let cols = sets.len().min(2);
+    let grid_rows = sets.len().div_ceil(2);
+    let size = (900 * cols as u32, 620 * grid_rows as u32);
+    canvas::render_png(path, size, |root| {
+        let areas = root.split_evenly((grid_rows, cols));
+        for (area, set) in areas.iter().zip(&sets) {
+            let of_set: Vec<&AccuracyPoint> =
+                rays.iter().copied().filter(|r| r.effects == *set).collect();
+            let heading = if sets.len() > 1 || *set != "scene" {
+                format!("{title}, effects: {set}")
             } else {
-                (palette(0), palette(1))
+                title.to_string()
             };
-            if let (0, Some(&(x, y)), Some(&(xe, _))) = (k, se.first(), se.last()) {
-                // 1/√N through the first sampling's smallest run: slope −1/2 in log–log.
-                ax.dashed(root, (x, y), (xe, y - 0.5 * (xe - x)), grey)?;
-            }
-            // The reported standard error: a thin line through open circles; the measured
-            // error: a thick line through filled ones.
-            ax.line(root, &se, cs.stroke_width(1))?;
-            for &p in se.iter() {
-                root.draw(&Circle::new(ax.map(p), 4, cs.stroke_width(1)))?;
-            }
-            ax.line(root, &re, ce.stroke_width(2))?;
-            for &p in re.iter() {
-                root.draw(&Circle::new(ax.map(p), 4, ce.filled()))?;
-            }
-            let prefix = if several {
-                format!("{mode}: ")
-            } else {
-                String::new()
-            };
-            legend.push((
-                format!("{prefix}standard error (energy-weighted)"),
-                Mark::Dot(cs),
-            ));
-            if !re.is_empty() {
-                any_re = true;
-                let name = match reference {
-                    "largest" => "error against the largest run (correlated, see below)".into(),
-                    "independent" => "error against an independent run (its noise removed)".into(),
-                    r => format!("error against the {r} reference"),
-                };
-                legend.push((format!("{prefix}{name}"), Mark::Line(ce)));
-            }
-            pts.extend(along(&se, 16));
-            pts.extend(along(&re, 16));
-        }
-        legend.push((
-            "1/√N through the smallest run".to_string(),
-            Mark::Dashed(grey),
-        ));
-        // The tracing times hold the top; of the lower corners the legend takes the one that
-        // covers least of the lines (errors fall toward the lower right: usually the left).
-        ax.legend_clear_among(root, &legend, &pts, &[(false, true), (true, true)])?;
-        // Tracing time of each run along the top of the plot, above its ray count.
-        let small = canvas::font(11.0);
-        let y = ax.top + 4;
-        // With several samplings, the first one's times (the others' differ by little and would
-        // overprint them; accuracy.csv has every run's).
-        let first = rays.first().map(|r| r.sampling);
-        for r in rays.iter().filter(|r| Some(r.sampling) == first) {
-            let (px, _) = ax.map((lx(r), y0));
-            let t = format!("{:.2} s", r.trace_s);
-            root.draw(&PathElement::new(
-                vec![(px, ax.top), (px, ax.top + 3)],
-                grey,
-            ))?;
-            canvas::text_centred(root, &t, (px, y), &small)?;
-        }
-        if reference == "largest" && any_re {
-            let lines = [
-                "The reference is the largest run (N_ref rays) and every smaller run is a prefix of its ray stream, so",
-                "the error against it is correlated with it: in expectation the true error times √(1 − N / N_ref).",
-            ];
-            for (k, l) in lines.iter().enumerate() {
-                canvas::text(&note, l, (ax.left, 4 + 16 * k as i32), &small)?;
-            }
+            panel(area, &heading, &of_set)?;
         }
         Ok(())
     })
+}
+
+/// One effect set's curves (`rays`) on `root`, headed "What accuracy costs: `title`".
+fn panel(root: &canvas::Area, title: &str, rays: &[&AccuracyPoint]) -> canvas::DrawResult {
+    let lx = |r: &AccuracyPoint| (r.rays as f64).log10();
+    let ly = |v: f64| v.max(1e-12).log10();
+    let xs: Vec<f64> = rays.iter().map(|r| lx(r)).collect();
+    let ys: Vec<f64> = rays
+        .iter()
+        .flat_map(|r| [Some(r.rel_stderr), r.ref_error])
+        .flatten()
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .map(ly)
+        .collect();
+    let (x0, x1) = log_range(&xs);
+    let (y0, y1) = log_range(&ys);
+    let xt = ticks_125(x0, x1);
+    let yt = ticks_125(y0, y1);
+    let xfmt = |v: f64| count_label(10f64.powf(v));
+    let yfmt = |v: f64| percent_label(10f64.powf(v));
+    let heading = format!("What accuracy costs: {title}");
+    let (_, h) = root.dim_in_pixel();
+    let (plot, note) = root.split_vertically(h as i32 - NOTE_H);
+    let ax = Axes::draw(
+        &plot,
+        &AxesSpec {
+            heading: &heading,
+            x: (x0, x1),
+            y: (y0, y1),
+            xticks: &xt,
+            yticks: &yt,
+            xfmt: &xfmt,
+            yfmt: &yfmt,
+            xlabel: "rays per incident direction (log scale); along the top: each run's tracing time",
+            ylabel: "relative lobe error (log scale)",
+        },
+    )?;
+    let root = &plot;
+    // One pair of curves per sampling, in the order the rows give them.
+    let mut modes: Vec<&'static str> = Vec::new();
+    for r in rays {
+        if !modes.contains(&r.sampling) {
+            modes.push(r.sampling);
+        }
+    }
+    let several = modes.len() > 1;
+    let grey = RGBColor(150, 150, 150);
+    let reference = rays.first().map_or("reference", |r| r.reference);
+    let mut legend = Vec::new();
+    let mut pts = Vec::new();
+    let mut any_re = false;
+    for (k, mode) in modes.iter().enumerate() {
+        let of_mode = || rays.iter().filter(|r| r.sampling == *mode);
+        // Errors that are not defined (infinite: no bin with two paths) are not drawn.
+        let se: Vec<(f64, f64)> = of_mode()
+            .filter(|r| r.rel_stderr.is_finite())
+            .map(|r| (lx(r), ly(r.rel_stderr)))
+            .collect();
+        let re: Vec<(f64, f64)> = of_mode()
+            .filter_map(|r| {
+                r.ref_error
+                    .filter(|e| e.is_finite())
+                    .map(|e| (lx(r), ly(e)))
+            })
+            .collect();
+        let (cs, ce) = if several {
+            (palette(k), palette(k))
+        } else {
+            (palette(0), palette(1))
+        };
+        if let (0, Some(&(x, y)), Some(&(xe, _))) = (k, se.first(), se.last()) {
+            // 1/√N through the first sampling's smallest run: slope −1/2 in log–log.
+            ax.dashed(root, (x, y), (xe, y - 0.5 * (xe - x)), grey)?;
+        }
+        // The reported standard error: a thin line through open circles; the measured
+        // error: a thick line through filled ones.
+        ax.line(root, &se, cs.stroke_width(1))?;
+        for &p in se.iter() {
+            root.draw(&Circle::new(ax.map(p), 4, cs.stroke_width(1)))?;
+        }
+        ax.line(root, &re, ce.stroke_width(2))?;
+        for &p in re.iter() {
+            root.draw(&Circle::new(ax.map(p), 4, ce.filled()))?;
+        }
+        let prefix = if several {
+            format!("{mode}: ")
+        } else {
+            String::new()
+        };
+        legend.push((
+            format!("{prefix}standard error (energy-weighted)"),
+            Mark::Dot(cs),
+        ));
+        if !re.is_empty() {
+            any_re = true;
+            let name = match reference {
+                "largest" => "error against the largest run (correlated, see below)".into(),
+                "independent" => "error against an independent run (its noise removed)".into(),
+                r => format!("error against the {r} reference"),
+            };
+            legend.push((format!("{prefix}{name}"), Mark::Line(ce)));
+        }
+        pts.extend(along(&se, 16));
+        pts.extend(along(&re, 16));
+    }
+    legend.push((
+        "1/√N through the smallest run".to_string(),
+        Mark::Dashed(grey),
+    ));
+    // The tracing times hold the top; of the lower corners the legend takes the one that
+    // covers least of the lines (errors fall toward the lower right: usually the left).
+    ax.legend_clear_among(root, &legend, &pts, &[(false, true), (true, true)])?;
+    // Tracing time of each run along the top of the plot, above its ray count.
+    let small = canvas::font(11.0);
+    let y = ax.top + 4;
+    // With several samplings, the first one's times (the others' differ by little and would
+    // overprint them; accuracy.csv has every run's).
+    let first = rays.first().map(|r| r.sampling);
+    for r in rays.iter().filter(|r| Some(r.sampling) == first) {
+        let (px, _) = ax.map((lx(r), y0));
+        let t = format!("{:.2} s", r.trace_s);
+        root.draw(&PathElement::new(
+            vec![(px, ax.top), (px, ax.top + 3)],
+            grey,
+        ))?;
+        canvas::text_centred(root, &t, (px, y), &small)?;
+    }
+    if reference == "largest" && any_re {
+        let lines = [
+            "The reference is the largest run (N_ref rays) and every smaller run is a prefix of its ray stream, so",
+            "the error against it is correlated with it: in expectation the true error times √(1 − N / N_ref).",
+        ];
+        for (k, l) in lines.iter().enumerate() {
+            canvas::text(&note, l, (ax.left, 4 + 16 * k as i32), &small)?;
+        }
+    }
+    Ok(())
 }

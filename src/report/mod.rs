@@ -118,12 +118,6 @@ impl EnsembleReport {
         }])
     }
 
-    /// Degrees of freedom of the table's standard errors: R − 1 for an ensemble (estimated
-    /// from the spread of R realizations), infinite for one tile (from its many paths).
-    pub fn stderr_dof(&self) -> f64 {
-        crate::table::stderr_dof(self.realizations)
-    }
-
     /// The ensemble's surface statistics: one tile's for a single realization. For an ensemble,
     /// the measured α's, the field's α and the RMS height are RMS over the realizations (the
     /// ensemble's own), the principal axes their mean, the height range spans them all, and the requested values and counts
@@ -179,4 +173,13 @@ pub struct RunReport {
     /// With `table.orders`: per incident direction, the results of the paths that left after
     /// exactly 1, 2 and ≥ 3 bounces ([`crate::table::ORDERS`]); empty otherwise.
     pub orders: Vec<Vec<IncidentResult>>,
+}
+
+impl RunReport {
+    /// Degrees of freedom of the table's standard errors ([`crate::table::stderr_dof`]): R − 1
+    /// for an ensemble, K − 1 for one tile in K replicates, infinite for one tile of
+    /// independent rays.
+    pub fn stderr_dof(&self) -> f64 {
+        crate::table::stderr_dof(self.ensemble.realizations, self.scene.beam().replicates)
+    }
 }

@@ -119,13 +119,7 @@ impl RunTable {
     /// (the spread between them), K − 1 for one tile traced in K replicates (a stratified or
     /// Sobol beam, [`crate::table::replicates`]), infinite for one tile of independent rays.
     pub fn stderr_dof(&self) -> f64 {
-        let r = self.ensemble.realizations;
-        let k = self.scene.beam().replicates as usize;
-        if r <= 1 && k > 1 {
-            (k - 1) as f64
-        } else {
-            self.ensemble.stderr_dof()
-        }
+        crate::table::stderr_dof(self.ensemble.realizations, self.scene.beam().replicates)
     }
 
     /// The table of a fresh run.

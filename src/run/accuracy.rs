@@ -17,7 +17,7 @@ use crate::report::IncidentResult;
 use crate::run::pipeline::trace;
 use crate::scene::{Sampling, Scene};
 use crate::table::{Binning, Tally};
-use crate::tile::build_surface;
+use crate::tile::{Surface, build_surface};
 use crate::trace::Grid;
 use std::io::Write;
 use std::time::Instant;
@@ -97,6 +97,71 @@ pub fn time_for_error(rel_stderr: f64, trace_s: f64, target: f64) -> f64 {
     trace_s * (rel_stderr / target).powi(2)
 }
 
+/// Which effects a study's runs simulate: the scene's own, or one of the four sets from the
+/// cheapest to the whole simulation. Every set but the scene's own replaces the scene's
+/// `[effects]`; the surface, material, beam and table stay the scene's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EffectSet {
+    /// The scene's `[effects]` as they are.
+    Scene,
+    /// No shadowing, no masking, one bounce: facets lit by projected area (the table is known
+    /// exactly, so it is the reference).
+    NdfOnly,
+    /// The beam's first hit traced, the reflected ray leaves: shadowing alone.
+    Shadowing,
+    /// Shadowing and masking, one bounce (a path that hits the surface again is terminated).
+    SingleBounce,
+    /// Shadowing, masking and interreflection: the scene's `max_bounces` where the scene has
+    /// masking on, else 32 (the default).
+    Full,
+}
+
+impl EffectSet {
+    /// The four sets of `--effects all`, cheapest first.
+    pub const ALL: [EffectSet; 4] = [
+        EffectSet::NdfOnly,
+        EffectSet::Shadowing,
+        EffectSet::SingleBounce,
+        EffectSet::Full,
+    ];
+
+    /// The set's name in accuracy.csv and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            EffectSet::Scene => "scene",
+            EffectSet::NdfOnly => "ndf-only",
+            EffectSet::Shadowing => "shadowing",
+            EffectSet::SingleBounce => "single",
+            EffectSet::Full => "full",
+        }
+    }
+
+    /// The set named `name` ([`EffectSet::name`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        [EffectSet::Scene]
+            .into_iter()
+            .chain(Self::ALL)
+            .find(|e| e.name() == name)
+    }
+
+    /// `scene` with this set's effects.
+    pub fn apply(self, scene: &Scene) -> Result<Scene> {
+        let e = &scene.effects;
+        let (shadowing, masking, bounces) = match self {
+            EffectSet::Scene => return Ok(scene.clone()),
+            EffectSet::NdfOnly => (false, false, 1),
+            EffectSet::Shadowing => (true, false, 1),
+            EffectSet::SingleBounce => (true, true, 1),
+            EffectSet::Full => (true, true, if e.masking { e.max_bounces } else { 32 }),
+        };
+        scene.edit(|p| {
+            p.effects.shadowing = shadowing;
+            p.effects.masking = masking;
+            p.effects.max_bounces = bounces;
+        })
+    }
+}
+
 /// Fewest rays per direction an accuracy study accepts: it compares ray counts rays/2^k
 /// (rounded down, at least 1), and those include two distinct counts exactly when rays ≥ 2;
 /// with one ray every level is the same single-ray run and there is nothing to compare.
@@ -109,6 +174,8 @@ pub struct AccuracyRow {
     pub study: &'static str,
     /// The beam's sampling ([`Sampling::name`]).
     pub sampling: &'static str,
+    /// The effects simulated ([`EffectSet::name`]).
+    pub effects: &'static str,
     /// Its replicates (`beam.replicates`; 1 for independent rays).
     pub replicates: u32,
     /// Mesh vertices of the surface traced (sample points after duplicates were merged).
@@ -151,6 +218,7 @@ impl AccuracyRow {
             ref_error: self.ref_error,
             reference: self.reference,
             sampling: self.sampling,
+            effects: self.effects,
         }
     }
 }
@@ -165,6 +233,9 @@ pub struct StudyOptions {
     /// The beam samplings the ray study runs, each at every ray count (the point study uses
     /// the scene's own).
     pub samplings: Vec<Sampling>,
+    /// The effect sets the ray study runs, each with every sampling (the point study uses the
+    /// scene's own effects).
+    pub effects: Vec<EffectSet>,
     /// Where no exact reference exists, a factor F > 0 makes the reference an independent run
     /// of F × rays rays with a beam stream of its own; 0 makes it each sampling's largest run.
     pub reference_factor: u64,
@@ -182,6 +253,7 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
             levels,
             points_levels,
             samplings: vec![scene.beam().sampling],
+            effects: vec![EffectSet::Scene],
             reference_factor: 0,
         },
     )
@@ -195,7 +267,7 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
 /// difference and e_ref the reference's energy-weighted standard error with the same weights.
 /// `beam.rays` below [`MIN_RAYS`] is an error.
 pub fn study_with(scene: &Scene, opts: &StudyOptions) -> Result<Vec<AccuracyRow>> {
-    let (levels, points_levels) = (opts.levels, opts.points_levels);
+    let points_levels = opts.points_levels;
     if scene.beam.rays < MIN_RAYS {
         return Err(crate::Error::field(
             "beam.rays",
@@ -210,91 +282,9 @@ pub fn study_with(scene: &Scene, opts: &StudyOptions) -> Result<Vec<AccuracyRow>
     let mut rows = Vec::new();
     let surface = build_surface(&scene.surface, scene.seed)?;
     let grid = Grid::build(&surface.mesh);
-    let exact_ok =
-        !scene.effects.shadowing && !scene.effects.masking && scene.effects.max_bounces == 1;
-    let binning = Binning::new(scene.table.theta_bins, scene.table.phi_bins);
-    let exact_ref: Option<Vec<Vec<f64>>> = exact_ok.then(|| {
-        scene
-            .beam
-            .incident
-            .iter()
-            .map(|i| {
-                let wi = direction(i.theta_i_deg.to_radians(), i.phi_i_deg.to_radians());
-                exact::ndf_only_brdf(&surface.mesh, wi, &scene.material.fresnel, 0, binning).0
-            })
-            .collect()
-    });
-    // An independent reference: the scene's own sampling at F × rays, on a beam stream no run
-    // of the study uses.
-    let independent_ref: Option<(Vec<IncidentResult>, u64)> =
-        match (&exact_ref, opts.reference_factor) {
-            (None, f) if f > 0 => {
-                let rays = scene.beam.rays.saturating_mul(f);
-                let s = scene.with_rays(rays)?;
-                let seed = crate::rng::stream_key(scene.seed, crate::rng::tag::REFERENCE, &[]);
-                let (res, _) =
-                    crate::run::pipeline::trace_with(&s, seed, &surface.mesh, &grid, rays, &|_| {});
-                Some((res, rays))
-            }
-            _ => None,
-        };
-    let ref_table = independent_ref.as_ref().map(|(r, _)| brdf_table(r));
-    let ref_se = independent_ref.as_ref().map(|(r, _)| stderr_table(r));
-    let mut counts: Vec<u64> = (0..levels)
-        .rev()
-        .map(|k| scene.beam.rays.checked_shr(k).unwrap_or(0).max(1))
-        .collect();
-    counts.dedup();
-    for &sampling in &opts.samplings {
-        let s = scene.with_sampling(sampling)?;
-        let mut runs = Vec::new();
-        for &rays in &counts {
-            // A count too small for the replicates is left out of this sampling's curve (the
-            // study traces one tile).
-            if rays < u64::from(s.beam.replicates) {
-                continue;
-            }
-            let t = Instant::now();
-            let (res, trace_s) = trace(&s, &surface.mesh, &grid, rays);
-            runs.push((rays, res, trace_s, t.elapsed().as_secs_f64()));
-        }
-        let largest = runs.last().map(|r| brdf_table(&r.1)).unwrap_or_default();
-        let n = runs.len();
-        for (i, (rays, res, trace_s, wall_s)) in runs.into_iter().enumerate() {
-            let (reference, err, ref_stderr) = match (&exact_ref, &ref_table, &ref_se) {
-                (Some(e), _, _) => ("exact", Some(lobe_rel_error(&res, e)), Some(0.0)),
-                (None, Some(t), Some(se)) => {
-                    let (d, e) = lobe_rel_error_against(&res, t, se);
-                    (
-                        "independent",
-                        Some((d * d - e * e).max(0.0).sqrt()),
-                        Some(e),
-                    )
-                }
-                _ => (
-                    "largest",
-                    (i + 1 < n).then(|| lobe_rel_error(&res, &largest)),
-                    None,
-                ),
-            };
-            rows.push(AccuracyRow {
-                study: "rays",
-                sampling: sampling.name(),
-                replicates: s.beam.replicates,
-                points: surface.report.points,
-                rays,
-                trace_s,
-                wall_s,
-                rel_stderr: lobe_rel_stderr(&res),
-                albedo: res[0].tally.albedo()[0],
-                albedo_stderr: res[0].tally.albedo_stderr()[0],
-                ref_error: err,
-                ref_stderr,
-                reference_rays: independent_ref.as_ref().map(|r| r.1),
-                alpha_measured: surface.report.alpha_measured,
-                reference,
-            });
-        }
+    for &set in &opts.effects {
+        let s = set.apply(scene)?;
+        rows.extend(ray_study(&s, set, &surface, &grid, opts)?);
     }
     if points_levels > 0 {
         let mut counts: Vec<usize> = (0..points_levels)
@@ -320,6 +310,7 @@ pub fn study_with(scene: &Scene, opts: &StudyOptions) -> Result<Vec<AccuracyRow>
             rows.push(AccuracyRow {
                 study: "points",
                 sampling: scene.beam.sampling.name(),
+                effects: EffectSet::Scene.name(),
                 replicates: scene.beam.replicates,
                 points: rep.points,
                 rays: scene.beam.rays,
@@ -333,6 +324,106 @@ pub fn study_with(scene: &Scene, opts: &StudyOptions) -> Result<Vec<AccuracyRow>
                 reference_rays: None,
                 alpha_measured: rep.alpha_measured,
                 reference: "largest",
+            });
+        }
+    }
+    Ok(rows)
+}
+
+/// The ray-count study of `opts` for one effect set: `scene` already carries the set's effects.
+fn ray_study(
+    scene: &Scene,
+    set: EffectSet,
+    surface: &Surface,
+    grid: &Grid,
+    opts: &StudyOptions,
+) -> Result<Vec<AccuracyRow>> {
+    let levels = opts.levels;
+    let mut rows = Vec::new();
+    let exact_ok =
+        !scene.effects.shadowing && !scene.effects.masking && scene.effects.max_bounces == 1;
+    let binning = Binning::new(scene.table.theta_bins, scene.table.phi_bins);
+    let exact_ref: Option<Vec<Vec<f64>>> = exact_ok.then(|| {
+        scene
+            .beam
+            .incident
+            .iter()
+            .map(|i| {
+                let wi = direction(i.theta_i_deg.to_radians(), i.phi_i_deg.to_radians());
+                exact::ndf_only_brdf(&surface.mesh, wi, &scene.material.fresnel, 0, binning).0
+            })
+            .collect()
+    });
+    // An independent reference: the scene's own sampling at F × rays, on a beam stream no run
+    // of the study uses.
+    let independent_ref: Option<(Vec<IncidentResult>, u64)> =
+        match (&exact_ref, opts.reference_factor) {
+            (None, f) if f > 0 => {
+                let rays = scene.beam.rays.saturating_mul(f);
+                let s = scene.with_rays(rays)?;
+                let seed = crate::rng::stream_key(scene.seed, crate::rng::tag::REFERENCE, &[]);
+                let (res, _) =
+                    crate::run::pipeline::trace_with(&s, seed, &surface.mesh, grid, rays, &|_| {});
+                Some((res, rays))
+            }
+            _ => None,
+        };
+    let ref_table = independent_ref.as_ref().map(|(r, _)| brdf_table(r));
+    let ref_se = independent_ref.as_ref().map(|(r, _)| stderr_table(r));
+    let mut counts: Vec<u64> = (0..levels)
+        .rev()
+        .map(|k| scene.beam.rays.checked_shr(k).unwrap_or(0).max(1))
+        .collect();
+    counts.dedup();
+    for &sampling in &opts.samplings {
+        let s = scene.with_sampling(sampling)?;
+        let mut runs = Vec::new();
+        for &rays in &counts {
+            // A count too small for the replicates is left out of this sampling's curve (the
+            // study traces one tile).
+            if rays < u64::from(s.beam.replicates) {
+                continue;
+            }
+            let t = Instant::now();
+            let (res, trace_s) = trace(&s, &surface.mesh, grid, rays);
+            runs.push((rays, res, trace_s, t.elapsed().as_secs_f64()));
+        }
+        let largest = runs.last().map(|r| brdf_table(&r.1)).unwrap_or_default();
+        let n = runs.len();
+        for (i, (rays, res, trace_s, wall_s)) in runs.into_iter().enumerate() {
+            let (reference, err, ref_stderr) = match (&exact_ref, &ref_table, &ref_se) {
+                (Some(e), _, _) => ("exact", Some(lobe_rel_error(&res, e)), Some(0.0)),
+                (None, Some(t), Some(se)) => {
+                    let (d, e) = lobe_rel_error_against(&res, t, se);
+                    (
+                        "independent",
+                        Some((d * d - e * e).max(0.0).sqrt()),
+                        Some(e),
+                    )
+                }
+                _ => (
+                    "largest",
+                    (i + 1 < n).then(|| lobe_rel_error(&res, &largest)),
+                    None,
+                ),
+            };
+            rows.push(AccuracyRow {
+                study: "rays",
+                sampling: sampling.name(),
+                effects: set.name(),
+                replicates: s.beam.replicates,
+                points: surface.report.points,
+                rays,
+                trace_s,
+                wall_s,
+                rel_stderr: lobe_rel_stderr(&res),
+                albedo: res[0].tally.albedo()[0],
+                albedo_stderr: res[0].tally.albedo_stderr()[0],
+                ref_error: err,
+                ref_stderr,
+                reference_rays: independent_ref.as_ref().map(|r| r.1),
+                alpha_measured: surface.report.alpha_measured,
+                reference,
             });
         }
     }
@@ -358,7 +449,7 @@ fn per_bin(results: &[IncidentResult], f: impl Fn(&Tally, usize) -> f64) -> Vec<
 }
 
 /// Header of accuracy.csv.
-pub const CSV_HEADER: &str = "study,points,rays,trace_s,wall_s,rel_stderr,albedo,albedo_stderr,ref_error,reference,alpha_measured,sampling,replicates,ref_stderr,reference_rays";
+pub const CSV_HEADER: &str = "study,points,rays,trace_s,wall_s,rel_stderr,albedo,albedo_stderr,ref_error,reference,alpha_measured,sampling,replicates,ref_stderr,reference_rays,effects";
 
 /// A number for accuracy.csv: empty when not finite.
 fn field(v: f64) -> String {
@@ -377,7 +468,7 @@ pub fn write_csv<W: Write>(rows: &[AccuracyRow], w: &mut W) -> std::io::Result<(
         let e = r.ref_error.map(field).unwrap_or_default();
         writeln!(
             w,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.study,
             r.points,
             r.rays,
@@ -392,7 +483,8 @@ pub fn write_csv<W: Write>(rows: &[AccuracyRow], w: &mut W) -> std::io::Result<(
             r.sampling,
             r.replicates,
             r.ref_stderr.map(field).unwrap_or_default(),
-            r.reference_rays.map(|n| n.to_string()).unwrap_or_default()
+            r.reference_rays.map(|n| n.to_string()).unwrap_or_default(),
+            r.effects
         )?;
     }
     Ok(())

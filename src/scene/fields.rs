@@ -314,7 +314,7 @@ pub const FIELDS: &[FieldDoc] = &[
     field(
         "beam.sampling",
         "string",
-        "`\"independent\"`",
+        "`\"sobol\"` (`\"independent\"` below 2 rays per tile)",
         "`\"independent\"`, `\"stratified\"`, `\"sobol\"`",
         "Where the rays start on the tile: Owen-scrambled Sobol points, one multi-jittered \
          point per stratum of a grid, or independent uniform points. Sobol and stratified \
@@ -324,7 +324,7 @@ pub const FIELDS: &[FieldDoc] = &[
     field(
         "beam.replicates",
         "integer",
-        "1 (independent); 8 for one tile, 2 for an ensemble, at most the rays per tile",
+        "1 (independent); 16 for one tile, 2 for an ensemble, at most the rays per tile",
         "1 with `\"independent\"`; 2 to 64 otherwise, at most `beam.rays` / realizations",
         "Independent replicates the rays of each direction and tile are dealt into (ray g into \
          replicate g mod K, each with its own scramble); the spread between them is the \

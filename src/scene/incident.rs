@@ -69,15 +69,16 @@ pub(super) fn beam(raw: RawBeam, realizations: usize) -> Result<Beam> {
 }
 
 /// `beam.replicates` when the scene does not give it, for `per_tile` rays per direction and
-/// tile: 1 for independent rays, else 8 for one tile (whose errors come from the replicates
-/// alone) and 2 for an ensemble (whose errors come from the spread between tiles; the
+/// tile: 1 for independent rays, else 16 for one tile (whose errors come from the replicates
+/// alone, on 15 degrees of freedom like those of the default 16-tile ensemble) and 2 for an
+/// ensemble (whose errors come from the spread between tiles; the
 /// replicates give each tile's ray error), but never more than `per_tile` (each replicate
 /// needs a ray).
 pub fn default_replicates(sampling: Sampling, realizations: usize, per_tile: u64) -> u32 {
     let k = match sampling {
         Sampling::Independent => return 1,
         _ if realizations > 1 => 2,
-        _ => 8,
+        _ => 16,
     };
     k.min(per_tile.min(u64::from(u32::MAX)) as u32).max(1)
 }
@@ -88,7 +89,9 @@ pub fn default_replicates(sampling: Sampling, realizations: usize, per_tile: u64
 fn sampling(raw: &RawBeam, rays: u64, realizations: usize) -> Result<(Sampling, u32)> {
     let per_tile = rays / realizations.max(1) as u64;
     let sampling = match raw.sampling.as_deref() {
-        None => Sampling::Independent,
+        // Sobol starts by default; a tile of one ray can only have independent ones.
+        None if per_tile < 2 => Sampling::Independent,
+        None => Sampling::Sobol,
         Some(s) => Sampling::from_name(s).ok_or_else(|| {
             Error::field(
                 "beam.sampling",

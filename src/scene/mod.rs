@@ -306,8 +306,13 @@ impl Scene {
     }
 
     /// The same scene with its rays' starts placed by `sampling`, in the default number of
-    /// replicates for it ([`default_replicates`]).
+    /// replicates for it ([`default_replicates`]); the scene itself when it already uses
+    /// `sampling` (its `beam.replicates` kept).
     pub fn with_sampling(&self, sampling: Sampling) -> Result<Scene> {
+        if sampling == self.beam.sampling {
+            // The scene's own sampling keeps its own `beam.replicates`.
+            return Ok(self.clone());
+        }
         self.edit(|p| {
             let per_tile = p.beam.rays / p.surface.realizations.max(1) as u64;
             p.beam.sampling = sampling;

@@ -43,12 +43,16 @@ pub struct Ensemble {
     pub albedo_of: Vec<Vec<f64>>,
 }
 
-/// Degrees of freedom of the standard errors of a table of `realizations` tiles: R − 1 for an
-/// ensemble (estimated from the spread of R values), infinite for one tile (from its many
+/// Degrees of freedom of the standard errors of a table of `realizations` tiles whose rays
+/// were dealt into `replicates` replicates per tile: R − 1 for an ensemble (estimated from the
+/// spread of R values), K − 1 for one tile traced in K replicates (a stratified or Sobol beam,
+/// [`crate::table::replicates`]), infinite for one tile of independent rays (from its many
 /// paths).
-pub fn stderr_dof(realizations: usize) -> f64 {
+pub fn stderr_dof(realizations: usize, replicates: u32) -> f64 {
     if realizations > 1 {
         (realizations - 1) as f64
+    } else if replicates > 1 {
+        f64::from(replicates - 1)
     } else {
         f64::INFINITY
     }

@@ -83,8 +83,9 @@ pub fn rotated_difference(
     a: &IncidentResult,
     b: &IncidentResult,
 ) -> std::result::Result<Chi2Test, StatsError> {
-    // An ensemble's errors are estimated on R − 1 degrees of freedom (stats module notes).
-    let dof = |r: &IncidentResult| crate::table::stderr_dof(r.realizations());
+    // An ensemble's errors are estimated on R − 1 degrees of freedom (stats module notes); the
+    // check's scenes have independent rays (one replicate).
+    let dof = |r: &IncidentResult| crate::table::stderr_dof(r.realizations(), 1);
     let (nt, np) = BINS;
     let idx_a: Vec<usize> = (0..nt * np).collect();
     let idx_b: Vec<usize> = idx_a.iter().map(|&k| rotated_bin(k)).collect();
