@@ -280,6 +280,14 @@ enum Command {
         /// and .svg).
         #[arg(long)]
         panels: bool,
+        /// One value scale per column of lobes.png (every plane of incidence shares one,
+        /// every cross plane another), so rows can be compared; default: one per panel,
+        /// labelled.
+        #[arg(long)]
+        shared_scale: bool,
+        /// Each hemisphere map over its own colour range; default: one range for all maps.
+        #[arg(long)]
+        per_panel_colour: bool,
         #[command(flatten)]
         spheres: SphereArgs,
     },
@@ -587,6 +595,8 @@ fn real_main_run(cli: Cli) -> Result<()> {
             run_dir,
             log,
             panels,
+            shared_scale,
+            per_panel_colour,
             spheres,
         }) => {
             let table = microsurf::io::read::read_run_dir(&run_dir)?;
@@ -600,6 +610,8 @@ fn real_main_run(cli: Cli) -> Result<()> {
                 lights: spheres.lights(),
                 models,
                 panels,
+                shared_lobe_scale: shared_scale,
+                per_panel_colour,
                 ..Default::default()
             };
             for p in plot::plot_table(&table, &run_dir, &opts)? {

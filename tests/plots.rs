@@ -721,3 +721,69 @@ fn the_smith_and_overlay_pictures_name_every_series_and_keep_their_text_on_the_c
     assert_eq!(texts.len(), log.len());
     assert!(texts.iter().any(|t| t == "glossy") && texts.iter().any(|t| t == "rough"));
 }
+
+#[test]
+fn a_shared_lobe_scale_is_one_per_column_and_holds_every_row() {
+    // With `shared`, every plane-of-incidence panel states one range and every cross-plane
+    // panel another; each holds the largest value of its column, so no row's data is cut, and
+    // the cross planes' range is below the planes of incidence (θi = 0°, 30°, 75°, seed 7).
+    let report = small_run(0.2, &[0.0, 30.0, 75.0], 20_000, (18, 36));
+    let table = RunTable::from_report(&report);
+    let rows = plot::lobe_rows(&table, 0, &[]);
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("lobes.png");
+    let opts = plot::LobeOptions {
+        shared: true,
+        ..plot::LobeOptions::default()
+    };
+    let (done, log) = plot::record_text(|| plot::render_lobes("test", &rows, &opts, &path));
+    done.unwrap();
+    assert_inside("lobes.png", &log, png(&path).dimensions());
+    let ranges: Vec<f64> = log
+        .iter()
+        .filter_map(|b| {
+            b.text
+                .strip_prefix("radius: BRDF (1/sr), 0 to ")?
+                .strip_suffix(" in every panel of this column")?
+                .parse()
+                .ok()
+        })
+        .collect();
+    assert_eq!(
+        ranges.len(),
+        6,
+        "each polar panel states the column's range"
+    );
+    let max = |pick: fn(&plot::LobeRow) -> &plot::LobePanel| {
+        rows.iter()
+            .flat_map(|r| pick(r).slice.points.iter().map(|q| q.brdf))
+            .fold(0.0, f64::max)
+    };
+    let (plane, cross) = (max(|r| &r.in_plane), max(|r| &r.cross_plane));
+    // Panels are drawn row by row: plane, cross, plane, cross, …
+    for (k, hi) in ranges.iter().enumerate() {
+        let (first, m) = if k % 2 == 0 {
+            (ranges[0], plane)
+        } else {
+            (ranges[1], cross)
+        };
+        assert_eq!(*hi, first, "one range per column: {ranges:?}");
+        assert!(
+            m <= *hi && *hi <= 10.0 * m,
+            "range {hi} for a column up to {m}"
+        );
+    }
+    assert!(ranges[1] < ranges[0], "cross planes {ranges:?}");
+    // Without `shared` the rows' ranges differ (the grazing row's peak is far above).
+    let (done, log) = plot::record_text(|| {
+        plot::render_lobes("test", &rows, &plot::LobeOptions::default(), &path)
+    });
+    done.unwrap();
+    let own: Vec<&str> = log
+        .iter()
+        .filter(|b| b.text.ends_with(" in this panel"))
+        .map(|b| b.text.as_str())
+        .collect();
+    assert_eq!(own.len(), 6);
+    assert!(own.iter().any(|t| *t != own[0]), "{own:?}");
+}

@@ -198,6 +198,13 @@ fn sobol_shards_merge_to_the_one_process_run_byte_for_byte() {
     // replicates), so compare and plot accept it.
     ok(&["compare", "merged"]);
     ok(&["plot", "whole"]);
+    let lobes = || std::fs::read_to_string(d.join("whole/lobes.svg")).unwrap();
+    assert!(lobes().contains(" in this panel") && !lobes().contains("of this column"));
+    // Redrawn with one scale per column, every polar panel says so.
+    ok(&["plot", "whole", "--shared-scale", "--per-panel-colour"]);
+    assert!(
+        lobes().contains("in every panel of this column") && !lobes().contains(" in this panel")
+    );
 }
 
 #[test]

@@ -13,7 +13,12 @@
 //! Overlay curves (models) are drawn in colour on all three, each panel with its own legend in
 //! a strip under it, where it cannot cover the data; a model flagged as a degenerate or
 //! at-bound fit is drawn dashed and its legend entry says why. Each panel's scale is set by
-//! its data alone (models are clipped at its edge) and the polar panels state their range.
+//! its data alone (models are clipped at its edge) and the polar panels state their range; with
+//! [`LobeOptions::shared`] every panel of a column (every plane of incidence, polar and
+//! Cartesian, and every cross plane) has the column's scale instead, so rows can be compared.
+//! The default is per panel because a cross plane is often ten or more times below its plane of
+//! incidence and a grazing row's peak far above a normal one's: on one scale they would be a
+//! dot at the centre.
 //! With `log_scale`, radii and the value axis are logarithmic over `decades` decades below the
 //! largest value (rounded up to a decade); values below that range sit at the centre / bottom.
 
@@ -56,6 +61,12 @@ pub struct LobeOptions {
     pub log_scale: bool,
     /// Decades shown on a logarithmic scale.
     pub decades: f64,
+    /// One value scale per column of lobes.png (and for the column's panel figures) instead of
+    /// one per panel.
+    pub shared: bool,
+    /// The top of the value scale of every panel drawn with these options (rounded up as a
+    /// panel's own); `None`: each panel's own data sets it.
+    pub top: Option<f64>,
 }
 
 impl Default for LobeOptions {
@@ -63,7 +74,29 @@ impl Default for LobeOptions {
         Self {
             log_scale: false,
             decades: 4.0,
+            shared: false,
+            top: None,
         }
+    }
+}
+
+impl LobeOptions {
+    /// The options for the three columns of `rows` (plane of incidence polar, cross plane,
+    /// Cartesian plane of incidence): these options, with each column's largest data value as
+    /// its `top` when `shared`.
+    fn columns(&self, rows: &[LobeRow]) -> [LobeOptions; 3] {
+        if !self.shared {
+            return [*self; 3];
+        }
+        let top = |pick: fn(&LobeRow) -> &LobePanel| {
+            let t = rows.iter().map(|r| data_top(pick(r))).fold(0.0, f64::max);
+            LobeOptions {
+                top: Some(t),
+                ..*self
+            }
+        };
+        let plane = top(|r| &r.in_plane);
+        [plane, top(|r| &r.cross_plane), plane]
     }
 }
 
@@ -159,6 +192,7 @@ pub fn render_lobe_panels(
     dir: &Path,
 ) -> Result<Vec<PathBuf>> {
     let mut written = Vec::new();
+    let [o_plane, o_cross, o_cart] = opts.columns(rows);
     for row in rows {
         let i = row.incident;
         let head = format!(
@@ -173,7 +207,7 @@ pub fn render_lobe_panels(
                 &row.in_plane,
                 &format!("{head}: plane of incidence"),
                 Some(i.theta_i_deg),
-                opts,
+                &o_plane,
             )
         })?;
         canvas::render_png(&cross, polar_panel_size(&row.cross_plane), |area| {
@@ -182,7 +216,7 @@ pub fn render_lobe_panels(
                 &row.cross_plane,
                 &format!("{head}: cross plane"),
                 None,
-                opts,
+                &o_cross,
             )
         })?;
         canvas::render_png(&cart, cartesian_panel_size(&row.in_plane), |area| {
@@ -191,7 +225,7 @@ pub fn render_lobe_panels(
                 &row.in_plane,
                 &format!("{head}: plane of incidence"),
                 i.theta_i_deg,
-                opts,
+                &o_cart,
             )
         })?;
         for p in [plane, cross, cart] {
@@ -210,6 +244,7 @@ pub fn lobes_size(rows: usize) -> (u32, u32) {
 
 /// Renders lobes.png to `path`: a title line, then one row per entry of `rows`.
 pub fn render_lobes(title: &str, rows: &[LobeRow], opts: &LobeOptions, path: &Path) -> Result<()> {
+    let [o_plane, o_cross, o_cart] = opts.columns(rows);
     canvas::render_png(path, lobes_size(rows.len()), |root| {
         text_centred(
             root,
@@ -233,21 +268,21 @@ pub fn render_lobes(title: &str, rows: &[LobeRow], opts: &LobeOptions, path: &Pa
                 &row.in_plane,
                 &format!("{head}: plane of incidence"),
                 Some(i.theta_i_deg),
-                opts,
+                &o_plane,
             )?;
             draw_polar(
                 &b,
                 &row.cross_plane,
                 &format!("{head}: cross plane"),
                 None,
-                opts,
+                &o_cross,
             )?;
             draw_cartesian(
                 &c,
                 &row.in_plane,
                 &format!("{head}: plane of incidence"),
                 i.theta_i_deg,
-                opts,
+                &o_cart,
             )?;
         }
         Ok(())
@@ -257,6 +292,18 @@ pub fn render_lobes(title: &str, rows: &[LobeRow], opts: &LobeOptions, path: &Pa
 /// The value scale of a panel: its top is the largest value of the slice rounded up (or of the
 /// overlays when the slice is empty); error bars and overlays beyond it are cut at the top.
 fn panel_scale(panel: &LobePanel, opts: &LobeOptions) -> Scale {
+    Scale::new(
+        opts.top
+            .filter(|t| *t > 0.0)
+            .unwrap_or_else(|| data_top(panel)),
+        opts.log_scale,
+        opts.decades,
+    )
+}
+
+/// The largest simulated value of a panel (of its error bars when every value is 0, else
+/// 1 1/sr), before rounding: the top of its own scale.
+fn data_top(panel: &LobePanel) -> f64 {
     let mut max = panel
         .slice
         .points
@@ -277,7 +324,7 @@ fn panel_scale(panel: &LobePanel, opts: &LobeOptions) -> Scale {
     if max <= 0.0 {
         max = 1.0;
     }
-    Scale::new(max, opts.log_scale, opts.decades)
+    max
 }
 
 const GRID: RGBColor = RGBColor(215, 215, 215);
@@ -407,15 +454,17 @@ pub(crate) fn draw_polar(
         text_centred(area, &tick_label(v), (x, cy + 6), &font(12.0))?;
     }
     // Each panel has its own radial scale (cross planes are often far below the plane of
-    // incidence); the label says so.
+    // incidence) unless the column shares one; the label says which.
+    let whose = if opts.top.is_some() {
+        "every panel of this column"
+    } else {
+        "this panel"
+    };
     let axis = if opts.log_scale {
-        format!(
-            "radius: BRDF (1/sr), log, this panel {}",
-            tick_label(scale.hi)
-        )
+        format!("radius: BRDF (1/sr), log, {whose} {}", tick_label(scale.hi))
     } else {
         format!(
-            "radius: BRDF (1/sr), 0 to {} in this panel",
+            "radius: BRDF (1/sr), 0 to {} in {whose}",
             tick_label(scale.hi)
         )
     };

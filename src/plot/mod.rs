@@ -102,6 +102,12 @@ pub struct PlotOptions {
     /// Also each lobe panel and each hemisphere map as a figure of its own, a paper's column
     /// wide ([`lobes::render_lobe_panels`], [`hemisphere::render_hemisphere_panels`]).
     pub panels: bool,
+    /// One value scale per column of lobes.png ([`LobeOptions::shared`]; default false: one
+    /// per panel, labelled).
+    pub shared_lobe_scale: bool,
+    /// Each hemisphere map over its own colour range ([`HemisphereOptions::per_panel`];
+    /// default false: one range for all).
+    pub per_panel_colour: bool,
 }
 
 impl Default for PlotOptions {
@@ -114,6 +120,8 @@ impl Default for PlotOptions {
             models: Vec::new(),
             lights: SphereLights::default(),
             panels: false,
+            shared_lobe_scale: false,
+            per_panel_colour: false,
         }
     }
 }
@@ -160,12 +168,15 @@ pub fn plot_table(table: &RunTable, dir: &Path, opts: &PlotOptions) -> Result<Ve
     let lobe_opts = LobeOptions {
         log_scale: opts.log_lobes,
         decades: opts.decades,
+        shared: opts.shared_lobe_scale,
+        top: None,
     };
     render_lobes(&title, &lobes_by_row, &lobe_opts, &paths[0])?;
 
     let hemi = HemisphereOptions {
         log_scale: opts.log_hemisphere,
         decades: opts.decades,
+        per_panel: opts.per_panel_colour,
         ..HemisphereOptions::default()
     };
     render_hemisphere(&title, table, opts.channel, &hemi, &paths[2])?;

@@ -355,10 +355,7 @@ pub fn run_sweep_with(
         plot::render_sweep(
             &title,
             &data,
-            &LobeOptions {
-                log_scale: false,
-                decades: 4.0,
-            },
+            &LobeOptions::default(),
             &stage.path().join("sweep.png"),
         )?;
         let panels = order_panels(&rows);
