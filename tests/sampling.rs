@@ -290,3 +290,38 @@ fn bad_sampling_keys_are_refused_naming_the_field() {
         (Sampling::Independent, 1)
     );
 }
+
+#[test]
+fn a_run_directory_from_before_beam_sampling_reads_back_as_independent_rays() {
+    // run.json of a run written before `beam.sampling` existed has no sampling key: its rays
+    // were independent, whatever today's default (Sobol) is, so its errors keep infinite
+    // degrees of freedom and the reader's independent-path bounds.
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(
+        d.join("s.toml"),
+        "seed = 4\n[surface]\nalpha = 0.3\npoints = 1024\n[beam]\nrays = 20000\n\
+         theta_i_deg = [20]\nsampling = \"independent\"\n[table]\ntheta_bins = 9\nphi_bins = 18\n",
+    )
+    .unwrap();
+    let (code, _, err) = microsurf(
+        &["run", "s.toml", "--out", "old", "--no-plots", "--quiet"],
+        d,
+    );
+    assert_eq!(code, 0, "{err}");
+    let path = d.join("old/run.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let beam = json["scene"]["beam"].as_object_mut().unwrap();
+    assert!(beam.remove("sampling").is_some() && beam.remove("replicates").is_some());
+    std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap()).unwrap();
+    let table = microsurf::read_run_dir(&d.join("old")).unwrap();
+    assert_eq!(
+        (table.scene.beam().sampling, table.scene.beam().replicates),
+        (Sampling::Independent, 1)
+    );
+    assert!(table.stderr_dof().is_infinite());
+    // A scene file without the key is today's default.
+    let s = Scene::from_toml_str("[surface]\nalpha = 0.3\n", "t.toml").unwrap();
+    assert_eq!(s.beam().sampling, Sampling::Sobol);
+}

@@ -845,9 +845,16 @@ fn check_ensemble(
 
 /// run.json's `scene` object as a validated [`Scene`]: it has the scene file's field names, so
 /// it goes through the scene's own deserialiser and validation ([`Scene::from_json_value`]).
-fn scene_from_json(v: Value, path: &Path) -> Result<Scene> {
+fn scene_from_json(mut v: Value, path: &Path) -> Result<Scene> {
     if !v.is_object() {
         return Err(bad(path, "scene is not an object"));
+    }
+    // A run written before `beam.sampling` existed traced independent rays, whatever today's
+    // default is.
+    if let Some(beam) = v.get_mut("beam").and_then(Value::as_object_mut)
+        && !beam.contains_key("sampling")
+    {
+        beam.insert("sampling".into(), Value::from("independent"));
     }
     Scene::from_json_value(v, &format!("{} (scene)", path.display()))
         .map_err(|e| bad(path, format!("scene is not a valid scene: {e}")))
