@@ -1284,37 +1284,46 @@ fn sweep(scene: &Scene, out: &Path, opts: &microsurf::run::sweep::SweepOptions) 
 /// `--sampling`: comma-separated names, or "all".
 fn samplings(arg: &str) -> Result<Vec<microsurf::scene::Sampling>> {
     use microsurf::scene::Sampling;
-    if arg == "all" {
-        return Ok(microsurf::engine::gonio::sampling::ALL.to_vec());
-    }
-    let mut out = Vec::new();
-    for name in arg.split(',') {
-        let s = Sampling::from_name(name.trim()).ok_or_else(|| {
-            microsurf::Error::field(
-                "--sampling",
-                format!("{arg:?}"),
-                "\"all\" or a comma-separated list of independent, stratified, sobol",
-            )
-        })?;
-        if !out.contains(&s) {
-            out.push(s);
-        }
-    }
-    Ok(out)
+    names(
+        "--sampling",
+        arg,
+        &microsurf::engine::gonio::sampling::ALL,
+        Sampling::from_name,
+        "independent, stratified, sobol",
+    )
 }
 
+/// `--effects`: comma-separated names, or "all".
 fn effect_sets(arg: &str) -> Result<Vec<microsurf::run::accuracy::EffectSet>> {
     use microsurf::run::accuracy::EffectSet;
+    names(
+        "--effects",
+        arg,
+        &EffectSet::ALL,
+        EffectSet::from_name,
+        "scene, ndf-only, shadowing, single, full",
+    )
+}
+
+/// A flag's comma-separated list of names, each once in the order given, or "all" for `all`;
+/// a name `parse` does not know is an error naming the flag and `accepted`.
+fn names<T: Copy + PartialEq>(
+    flag: &str,
+    arg: &str,
+    all: &[T],
+    parse: impl Fn(&str) -> Option<T>,
+    accepted: &str,
+) -> Result<Vec<T>> {
     if arg == "all" {
-        return Ok(EffectSet::ALL.to_vec());
+        return Ok(all.to_vec());
     }
     let mut out = Vec::new();
     for name in arg.split(',') {
-        let s = EffectSet::from_name(name.trim()).ok_or_else(|| {
+        let s = parse(name.trim()).ok_or_else(|| {
             microsurf::Error::field(
-                "--effects",
+                flag,
                 format!("{arg:?}"),
-                "\"all\" or a comma-separated list of scene, ndf-only, shadowing, single, full",
+                format!("\"all\" or a comma-separated list of {accepted}"),
             )
         })?;
         if !out.contains(&s) {

@@ -271,17 +271,7 @@ impl Tally {
     #[inline]
     pub fn add_escaped(&mut self, bin: usize, bounces: u32, w: &[f64]) {
         debug_assert_eq!(w.len(), self.channels);
-        let base = bin * self.channels;
-        for (c, &wc) in w.iter().enumerate() {
-            self.sum_w[base + c] += wc;
-            self.sum_w2[base + c] += wc * wc;
-            self.albedo_w[c] += wc;
-            self.albedo_w2[c] += wc * wc;
-        }
-        self.rays[bin] += 1;
-        let b = (bounces.max(1) as usize - 1).min(self.by_bounce.len() - 1);
-        self.by_bounce[b] += w[0];
-        self.counters.escaped += 1;
+        self.add_escaped_to(bin, bounces, w, &[0]);
     }
 
     /// Records one escaped path whose per-channel weight `w` (one group of channels) counts in
