@@ -259,8 +259,10 @@ pub fn study(scene: &Scene, levels: u32, points_levels: u32) -> Result<Vec<Accur
     )
 }
 
-/// The accuracy study of `opts`. The reference is the exact NDF-only prediction when shadowing
-/// and masking are off and max_bounces = 1 (ray study only); otherwise an independent run of
+/// The accuracy study of `opts`: the ray study for each effect set of `opts.effects` (rows in
+/// that order, each set with its own reference), then the point study. The reference is the
+/// exact NDF-only prediction when the set's shadowing and masking are off and max_bounces = 1
+/// (ray study only); otherwise an independent run of
 /// `reference_factor` × rays rays whose beam has its own streams (so no run shares rays with
 /// it), or with factor 0 each sampling's largest run. Against an independent run the error is
 /// corrected for the reference's own noise: √(max(0, d² − e_ref²)), d the energy-weighted RMS
