@@ -746,6 +746,8 @@ impl std::error::Error for Interrupted {}
 fn run(scene: &Scene, out: &Path, how: &RunHow) -> Result<()> {
     use microsurf::io::shard::{read_shard_dir, write_shard_dir};
     use microsurf::report::partial::PartialRun;
+    // Refused before the output directory is touched: a run that cannot fit is bad input.
+    pipeline::check_memory(scene)?;
     let stage = Staging::create(out, DirKind::Run, how.force)?;
     let ckdir = checkpoint_dir(out);
     let mut state = PartialRun::new(scene, false);

@@ -72,6 +72,23 @@ fn bad_scenes_exit_2_naming_the_field_and_write_nothing() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("too large") && err.contains("MiB"), "{err}");
     assert!(!dir.path().join("huge").exists());
+    // Tables too large on a small surface: a Sobol beam's replicates each keep a table, so the
+    // message counts them and names the key.
+    let wide = SMALL
+        .replace("theta_i_deg = [0, 45]", "theta_i_deg = [0, 10, 20, 30, 40, 50, 60, 70, 80]\nphi_i_deg = [0, 10, 20, 30, 40, 50, 60, 70, 80, 90]")
+        .replace("theta_bins = 9", "theta_bins = 1800")
+        .replace("phi_bins = 18", "phi_bins = 3600");
+    std::fs::write(&scene, wide).unwrap();
+    let (code, _, err) = microsurf(
+        &["run", scene.to_str().unwrap(), "--out", "huge"],
+        dir.path(),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("16 replicates") && err.contains("beam.replicates"),
+        "{err}"
+    );
+    assert!(!dir.path().join("huge").exists());
     let (code, _, err) = microsurf(&["run", "missing.toml", "--out", "o"], dir.path());
     assert_eq!(code, 2);
     assert!(err.contains("missing.toml"), "{err}");

@@ -64,14 +64,21 @@ pub fn check_memory(scene: &Scene) -> Result<()> {
             needed_mib: need >> 20,
             available_mib: avail >> 20,
             what: format!(
-                "{} points, {} x {} bins x {} channels x {} directions",
+                "{} points, {} x {} bins x {} channels x {} directions, {} replicates",
                 scene.surface.points,
                 scene.table.theta_bins,
                 scene.table.phi_bins,
                 scene.material.channels.len(),
-                scene.beam.incident.len()
+                scene.beam.incident.len(),
+                scene.beam.replicates
             ),
-            hint: "surface.points or the table resolution".into(),
+            hint: if scene.beam.replicates > 1 {
+                "surface.points, the table resolution or beam.replicates (each replicate keeps \
+                 a table of its own)"
+                    .into()
+            } else {
+                "surface.points or the table resolution".into()
+            },
         });
     }
     Ok(())
