@@ -244,6 +244,10 @@ enum Command {
         /// Legend names, comma-separated, one per run (default: each run's surface).
         #[arg(long, value_delimiter = ',')]
         names: Vec<String>,
+        /// Also each panel as a figure of its own, a paper's column wide, beside the figure
+        /// (panel-<stem>-ti<θi>.png and .svg for --out <stem>.png).
+        #[arg(long)]
+        panels: bool,
         /// Replace an existing file.
         #[arg(long)]
         force: bool,
@@ -332,6 +336,11 @@ enum Command {
         /// Do not draw sweep.png.
         #[arg(long)]
         no_plots: bool,
+        /// Also each panel of sweep.png, orders.png and retro.png as a figure of its own, a
+        /// paper's column wide (panel-sweep-a<α>, -exponents, -errors; panel-orders-<k>,
+        /// panel-retro-<k>; .png and .svg).
+        #[arg(long, conflicts_with = "no_plots")]
+        panels: bool,
     },
     /// What accuracy costs in time: run the scene at increasing ray counts (rays/64 … rays)
     /// and write accuracy.csv (wall time, lobe error, albedo error, error against a reference).
@@ -360,6 +369,10 @@ enum Command {
         /// times the scene's rays on its own streams; 0 uses each sampling's largest run.
         #[arg(long, default_value_t = 16)]
         reference_factor: u64,
+        /// Also each panel of accuracy.png (one per effect set) as a figure of its own, a
+        /// paper's column wide (panel-accuracy-<set>.png and .svg).
+        #[arg(long)]
+        panels: bool,
         /// Worker threads (default: all cores).
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: Option<u16>,
@@ -390,6 +403,10 @@ enum Command {
         /// write (they are deleted).
         #[arg(long)]
         force: bool,
+        /// Also each panel of smith.png as a figure of its own, a paper's column wide
+        /// (panel-smith-correlated and panel-smith-separable, .png and .svg).
+        #[arg(long)]
+        panels: bool,
         /// Worker threads (default: all cores). The result does not depend on it.
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: Option<u16>,
@@ -560,8 +577,9 @@ fn real_main_run(cli: Cli) -> Result<()> {
             run_dirs,
             out,
             names,
+            panels,
             force,
-        }) => overlay(&run_dirs, &names, &out, force),
+        }) => overlay(&run_dirs, &names, &out, panels, force),
         Some(Command::Surface {
             scene,
             out,
@@ -635,6 +653,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
             rays,
             threads,
             no_plots,
+            panels,
         }) => {
             let alphas = microsurf::run::sweep::parse_alphas(&alphas).map_err(flags)?;
             let s = Scene::load(&scene)
@@ -645,6 +664,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
                 threads: threads.map(usize::from),
                 compare: CompareOptions::default(),
                 plots: !no_plots,
+                panels,
                 force,
             };
             sweep(&s, &out, &opts)
@@ -657,6 +677,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
             sampling,
             effects,
             reference_factor,
+            panels,
             threads,
         }) => {
             let s = Scene::load(&scene)
@@ -668,7 +689,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
                 effects: effect_sets(&effects)?,
                 reference_factor,
             };
-            accuracy(&s, &out, force, &opts, threads.map(usize::from))
+            accuracy(&s, &out, force, panels, &opts, threads.map(usize::from))
         }
         Some(Command::Smith {
             scene,
@@ -677,6 +698,7 @@ fn real_main_run(cli: Cli) -> Result<()> {
             rays,
             out,
             force,
+            panels,
             threads,
         }) => {
             let alphas = microsurf::run::sweep::parse_alphas(&alphas).map_err(flags)?;
@@ -688,7 +710,8 @@ fn real_main_run(cli: Cli) -> Result<()> {
                 microsurf::scene::check_realization_rays("--rays", r, s.surface().realizations)?;
                 s = s.with_rays(r)?;
             }
-            smith(&s, &alphas, &theta_i, &out, force, threads.map(usize::from))
+            let threads = threads.map(usize::from);
+            smith(&s, &alphas, &theta_i, &out, force, panels, threads)
         }
         Some(Command::Check { .. }) => unreachable!("handled in real_main"),
     }
@@ -984,7 +1007,13 @@ fn export(run_dir: &Path, format: ExportFormat, out: &Path, force: bool) -> Resu
 }
 
 /// `overlay`: the runs' plane-of-incidence lobes in one figure.
-fn overlay(dirs: &[PathBuf], names: &[String], out: &Path, force: bool) -> Result<()> {
+fn overlay(
+    dirs: &[PathBuf],
+    names: &[String],
+    out: &Path,
+    panels_too: bool,
+    force: bool,
+) -> Result<()> {
     if !names.is_empty() && names.len() != dirs.len() {
         return Err(microsurf::Error::field(
             "--names",
@@ -1005,20 +1034,7 @@ fn overlay(dirs: &[PathBuf], names: &[String], out: &Path, force: bool) -> Resul
         .into());
     }
     let [png, svg] = microsurf::plot::figure_files(&out.display().to_string()).map(PathBuf::from);
-    for f in [&png, &svg] {
-        if !force && std::fs::symlink_metadata(f).is_ok() {
-            return Err(microsurf::Error::field(
-                "--out",
-                out.display(),
-                format!(
-                    "a picture whose PNG and SVG do not exist yet ({} does; overlay replaces \
-                     files only with --force)",
-                    f.display()
-                ),
-            )
-            .into());
-        }
-    }
+    refuse_existing(&[png.clone(), svg.clone()], out, force)?;
     let tables = dirs
         .iter()
         .map(|d| microsurf::io::read::read_run_dir(d))
@@ -1049,8 +1065,46 @@ fn overlay(dirs: &[PathBuf], names: &[String], out: &Path, force: bool) -> Resul
         tables.len(),
         microsurf::engine::tile::rms_alpha(first.alpha_x, first.alpha_y)
     );
+    let panel_files: Vec<PathBuf> = if panels_too {
+        microsurf::plot::overlay::overlay_panel_names(out, &panels)
+            .iter()
+            .flat_map(|p| microsurf::plot::figure_files(&p.display().to_string()))
+            .map(PathBuf::from)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    refuse_existing(&panel_files, out, force)?;
     microsurf::plot::overlay::render_overlay(&title, &panels, out)?;
-    println!("wrote {} and {}", png.display(), svg.display());
+    if panels_too {
+        microsurf::plot::overlay::render_overlay_panels(out, &panels)?;
+    }
+    println!(
+        "wrote {} and {}{}",
+        png.display(),
+        svg.display(),
+        panel_note(panel_files.len())
+    );
+    Ok(())
+}
+
+/// Unless `force`, refuses to write the picture `--out` (`out`) when one of `files` (its PNG,
+/// SVG and panel figures) exists.
+fn refuse_existing(files: &[PathBuf], out: &Path, force: bool) -> Result<()> {
+    for f in files {
+        if !force && std::fs::symlink_metadata(f).is_ok() {
+            return Err(microsurf::Error::field(
+                "--out",
+                out.display(),
+                format!(
+                    "a picture whose files (PNG, SVG and any panel figures) do not exist yet ({} does; overlay replaces \
+                     files only with --force)",
+                    f.display()
+                ),
+            )
+            .into());
+        }
+    }
     Ok(())
 }
 
@@ -1270,15 +1324,23 @@ fn sweep(scene: &Scene, out: &Path, opts: &microsurf::run::sweep::SweepOptions) 
         .filter(|f| opts.plots && out.join(f).is_file())
         .flat_map(plot::figure_files)
         .collect();
+    let panel_files = std::fs::read_dir(out)
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter(|e| e.file_name().to_string_lossy().starts_with("panel-"))
+                .count()
+        })
+        .unwrap_or(0);
     println!(
-        "wrote {} run directories, {}{}",
+        "wrote {} run directories, {}{}{}",
         rows.len(),
         out.join("sweep.csv").display(),
         if pictures.is_empty() {
             String::new()
         } else {
             format!(" and {}", pictures.join(", "))
-        }
+        },
+        panel_note(if opts.panels { panel_files } else { 0 })
     );
     Ok(())
 }
@@ -1339,6 +1401,7 @@ fn accuracy(
     scene: &Scene,
     out: &Path,
     force: bool,
+    panels: bool,
     opts: &microsurf::run::accuracy::StudyOptions,
     threads: Option<usize>,
 ) -> Result<()> {
@@ -1361,6 +1424,11 @@ fn accuracy(
         &points,
         &stage.path().join("accuracy.png"),
     )?;
+    let panel_files = if panels {
+        microsurf::plot::accuracy::render_accuracy_panels(&points, stage.path())?.len()
+    } else {
+        0
+    };
     stage.commit()?;
     println!(
         "{:>7} {:>9} {:>12} {:>9} {:>11} {:>10} {:>12} {:>14} {:>12}",
@@ -1400,8 +1468,9 @@ fn accuracy(
         );
     }
     println!(
-        "wrote {}, accuracy.png and accuracy.svg",
-        out.join("accuracy.csv").display()
+        "wrote {}, accuracy.png and accuracy.svg{}",
+        out.join("accuracy.csv").display(),
+        panel_note(panel_files)
     );
     Ok(())
 }
@@ -1412,6 +1481,7 @@ fn smith(
     theta_i: &[f64],
     out: &Path,
     force: bool,
+    panels: bool,
     threads: Option<usize>,
 ) -> Result<()> {
     microsurf::run::smith::validate(scene, alphas, theta_i).map_err(flags)?;
@@ -1452,6 +1522,11 @@ fn smith(
         &separable,
         &stage.path().join("smith.png"),
     )?;
+    let panel_files = if panels {
+        plot::smith::render_smith_panels(&correlated, &separable, stage.path())?.len()
+    } else {
+        0
+    };
     stage.commit()?;
     println!(
         "{:>6} {:>8} {:>6} {:>8} {:>17} {:>9} {:>7} {:>9} {:>9} {:>9} {:>8} {:>7}",
@@ -1486,10 +1561,20 @@ fn smith(
         );
     }
     println!(
-        "study took {wall_s:.1} s; wrote {}, smith.json, smith.png and smith.svg",
-        out.join("smith.csv").display()
+        "study took {wall_s:.1} s; wrote {}, smith.json, smith.png and smith.svg{}",
+        out.join("smith.csv").display(),
+        panel_note(panel_files)
     );
     Ok(())
+}
+
+/// The end of a "wrote …" line for `files` single-panel figure files (PNG and SVG).
+fn panel_note(files: usize) -> String {
+    if files == 0 {
+        String::new()
+    } else {
+        format!(" and {} single-panel figures (.png and .svg)", files / 2)
+    }
 }
 
 /// An α to four decimals, or to four significant digits when it is below 1e-3 (so that

@@ -332,5 +332,27 @@ fn overlay_draws_runs_that_share_directions_and_refuses_bad_input() {
     );
     let (code, _, _) = microsurf(&["overlay", "a", "--out", "i.png"], d);
     assert_eq!(code, 2, "one run is not an overlay");
+    // --panels: one column-wide figure per shared direction beside the figure, each refused
+    // as the figure is, unless --force.
+    let panels = ["overlay", "a", "b", "--out", "p.png", "--panels"];
+    let (code, out, err) = microsurf(&panels, d);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("and 2 single-panel figures"), "{out}");
+    for f in [
+        "panel-p-ti0.png",
+        "panel-p-ti0.svg",
+        "panel-p-ti45.png",
+        "panel-p-ti45.svg",
+    ] {
+        assert!(d.join(f).is_file(), "{f}");
+    }
+    std::fs::remove_file(d.join("p.png")).unwrap();
+    std::fs::remove_file(d.join("p.svg")).unwrap();
+    let (code, _, err) = microsurf(&panels, d);
+    assert_eq!(code, 2);
+    assert!(err.contains("panel-p-ti0.png does"), "{err}");
+    assert!(!d.join("p.png").exists());
+    let (code, _, err) = microsurf(&[&panels[..], &["--force"]].concat(), d);
+    assert_eq!(code, 0, "{err}");
     assert!(!d.join("g.png").exists() && !d.join("h.png").exists() && !d.join("i.png").exists());
 }

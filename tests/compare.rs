@@ -481,14 +481,26 @@ fn compare_and_sweep_write_their_files() {
             .unwrap();
     assert_eq!(json["directions"].as_array().unwrap().len(), 2);
 
-    let args = ["sweep", "s.toml", "--alphas", "0.2,0.6", "--out", "sw"];
-    let (code, _, err) = microsurf(&args, dir.path());
-    assert_eq!(code, 0, "{err}");
+    // Twice, with --panels: the second sweep replaces the first one's panel figures.
+    let args = [
+        "sweep", "s.toml", "--alphas", "0.2,0.6", "--out", "sw", "--panels",
+    ];
+    for _ in 0..2 {
+        let (code, out, err) = microsurf(&args, dir.path());
+        assert_eq!(code, 0, "{err}");
+        assert!(out.contains("and 4 single-panel figures"), "{out}");
+    }
+    let (code, _, err) = microsurf(&[&args[..], &["--no-plots"]].concat(), dir.path());
+    assert_eq!(code, 2, "--panels draws nothing without plots: {err}");
     let sweep = std::fs::read_to_string(dir.path().join("sw/sweep.csv")).unwrap();
     assert!(sweep.starts_with("alpha_requested,alpha_measured,albedo_0,albedo_45,phong_n"));
     assert_eq!(sweep.lines().count(), 3, "{sweep}");
     for p in [
         "sw/sweep.png",
+        "sw/panel-sweep-a0.2.png",
+        "sw/panel-sweep-a0.6.svg",
+        "sw/panel-sweep-exponents.png",
+        "sw/panel-sweep-errors.svg",
         "sw/alpha_0.2/run.json",
         "sw/alpha_0.6/compare.csv",
     ] {

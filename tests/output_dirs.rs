@@ -222,9 +222,23 @@ fn sweep_and_accuracy_never_overwrite_a_users_files() {
             tmp.path(),
         );
         assert_eq!(code, 0, "{err}");
-        let (code, _, err) = microsurf(&["accuracy", &scene, "--out", "acc"], tmp.path());
+        let (code, _, err) = microsurf(
+            &["accuracy", &scene, "--out", "acc", "--panels"],
+            tmp.path(),
+        );
         assert_eq!(code, 0, "{err}");
     }
+    assert_eq!(
+        names(&tmp.path().join("acc")),
+        [
+            ".microsurf",
+            "accuracy.csv",
+            "accuracy.png",
+            "accuracy.svg",
+            "panel-accuracy-scene.png",
+            "panel-accuracy-scene.svg"
+        ]
+    );
     assert_eq!(
         names(&tmp.path().join("sw")),
         [".microsurf", "alpha_0.2", "alpha_0.3", "sweep.csv"]

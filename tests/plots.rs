@@ -280,8 +280,9 @@ fn the_cli_draws_by_default_and_plot_fails_clearly_on_a_broken_run() {
     );
 }
 
-#[test]
-fn a_sweep_picture_has_its_layout_size() {
+/// A sweep's figure data: five lobes of one small run, four exponents (the lowest at a bound)
+/// and one model's fit errors over a noise floor.
+fn sweep_data() -> plot::SweepData {
     let table = RunTable::from_report(&small_run(0.3, &[30.0], 5_000, (18, 36)));
     let rows = plot::lobe_rows(&table, 0, &[]);
     let lobe = |alpha: f64| plot::SweepLobe {
@@ -289,7 +290,7 @@ fn a_sweep_picture_has_its_layout_size() {
         theta_i_deg: 30.0,
         panel: rows[0].in_plane.clone(),
     };
-    let data = plot::SweepData {
+    plot::SweepData {
         lobes: vec![lobe(0.1), lobe(0.2), lobe(0.3), lobe(0.5), lobe(0.8)],
         blinn_phong: [(0.1, 190.0), (0.2, 45.0), (0.3, 19.0), (0.5, 5.5)]
             .map(|(alpha, n)| plot::ExponentPoint {
@@ -305,7 +306,12 @@ fn a_sweep_picture_has_its_layout_size() {
         }],
         error_label: "RMS relative error".into(),
         noise_floor: vec![(0.1, 0.02), (0.3, 0.03), (0.8, 0.04)],
-    };
+    }
+}
+
+#[test]
+fn a_sweep_picture_has_its_layout_size() {
+    let data = sweep_data();
     let tmp = tempfile::tempdir().unwrap();
     let path = tmp.path().join("sweep.png");
     let (done, log) = plot::record_text(|| {
@@ -536,27 +542,31 @@ fn every_lobe_panel_has_its_legend_and_a_model_never_rescales_it_away_from_the_d
     }
 }
 
+/// Seven runs of a ray-count study, 7 812 to 500 000 rays, 1 µs per ray, against `reference`
+/// (every run but the largest has a measured error unless the reference is exact).
+fn accuracy_rows(reference: &'static str) -> Vec<plot::accuracy::AccuracyPoint> {
+    (0..7)
+        .map(|k| {
+            let rays = 7812u64 << k;
+            plot::accuracy::AccuracyPoint {
+                rays,
+                trace_s: 1e-6 * rays as f64,
+                rel_stderr: 30.0 / (rays as f64).sqrt(),
+                ref_error: (k < 6 || reference == "exact").then(|| 35.0 / (rays as f64).sqrt()),
+                reference,
+                sampling: "independent",
+                effects: "scene",
+            }
+        })
+        .collect()
+}
+
 #[test]
 fn the_accuracy_picture_ticks_in_one_notation_and_says_when_its_reference_is_correlated() {
     // Ray counts tick as 20k / 1M and errors as percentages; each run's tracing time stands in
     // one strip at the top; against the largest run the figure says that the curve is
     // correlated with its reference, and against the exact table it does not.
-    let rows = |reference: &'static str| -> Vec<plot::accuracy::AccuracyPoint> {
-        (0..7)
-            .map(|k| {
-                let rays = 7812u64 << k;
-                plot::accuracy::AccuracyPoint {
-                    rays,
-                    trace_s: 1e-6 * rays as f64,
-                    rel_stderr: 30.0 / (rays as f64).sqrt(),
-                    ref_error: (k < 6 || reference == "exact").then(|| 35.0 / (rays as f64).sqrt()),
-                    reference,
-                    sampling: "independent",
-                    effects: "scene",
-                }
-            })
-            .collect()
-    };
+    let rows = accuracy_rows;
     let tmp = tempfile::tempdir().unwrap();
     for reference in ["largest", "exact"] {
         let path = tmp.path().join(format!("{reference}.png"));
@@ -675,16 +685,21 @@ fn panel_figures_are_a_column_wide_with_text_of_at_least_8_pt() {
     microsurf::io::write_run_dir(&report, None, &out).unwrap();
 }
 
-#[test]
-fn the_smith_and_overlay_pictures_name_every_series_and_keep_their_text_on_the_canvas() {
-    // smith.png: two panels, each with a legend naming every α and the zero line; the overlay
-    // figure: a legend naming every run. Every text inside the canvas, the SVG's the same.
-    let series = |alpha: f64, scale: f64| plot::smith::GapSeries {
+/// One α's albedo gaps at θi = 0°, 30°, 60° and 80°, growing with `scale`.
+fn gap_series(alpha: f64, scale: f64) -> plot::smith::GapSeries {
+    plot::smith::GapSeries {
         label: format!("α = {alpha}"),
         theta: vec![0.0, 30.0, 60.0, 80.0],
         gap: vec![0.0, 0.001 * scale, 0.004 * scale, 0.02 * scale],
         stderr: vec![0.0005; 4],
-    };
+    }
+}
+
+#[test]
+fn the_smith_and_overlay_pictures_name_every_series_and_keep_their_text_on_the_canvas() {
+    // smith.png: two panels, each with a legend naming every α and the zero line; the overlay
+    // figure: a legend naming every run. Every text inside the canvas, the SVG's the same.
+    let series = gap_series;
     let tmp = tempfile::tempdir().unwrap();
     let path = tmp.path().join("smith.png");
     let (done, log) = plot::record_text(|| {
@@ -786,4 +801,163 @@ fn a_shared_lobe_scale_is_one_per_column_and_holds_every_row() {
         .collect();
     assert_eq!(own.len(), 6);
     assert!(own.iter().any(|t| *t != own[0]), "{own:?}");
+}
+
+/// Two text boxes share pixels.
+fn overlap(a: &plot::TextBox, b: &plot::TextBox) -> bool {
+    a.rect.0 < b.rect.2 && b.rect.0 < a.rect.2 && a.rect.1 < b.rect.3 && b.rect.1 < a.rect.3
+}
+
+#[test]
+fn every_study_figure_has_column_panels_with_their_legends_and_text_of_at_least_8_pt() {
+    // --panels of sweep, accuracy, smith and overlay: each panel of sweep.png, orders.png,
+    // retro.png, accuracy.png, smith.png and the overlay figure as a figure of its own,
+    // COLUMN_W pixels wide. Set a column wide (240 pt) its smallest text is ≥ 8 pt (a box's
+    // height is DejaVu Sans's ascent + descent, 2384/2048 em); no text leaves the canvas or
+    // covers another; the SVG twin has the PNG's size and the same text; and the legend the
+    // full figure draws in a corner (or, for orders, above the panels) is there in full,
+    // under the frame.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let sweep = sweep_data();
+    let point = |alpha: f64, value: f64| plot::orders::Point {
+        alpha,
+        value,
+        stderr: 0.01,
+    };
+    let order_series = |name: &str, scale: f64| plot::OrderSeries {
+        name: name.into(),
+        simulated: vec![point(0.1, 0.9 * scale), point(0.5, 0.7 * scale)],
+        walk: vec![point(0.1, 0.88 * scale), point(0.5, 0.72 * scale)],
+    };
+    let orders = ["θi = 0°", "θi = 70°"].map(|h| plot::OrderPanel {
+        heading: h.into(),
+        series: vec![order_series("order 1", 1.0), order_series("order 2", 0.2)],
+    });
+    let text = plot::FigureText {
+        title: "test",
+        ylabel: "albedo of the order",
+        reference: "Smith microsurface walk",
+    };
+    let accuracy: Vec<_> = ["full", "ndf-only"]
+        .iter()
+        .flat_map(|set| {
+            accuracy_rows("largest").into_iter().map(|mut r| {
+                r.effects = set;
+                r
+            })
+        })
+        .collect();
+    let (correlated, separable) = (
+        [gap_series(0.1, 1.0), gap_series(0.3, 2.0)],
+        [gap_series(0.1, -1.0), gap_series(0.3, -2.0)],
+    );
+    let a = RunTable::from_report(&small_run(0.2, &[0.0, 45.0], 5_000, (18, 36)));
+    let b = RunTable::from_report(&small_run(0.5, &[45.0], 5_000, (18, 36)));
+    let overlay = plot::overlay::overlay_panels(&[("glossy".into(), &a), ("rough".into(), &b)]);
+    let spectra = dir.join("spectra.png");
+    let (written, log) = plot::record_text(|| -> microsurf::Result<Vec<std::path::PathBuf>> {
+        let mut w = plot::sweep::render_sweep_panels(&sweep, &plot::LobeOptions::default(), dir)?;
+        w.extend(plot::orders::render_order_panels(
+            text, &orders, "orders", dir,
+        )?);
+        w.extend(plot::accuracy::render_accuracy_panels(&accuracy, dir)?);
+        w.extend(plot::smith::render_smith_panels(
+            &correlated,
+            &separable,
+            dir,
+        )?);
+        w.extend(plot::overlay::render_overlay_panels(&spectra, &overlay)?);
+        Ok(w)
+    });
+    let written = written.unwrap();
+    let mut names: Vec<String> = written
+        .iter()
+        .step_by(2)
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    let mut expected: Vec<String> = plot::sweep::sweep_panel_names(&sweep);
+    expected.extend(plot::orders::order_panel_names("orders", 2));
+    expected.extend(plot::accuracy::accuracy_panel_names(&accuracy));
+    expected.extend(plot::smith::smith_panel_names());
+    expected.extend(["panel-spectra-ti45.png".to_string()]);
+    assert_eq!(names.len(), 5 + 2 + 2 + 2 + 2 + 1);
+    assert_eq!(names[5..], expected[5..]);
+    names.sort();
+    names.dedup();
+    assert_eq!(names.len(), 14, "every panel has a file of its own");
+
+    // What each figure's legend must hold, by the start of its file name.
+    let legends: [(&str, Vec<&str>); 7] = [
+        ("panel-sweep-a", vec!["simulated, ±1 standard error"]),
+        (
+            "panel-sweep-exponents",
+            vec![
+                "fitted exponent, ±1 s.e.",
+                "n = 2/α² − 2",
+                "hollow: at a search bound",
+            ],
+        ),
+        (
+            "panel-sweep-errors",
+            vec![
+                "Phong",
+                "noise floor: a true model's error, from the standard errors",
+            ],
+        ),
+        (
+            "panel-orders-",
+            vec![
+                "simulated (±1 s.e.)",
+                "Smith microsurface walk",
+                "order 1",
+                "order 2",
+            ],
+        ),
+        (
+            "panel-accuracy-",
+            vec![
+                "standard error (energy-weighted)",
+                "error against the largest run (correlated, see below)",
+                "1/√N through the smallest run",
+                "in expectation the true error times √(1 − N / N_ref).",
+            ],
+        ),
+        ("panel-smith-", vec!["α = 0.1", "α = 0.3", "no gap"]),
+        (
+            "panel-spectra-",
+            vec!["glossy", "rough", "light (−θi) and mirror (+θi) dashed"],
+        ),
+    ];
+    let mut rest = &log[..];
+    for pair in written.chunks(2) {
+        let name = pair[0].file_name().unwrap().to_string_lossy().into_owned();
+        let (size, texts) = svg_texts(&pair[1]);
+        assert_eq!(size, png(&pair[0]).dimensions(), "{name}");
+        assert_eq!(size.0, plot::COLUMN_W, "{name}");
+        let (mine, later) = rest.split_at(texts.len());
+        let drawn: Vec<&str> = mine.iter().map(|b| b.text.as_str()).collect();
+        assert_eq!(drawn, texts, "{name}");
+        assert_inside(&name, mine, size);
+        for b in mine {
+            let em_px = (b.rect.3 - b.rect.1) as f64 * 2048.0 / 2384.0;
+            let pt = em_px * 240.0 / size.0 as f64;
+            assert!(pt >= 8.0, "{name}: {:?} is {pt:.2} pt", b.text);
+        }
+        for (k, a) in mine.iter().enumerate() {
+            for b in &mine[k + 1..] {
+                assert!(!overlap(a, b), "{name}: {a:?} covers {b:?}");
+            }
+        }
+        let all = drawn.join(" ");
+        let (_, must) = legends
+            .iter()
+            .find(|(start, _)| name.starts_with(start))
+            .unwrap_or_else(|| panic!("{name}"));
+        for m in must {
+            assert!(all.contains(m), "{name}: no {m:?} in {drawn:?}");
+        }
+        rest = later;
+    }
+    assert!(rest.is_empty(), "{rest:?}");
 }

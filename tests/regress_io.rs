@@ -262,6 +262,7 @@ fn sweep_rays_obey_the_scene_limits_before_anything_runs() {
             threads: None,
             compare: Default::default(),
             plots: false,
+            panels: false,
             force: false,
         };
         microsurf::run::sweep::validate_sweep(&scene, &opts(limit)).unwrap();

@@ -84,16 +84,22 @@ fn cli_writes_one_row_per_alpha_and_angle_and_refuses_bad_alphas() {
             "st",
             "--threads",
             "2",
+            "--panels",
         ],
         tmp.path(),
     );
     assert_eq!(code, 0, "stdout {out}\nstderr {err}");
     assert!(!err.contains("warning"), "{err}");
+    assert!(out.contains("and 2 single-panel figures"), "{out}");
     let dir = tmp.path().join("st");
     assert_eq!(
         common::names(&dir),
         [
             ".microsurf",
+            "panel-smith-correlated.png",
+            "panel-smith-correlated.svg",
+            "panel-smith-separable.png",
+            "panel-smith-separable.svg",
             "smith.csv",
             "smith.json",
             "smith.png",

@@ -161,15 +161,27 @@ impl DirKind {
         let files = || self.files().iter().chain(pictures);
         name == MARKER
             || files().any(|f| *f == name || is_temp_of(name, f, "tmp"))
-            || (self == DirKind::Run && Self::is_panel_figure(name))
+            || self.is_panel_figure(name)
     }
 
-    /// A single-panel figure of a run directory (`plot --panels`: `panel-lobes-…` or
-    /// `panel-hemisphere-…`, `.png` or `.svg`),
+    /// How the single-panel figures (`--panels`) of this kind's figures begin.
+    fn panel_prefixes(self) -> &'static [&'static str] {
+        match self {
+            DirKind::Run => &["panel-lobes-", "panel-hemisphere-"],
+            DirKind::Sweep => &["panel-sweep-", "panel-orders-", "panel-retro-"],
+            DirKind::Accuracy => &["panel-accuracy-"],
+            DirKind::Smith => &["panel-smith-"],
+            DirKind::Shard => &[],
+        }
+    }
+
+    /// A single-panel figure of a directory of this kind (`--panels`: `panel-lobes-…` and
+    /// `panel-hemisphere-…` in a run directory, `panel-sweep-…`, `panel-orders-…` and
+    /// `panel-retro-…` in a sweep's, `panel-accuracy-…`, `panel-smith-…`; `.png` or `.svg`),
     /// or the temporary file of an interrupted write of one.
-    fn is_panel_figure(name: &str) -> bool {
+    fn is_panel_figure(self, name: &str) -> bool {
         let figure = |f: &str| {
-            (f.starts_with("panel-lobes-") || f.starts_with("panel-hemisphere-"))
+            self.panel_prefixes().iter().any(|p| f.starts_with(p))
                 && (f.ends_with(".png") || f.ends_with(".svg"))
                 && !f.contains(['/', '\\'])
         };
@@ -846,6 +858,12 @@ mod tests {
         assert!(!DirKind::Run.owns("panel-lobes-notes.txt"));
         assert!(!DirKind::Run.owns(".panel-lobes-ti30-plane.png.tmp-12-"));
         assert!(!DirKind::Sweep.owns("panel-lobes-ti30-plane.png"));
+        assert!(DirKind::Sweep.owns("panel-sweep-a0.3.png"));
+        assert!(DirKind::Sweep.owns("panel-retro-1.svg"));
+        assert!(DirKind::Accuracy.owns("panel-accuracy-full.png"));
+        assert!(DirKind::Smith.owns(".panel-smith-separable.svg.tmp-7-1"));
+        assert!(!DirKind::Smith.owns("panel-accuracy-full.png"));
+        assert!(!DirKind::Shard.owns("panel-lobes-ti30-plane.png"));
         assert!(!DirKind::Run.owns("sweep.csv"));
         assert!(DirKind::Accuracy.owns("accuracy.png"));
     }

@@ -5,6 +5,60 @@ use super::canvas::{
     Area, DrawResult, Style, font, measure, text, text_centred, text_right, text_vertical, wrap,
 };
 use plotters::prelude::*;
+use std::path::Path;
+
+/// Height of a column figure's frame ([`render_column`]): heading, axes, tick labels and axis
+/// titles. Its legend follows below it.
+pub(crate) const COLUMN_FRAME_H: i32 = 290;
+
+/// The legend's and notes' text size in a column figure: the smallest text it has.
+const COLUMN_TEXT: f64 = 12.0;
+
+/// The lines of a column figure's notes, wrapped to its width.
+fn column_notes(notes: &[String]) -> Vec<String> {
+    let w = super::COLUMN_W as i32 - 16;
+    notes
+        .iter()
+        .flat_map(|n| wrap(n, w, &font(COLUMN_TEXT)))
+        .collect()
+}
+
+/// Pixel size of a column figure ([`render_column`]) with `legend` and `notes`.
+pub(crate) fn column_size(legend: &[(String, Mark)], notes: &[String]) -> (u32, u32) {
+    let w = super::COLUMN_W as i32;
+    let st = font(COLUMN_TEXT);
+    let strip = legend_strip_height(legend, w - 16, &st);
+    let line_h = (st.size * 1.35).ceil() as i32;
+    let notes = column_notes(notes).len() as i32 * line_h;
+    (
+        w as u32,
+        (COLUMN_FRAME_H + 4 + strip + 4 + notes + 6) as u32,
+    )
+}
+
+/// Renders a figure of one panel, a paper's column wide ([`super::COLUMN_W`]), to `path` and
+/// its SVG twin: `draw` draws the frame and the data, without a legend, in the top
+/// [`COLUMN_FRAME_H`] pixels; `legend` follows as lines under it, wrapped to the width (a legend
+/// box inside a frame this narrow would hide the data), then `notes`, wrapped.
+pub(crate) fn render_column(
+    path: &Path,
+    legend: &[(String, Mark)],
+    notes: &[String],
+    draw: impl Fn(&Area) -> DrawResult,
+) -> crate::Result<()> {
+    let st = font(COLUMN_TEXT);
+    let w = super::COLUMN_W as i32;
+    super::canvas::render_png(path, column_size(legend, notes), |root| {
+        let (frame, below) = root.split_vertically(COLUMN_FRAME_H);
+        draw(&frame)?;
+        let h = legend_strip(&below, legend, (8, 4), w - 16, &st)?;
+        let line_h = (st.size * 1.35).ceil() as i32;
+        for (k, l) in column_notes(notes).iter().enumerate() {
+            text(&below, l, (8, 4 + h + 4 + k as i32 * line_h), &st)?;
+        }
+        Ok(())
+    })
+}
 
 /// What a frame shows.
 pub(crate) struct AxesSpec<'a> {
@@ -40,6 +94,8 @@ pub(crate) enum Mark {
     DashedLine(RGBColor),
     /// Simulated points.
     Dot(RGBColor),
+    /// Points drawn as open circles (a reported standard error beside a measured error).
+    Ring(RGBColor),
 }
 
 /// Draws `mark`'s sample in a legend, 20 px wide, from `x` on the centre line `y`.
@@ -55,6 +111,14 @@ pub(crate) fn draw_mark(area: &Area, mark: &Mark, (x, y): (i32, i32)) -> DrawRes
         Mark::DashedLine(c) => dashed_path(area, &[(x, y), (x + 22, y)], c.stroke_width(2))?,
         Mark::Dot(c) => {
             area.draw(&Circle::new((x + 10, y), 3, c.filled()))?;
+        }
+        Mark::Ring(c) => {
+            area.draw(&PathElement::new(
+                vec![(x, y), (x + 20, y)],
+                c.stroke_width(1),
+            ))?;
+            area.draw(&Circle::new((x + 10, y), 4, WHITE.filled()))?;
+            area.draw(&Circle::new((x + 10, y), 4, c.stroke_width(1)))?;
         }
     }
     Ok(())
@@ -121,6 +185,15 @@ const GRID: RGBColor = RGBColor(228, 228, 228);
 const FRAME: RGBColor = RGBColor(120, 120, 120);
 
 impl Axes {
+    /// Height in pixels of the plotting rectangle [`Axes::draw`] makes in `area`.
+    pub fn plot_height(area: &Area) -> i32 {
+        area.dim_in_pixel().1 as i32 - Self::TOP - Self::BELOW
+    }
+
+    /// The plotting rectangle's distance from the area's top and bottom edges.
+    const TOP: i32 = 34;
+    const BELOW: i32 = 50;
+
     /// Draws the frame of `spec` filling `area` and returns it.
     pub fn draw(area: &Area, spec: &AxesSpec) -> DrawResult<Axes> {
         let (w, h) = area.dim_in_pixel();
@@ -135,9 +208,9 @@ impl Axes {
             .unwrap_or(0);
         let ax = Axes {
             left: 30 + ylab_w + 8,
-            top: 34,
+            top: Self::TOP,
             right: w - 18,
-            bottom: h - 50,
+            bottom: h - Self::BELOW,
             x: spec.x,
             y: spec.y,
         };

@@ -366,12 +366,13 @@ pub(crate) fn nice_step(span: f64, n: usize) -> f64 {
     10.0 * e
 }
 
-/// A short label for a tick value: `0.25`, `40`, `1e-3`, `1e4`.
+/// A short label for a tick value: `0.25`, `40`, `0.001`, `10000`, and `1e-4`, `1e5` beyond
+/// (a log axis of four decades reads in one notation from 0.001 to 10).
 pub(crate) fn tick_label(v: f64) -> String {
     let a = v.abs();
     if a == 0.0 {
         "0".into()
-    } else if !(1e-2..1e4).contains(&a) {
+    } else if !(1e-3..1e5).contains(&a) {
         let k = a.log10();
         if (k - k.round()).abs() < 1e-9 {
             format!("{}1e{}", if v < 0.0 { "-" } else { "" }, k.round() as i32)
@@ -379,7 +380,7 @@ pub(crate) fn tick_label(v: f64) -> String {
             format!("{v:.1e}")
         }
     } else {
-        let s = format!("{v:.3}");
+        let s = format!("{v:.6}");
         s.trim_end_matches('0').trim_end_matches('.').to_string()
     }
 }
@@ -440,9 +441,13 @@ mod tests {
         assert!((l.unit(1.0) - 0.5).abs() < 1e-12);
         assert_eq!(l.unit(0.0), 0.0);
         assert_eq!(l.ticks().len(), 5);
-        assert_eq!(tick_label(0.001), "1e-3");
+        assert_eq!(tick_label(0.001), "0.001");
+        assert_eq!(tick_label(0.0025), "0.0025");
+        assert_eq!(tick_label(0.1 + 0.2), "0.3");
         assert_eq!(tick_label(2.5), "2.5");
-        assert_eq!(tick_label(10000.0), "1e4");
+        assert_eq!(tick_label(10000.0), "10000");
+        assert_eq!(tick_label(1e-4), "1e-4");
+        assert_eq!(tick_label(1e5), "1e5");
         assert_eq!(short(1e-4), "1e-4");
         assert_eq!(short(0.3), "0.3");
         assert_eq!(viridis(0.0), RGBColor(68, 1, 84));

@@ -205,7 +205,7 @@ pub fn render_hemisphere(
 
 /// Width of a single-panel figure ([`render_hemisphere_panels`]), as a lobe panel's: meant to
 /// be set a column wide, where its 12 px text is at least 8 pt.
-pub const HEMI_PANEL_W: u32 = 300;
+pub const HEMI_PANEL_W: u32 = super::COLUMN_W;
 /// Disk radius and centre of a single-panel figure.
 const HEMI_PANEL_R: i32 = 86;
 const HEMI_PANEL_CX: i32 = 126;
@@ -231,7 +231,7 @@ pub fn hemisphere_panel_size() -> (u32, u32) {
 
 /// The file a single-panel hemisphere figure of `i` is written to (with its SVG twin).
 pub fn hemisphere_panel_name(i: crate::geometry::Incident) -> String {
-    format!("panel-hemisphere-{}.png", super::lobes::incident_tag(i))
+    super::panel_name("hemisphere", &super::lobes::incident_tag(i))
 }
 
 /// Writes each incident direction's map as a figure of its own, a column wide, into `dir`

@@ -140,10 +140,8 @@ const CART_W: u32 = 520;
 const ROW_H: u32 = 340;
 const TITLE_H: u32 = 44;
 
-/// Width of a single-panel figure ([`render_lobe_panels`]): 300 px, meant to be set a paper's
-/// column wide (3.33 in, 240 pt, or wider), where its smallest text, 12 px from ascent to
-/// descent (a 10.3 px em in DejaVu Sans), is at least 8.25 pt.
-pub const PANEL_W: u32 = 300;
+/// Width of a single-panel figure ([`render_lobe_panels`]): [`super::COLUMN_W`].
+pub const PANEL_W: u32 = super::COLUMN_W;
 /// Height of a single-panel Cartesian figure above its legend.
 const PANEL_CART_H: i32 = 270;
 
@@ -180,7 +178,7 @@ pub fn incident_tag(i: Incident) -> String {
 /// the polar plane of incidence, the polar cross plane and the Cartesian plane of incidence.
 pub fn lobe_panel_names(i: Incident) -> [String; 3] {
     let tag = incident_tag(i);
-    ["plane", "cross", "cartesian"].map(|k| format!("panel-lobes-{tag}-{k}.png"))
+    ["plane", "cross", "cartesian"].map(|k| super::panel_name("lobes", &format!("{tag}-{k}")))
 }
 
 /// Writes every panel of `rows` as a figure of its own, a column wide ([`PANEL_W`]), into

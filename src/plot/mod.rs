@@ -46,6 +46,17 @@ use crate::report::RunTable;
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
+/// Width in pixels of every single-panel figure (`--panels`): meant to be set a paper's column
+/// wide (3.33 in, 240 pt, or wider), where its smallest text, 12 px from ascent to descent (a
+/// 10.3 px em in DejaVu Sans), is at least 8.25 pt.
+pub const COLUMN_W: u32 = 300;
+
+/// The file a single-panel figure of the figure `stem` (`lobes`, `sweep`, `accuracy`…) is
+/// written to, beside the figure: `panel-<stem>-<key>.png`, with its SVG twin.
+pub fn panel_name(stem: &str, key: &str) -> String {
+    format!("panel-{stem}-{key}.png")
+}
+
 /// A BRDF with a name for legends and row labels (a fitted Lambert, Phong, Beckmann…).
 pub struct NamedBrdf {
     /// The label shown in legends and row titles.

@@ -12,7 +12,7 @@ use super::axes::{self, Axes, AxesSpec, Mark};
 use super::canvas::{self, Area, DrawResult, font, palette, text_centred, tick_label};
 use crate::Result;
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// One value with its standard error at one α.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,6 +82,36 @@ pub fn render_orders(text: FigureText, panels: &[OrderPanel], path: &Path) -> Re
         }
         Ok(())
     })
+}
+
+/// The single-panel figures [`render_order_panels`] writes for the figure `stem` (`orders`,
+/// `retro`) of `n` panels: `panel-<stem>-1` … `panel-<stem>-<n>`, left to right.
+pub fn order_panel_names(stem: &str, n: usize) -> Vec<String> {
+    (1..=n)
+        .map(|k| super::panel_name(stem, &k.to_string()))
+        .collect()
+}
+
+/// Writes each panel of the figure `stem` ([`render_orders`]'s orders.png or retro.png) as a
+/// figure of its own, a paper's column wide ([`super::COLUMN_W`]), into `dir`
+/// ([`order_panel_names`], PNG and SVG), with the figure's key under the frame. Returns the
+/// paths written, PNG then SVG.
+pub fn render_order_panels(
+    text: FigureText,
+    panels: &[OrderPanel],
+    stem: &str,
+    dir: &Path,
+) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for (p, name) in panels.iter().zip(order_panel_names(stem, panels.len())) {
+        let path = dir.join(name);
+        axes::render_column(&path, &key_entries(p, text.reference), &[], |area| {
+            draw_panel(area, p, text.ylabel)
+        })?;
+        written.push(canvas::svg_path(&path));
+        written.insert(written.len() - 1, path);
+    }
+    Ok(written)
 }
 
 fn draw_panel(area: &Area, p: &OrderPanel, ylabel: &str) -> DrawResult {
@@ -157,14 +187,7 @@ fn draw_panel(area: &Area, p: &OrderPanel, ylabel: &str) -> DrawResult {
 /// for the simulation and a line for the reference (when there is one).
 fn key(area: &Area, p: &OrderPanel, reference: &str, (cx, y): (i32, i32)) -> DrawResult {
     let st = font(13.0);
-    let grey = RGBColor(60, 60, 60);
-    let mut items: Vec<(String, Mark)> = vec![("simulated (±1 s.e.)".into(), Mark::Dot(grey))];
-    if !reference.is_empty() {
-        items.push((reference.into(), Mark::Line(grey)));
-    }
-    for (k, s) in p.series.iter().enumerate() {
-        items.push((s.name.clone(), Mark::Line(palette(k))));
-    }
+    let items = key_entries(p, reference);
     let widths: Vec<i32> = items
         .iter()
         .map(|(t, _)| canvas::measure(t, &st).0 + 34)
@@ -176,6 +199,20 @@ fn key(area: &Area, p: &OrderPanel, reference: &str, (cx, y): (i32, i32)) -> Dra
         x += w;
     }
     Ok(())
+}
+
+/// The key's entries: the simulation's dot, the reference's line (when there is one), and each
+/// series' colour.
+fn key_entries(p: &OrderPanel, reference: &str) -> Vec<(String, Mark)> {
+    let grey = RGBColor(60, 60, 60);
+    let mut items: Vec<(String, Mark)> = vec![("simulated (±1 s.e.)".into(), Mark::Dot(grey))];
+    if !reference.is_empty() {
+        items.push((reference.into(), Mark::Line(grey)));
+    }
+    for (k, s) in p.series.iter().enumerate() {
+        items.push((s.name.clone(), Mark::Line(palette(k))));
+    }
+    items
 }
 
 /// A ±1 standard error bar with caps.

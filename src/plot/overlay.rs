@@ -8,13 +8,13 @@
 //! ±1 standard error bar and the dots of a run joined; bins below the scale are left out. The
 //! light (−θi) and mirror (+θi) directions are dashed.
 
-use super::axes::{Axes, AxesSpec, Mark, along};
+use super::axes::{self, Axes, AxesSpec, Mark, along};
 use super::canvas::{self, Scale, font, palette, text_centred, tick_label};
 use super::slice::{Slice, in_plane};
 use crate::Result;
 use crate::report::RunTable;
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Decades below the top of the shared scale.
 const DECADES: f64 = 4.0;
@@ -85,13 +85,77 @@ pub fn render_overlay(title: &str, panels: &[OverlayPanel], path: &Path) -> Resu
         let rows = panels.len().div_ceil(2).max(1);
         let cells = body.split_evenly((rows, 2));
         for (panel, cell) in panels.iter().zip(&cells) {
-            draw_panel(cell, panel)?;
+            let heading = format!(
+                "θi = {}°, φi = {}°: plane of incidence",
+                panel.theta_i_deg, panel.phi_i_deg
+            );
+            draw_panel(cell, panel, &heading, true)?;
         }
         Ok(())
     })
 }
 
-fn draw_panel(area: &canvas::Area, panel: &OverlayPanel) -> canvas::DrawResult {
+/// The single-panel figures [`render_overlay_panels`] writes beside the figure `png`: for each
+/// panel `panel-<stem>-ti<θi>` (with `-pi<φi>` when φi is not 0), `<stem>` being the figure's
+/// file stem.
+pub fn overlay_panel_names(png: &Path, panels: &[OverlayPanel]) -> Vec<PathBuf> {
+    let stem = png
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let dir = png.parent().unwrap_or(Path::new(""));
+    panels
+        .iter()
+        .map(|p| {
+            let i = crate::geometry::Incident {
+                theta_i_deg: p.theta_i_deg,
+                phi_i_deg: p.phi_i_deg,
+            };
+            dir.join(super::panel_name(&stem, &super::lobes::incident_tag(i)))
+        })
+        .collect()
+}
+
+/// Writes each panel of the figure `png` ([`render_overlay`]) as a figure of its own, a paper's
+/// column wide ([`super::COLUMN_W`]), beside it ([`overlay_panel_names`], PNG and SVG), with the
+/// legend under the frame. Returns the paths written, PNG then SVG.
+pub fn render_overlay_panels(png: &Path, panels: &[OverlayPanel]) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for (panel, path) in panels.iter().zip(overlay_panel_names(png, panels)) {
+        let heading = format!("θi = {}°, φi = {}°", panel.theta_i_deg, panel.phi_i_deg);
+        axes::render_column(&path, &legend(panel), &[], |area| {
+            draw_panel(area, panel, &heading, false)
+        })?;
+        written.push(canvas::svg_path(&path));
+        written.insert(written.len() - 1, path);
+    }
+    Ok(written)
+}
+
+const MARK: RGBColor = RGBColor(150, 150, 150);
+
+/// A panel's legend: each run's colour, then the error bars' and dashed lines' meaning.
+fn legend(panel: &OverlayPanel) -> Vec<(String, Mark)> {
+    let mut legend: Vec<(String, Mark)> = panel
+        .curves
+        .iter()
+        .enumerate()
+        .map(|(k, c)| (c.name.clone(), Mark::Line(palette(k))))
+        .collect();
+    legend.push((
+        "±1 standard error; light (−θi) and mirror (+θi) dashed".to_string(),
+        Mark::Dashed(MARK),
+    ));
+    legend
+}
+
+/// One panel under `heading`; its legend in the corner that hides the least of the data when
+/// `corner_legend` (else the caller draws it).
+fn draw_panel(
+    area: &canvas::Area,
+    panel: &OverlayPanel,
+    heading: &str,
+    corner_legend: bool,
+) -> canvas::DrawResult {
     let top = panel
         .curves
         .iter()
@@ -103,14 +167,10 @@ fn draw_panel(area: &canvas::Area, panel: &OverlayPanel) -> canvas::DrawResult {
     let (y0, y1) = (y(scale.lo), y(scale.hi));
     let yticks: Vec<f64> = scale.ticks().into_iter().map(y).collect();
     let xticks: Vec<f64> = (-3..=3).map(|k| k as f64 * 30.0).collect();
-    let heading = format!(
-        "θi = {}°, φi = {}°: plane of incidence",
-        panel.theta_i_deg, panel.phi_i_deg
-    );
     let ax = Axes::draw(
         area,
         &AxesSpec {
-            heading: &heading,
+            heading,
             x: (-90.0, 90.0),
             y: (y0, y1),
             xticks: &xticks,
@@ -122,10 +182,8 @@ fn draw_panel(area: &canvas::Area, panel: &OverlayPanel) -> canvas::DrawResult {
         },
     )?;
     let t = panel.theta_i_deg;
-    let mark = RGBColor(150, 150, 150);
-    ax.dashed(area, (-t, y0), (-t, y1), mark)?;
-    ax.dashed(area, (t, y0), (t, y1), mark)?;
-    let mut legend = Vec::new();
+    ax.dashed(area, (-t, y0), (-t, y1), MARK)?;
+    ax.dashed(area, (t, y0), (t, y1), MARK)?;
     let mut drawn: Vec<(f64, f64)> = Vec::new();
     for (k, c) in panel.curves.iter().enumerate() {
         let colour = palette(k);
@@ -149,13 +207,11 @@ fn draw_panel(area: &canvas::Area, panel: &OverlayPanel) -> canvas::DrawResult {
             }
             area.draw(&Circle::new(ax.map((t, y(v))), 3, colour.filled()))?;
         }
-        legend.push((c.name.clone(), Mark::Line(colour)));
     }
-    legend.push((
-        "±1 standard error; light (−θi) and mirror (+θi) dashed".to_string(),
-        Mark::Dashed(mark),
-    ));
-    ax.legend_clear(area, &legend, &drawn)
+    if corner_legend {
+        ax.legend_clear(area, &legend(panel), &drawn)?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -4,11 +4,11 @@
 //!
 //! The input is plain series (the study that computes them lives in `crate::run::smith`).
 
-use super::axes::{Axes, AxesSpec, Mark, along};
+use super::axes::{self, Axes, AxesSpec, Mark, along};
 use super::canvas::{self, Area, DrawResult, font, palette, text_centred, tick_label};
 use crate::Result;
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// One α's albedo gap across incident angles.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,14 +46,47 @@ pub fn render_smith(
         let (left, right) = body.split_horizontally(body.dim_in_pixel().0 / 2);
         // Both panels share the y range so that the two models read against each other.
         let (y0, y1, yt) = gap_axis(correlated.iter().chain(separable));
-        panel(
-            &left,
-            "albedo − height-correlated Smith",
-            correlated,
-            (y0, y1, &yt),
-        )?;
-        panel(&right, "albedo − separable Smith", separable, (y0, y1, &yt))
+        panel(&left, HEADINGS[0], correlated, (y0, y1, &yt), true)?;
+        panel(&right, HEADINGS[1], separable, (y0, y1, &yt), true)
     })
+}
+
+/// The panels' headings: height-correlated, then separable.
+const HEADINGS: [&str; 2] = [
+    "albedo − height-correlated Smith",
+    "albedo − separable Smith",
+];
+
+/// The single-panel figures [`render_smith_panels`] writes: the height-correlated panel, then
+/// the separable one.
+pub fn smith_panel_names() -> [String; 2] {
+    ["correlated", "separable"].map(|k| super::panel_name("smith", k))
+}
+
+/// Writes each panel of smith.png as a figure of its own, a paper's column wide
+/// ([`super::COLUMN_W`]), into `dir` ([`smith_panel_names`], PNG and SVG), on the y range the
+/// two share in smith.png, with the legend under the frame. Returns the paths written, PNG then
+/// SVG.
+pub fn render_smith_panels(
+    correlated: &[GapSeries],
+    separable: &[GapSeries],
+    dir: &Path,
+) -> Result<Vec<PathBuf>> {
+    let (y0, y1, yt) = gap_axis(correlated.iter().chain(separable));
+    let mut written = Vec::new();
+    for ((name, heading), series) in smith_panel_names()
+        .iter()
+        .zip(HEADINGS)
+        .zip([correlated, separable])
+    {
+        let path = dir.join(name);
+        axes::render_column(&path, &legend(series), &[], |area| {
+            panel(area, heading, series, (y0, y1, &yt), false)
+        })?;
+        written.push(canvas::svg_path(&path));
+        written.insert(written.len() - 1, path);
+    }
+    Ok(written)
 }
 
 /// A y range holding every gap ± 2σ and 0, with round ticks.
@@ -80,7 +113,28 @@ fn gap_axis<'a>(series: impl Iterator<Item = &'a GapSeries>) -> (f64, f64, Vec<f
     (lo, hi, ticks)
 }
 
-fn panel(area: &Area, heading: &str, series: &[GapSeries], y: (f64, f64, &[f64])) -> DrawResult {
+/// The legend of a panel: each α's line and the zero line.
+fn legend(series: &[GapSeries]) -> Vec<(String, Mark)> {
+    let mut legend: Vec<(String, Mark)> = series
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (s.label.clone(), Mark::Line(palette(k))))
+        .collect();
+    legend.push(("no gap".to_string(), Mark::Dashed(GREY)));
+    legend
+}
+
+const GREY: RGBColor = RGBColor(120, 120, 120);
+
+/// One panel; its legend in the corner that hides the least of the data when `corner_legend`
+/// (else the caller draws it).
+fn panel(
+    area: &Area,
+    heading: &str,
+    series: &[GapSeries],
+    y: (f64, f64, &[f64]),
+    corner_legend: bool,
+) -> DrawResult {
     let xt: Vec<f64> = (0..=6).map(|k| 15.0 * k as f64).collect();
     let yfmt = |v: f64| tick_label(if v.abs() < 1e-12 { 0.0 } else { v });
     let ax = Axes::draw(
@@ -94,12 +148,10 @@ fn panel(area: &Area, heading: &str, series: &[GapSeries], y: (f64, f64, &[f64])
             xfmt: &tick_label,
             yfmt: &yfmt,
             xlabel: "θi (degrees)",
-            ylabel: "albedo gap (simulated − model), ±2σ",
+            ylabel: "albedo gap, ±2σ",
         },
     )?;
-    let grey = RGBColor(120, 120, 120);
-    ax.dashed(area, (0.0, 0.0), (90.0, 0.0), grey)?;
-    let mut legend = Vec::new();
+    ax.dashed(area, (0.0, 0.0), (90.0, 0.0), GREY)?;
     let mut drawn: Vec<(f64, f64)> = Vec::new();
     let n = series.len().max(1) as f64;
     for (k, s) in series.iter().enumerate() {
@@ -130,8 +182,9 @@ fn panel(area: &Area, heading: &str, series: &[GapSeries], y: (f64, f64, &[f64])
             }
             area.draw(&Circle::new(ax.map((t, g)), 3, c.filled()))?;
         }
-        legend.push((s.label.clone(), Mark::Line(c)));
     }
-    legend.push(("no gap".to_string(), Mark::Dashed(grey)));
-    ax.legend_clear(area, &legend, &drawn)
+    if corner_legend {
+        ax.legend_clear(area, &legend(series), &drawn)?;
+    }
+    Ok(())
 }

@@ -12,12 +12,12 @@
 //!
 //! All inputs are plain data supplied by the caller (the fits live elsewhere).
 
-use super::axes::{Axes, AxesSpec, Mark, along};
+use super::axes::{self, Axes, AxesSpec, Mark, along};
 use super::canvas::{self, Area, DrawResult, font, palette, text_centred, tick_label};
 use super::lobes::{LobeOptions, LobePanel, draw_polar};
 use crate::Result;
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// One α of the sweep: its plane-of-incidence lobe and overlays.
 #[derive(Debug, Clone, PartialEq)]
@@ -107,15 +107,63 @@ pub fn render_sweep(title: &str, data: &SweepData, opts: &LobeOptions, path: &Pa
             draw_polar(&cell, &lobe.panel, &head, Some(lobe.theta_i_deg), opts)?;
         }
         let (left, right) = plots.split_horizontally(plots.dim_in_pixel().0 / 2);
-        draw_exponents(&left, &data.blinn_phong)?;
-        draw_errors(
-            &right,
-            &data.fit_errors,
-            &data.noise_floor,
-            &data.error_label,
-        )?;
+        draw_exponents(&left, &data.blinn_phong, true)?;
+        draw_errors(&right, data, true)?;
         Ok(())
     })
+}
+
+/// The single-panel figures [`render_sweep_panels`] writes for `data`: each lobe
+/// (`panel-sweep-a<α>`, in sweep.png's order), then the exponent plot (`panel-sweep-exponents`)
+/// and the fit-error plot (`panel-sweep-errors`).
+pub fn sweep_panel_names(data: &SweepData) -> Vec<String> {
+    data.lobes
+        .iter()
+        .map(|l| format!("a{}", canvas::short(l.alpha)))
+        .chain(["exponents".to_string(), "errors".to_string()])
+        .map(|k| super::panel_name("sweep", &k))
+        .collect()
+}
+
+/// Writes each panel of sweep.png as a figure of its own, a paper's column wide
+/// ([`super::COLUMN_W`]), into `dir` ([`sweep_panel_names`], PNG and SVG): the lobes as
+/// [`super::lobes::render_lobe_panels`] draws a polar panel, the two plots with their legends
+/// under the frame. Returns the paths written, PNG then SVG.
+pub fn render_sweep_panels(
+    data: &SweepData,
+    opts: &LobeOptions,
+    dir: &Path,
+) -> Result<Vec<PathBuf>> {
+    let names = sweep_panel_names(data);
+    let mut written = Vec::new();
+    let mut push = |path: PathBuf| {
+        written.push(canvas::svg_path(&path));
+        written.insert(written.len() - 1, path);
+    };
+    for (lobe, name) in data.lobes.iter().zip(&names) {
+        let path = dir.join(name);
+        let head = format!(
+            "α = {}, θi = {}°",
+            canvas::short(lobe.alpha),
+            canvas::short(lobe.theta_i_deg)
+        );
+        canvas::render_png(&path, super::lobes::polar_panel_size(&lobe.panel), |area| {
+            draw_polar(area, &lobe.panel, &head, Some(lobe.theta_i_deg), opts)
+        })?;
+        push(path);
+    }
+    let n = data.lobes.len();
+    let path = dir.join(&names[n]);
+    axes::render_column(&path, &exponent_legend(&data.blinn_phong), &[], |area| {
+        draw_exponents(area, &data.blinn_phong, false)
+    })?;
+    push(path);
+    let path = dir.join(&names[n + 1]);
+    axes::render_column(&path, &error_legend(data), &[], |area| {
+        draw_errors(area, data, false)
+    })?;
+    push(path);
+    Ok(written)
 }
 
 /// An axis over `values`: (lo, hi, ticks) in plotted units (log10 when `log`).
@@ -158,7 +206,46 @@ fn no_data(area: &Area, what: &str) -> DrawResult {
     text_centred(area, what, (w as i32 / 2, h as i32 / 2), &font(14.0))
 }
 
-fn draw_exponents(area: &Area, points: &[ExponentPoint]) -> DrawResult {
+const GREY: RGBColor = RGBColor(150, 150, 150);
+const FLOOR: RGBColor = RGBColor(120, 120, 120);
+
+/// The exponent plot's legend.
+fn exponent_legend(points: &[ExponentPoint]) -> Vec<(String, Mark)> {
+    let c = palette(2);
+    let mut legend = vec![
+        ("fitted exponent, ±1 s.e.".to_string(), Mark::Dot(c)),
+        ("n = 2/α² − 2".to_string(), Mark::Dashed(GREY)),
+    ];
+    if points.iter().any(|p| p.at_bound) {
+        legend.push(("hollow: at a search bound".to_string(), Mark::Line(c)));
+    }
+    legend
+}
+
+/// The fit-error plot's legend.
+fn error_legend(data: &SweepData) -> Vec<(String, Mark)> {
+    let mut legend: Vec<(String, Mark)> = data
+        .fit_errors
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (s.name.clone(), Mark::Line(palette(k))))
+        .collect();
+    if data
+        .noise_floor
+        .iter()
+        .any(|p| p.0.is_finite() && p.1.is_finite())
+    {
+        legend.push((
+            "noise floor: a true model's error, from the standard errors".to_string(),
+            Mark::Dashed(FLOOR),
+        ));
+    }
+    legend
+}
+
+/// The fitted exponents against 2/α² − 2; the legend in the corner that hides the least of
+/// the points when `corner_legend` (else the caller draws it).
+fn draw_exponents(area: &Area, points: &[ExponentPoint], corner_legend: bool) -> DrawResult {
     let pts: Vec<(f64, &ExponentPoint)> = points
         .iter()
         .map(|p| (2.0 / (p.alpha * p.alpha) - 2.0, p))
@@ -194,10 +281,8 @@ fn draw_exponents(area: &Area, points: &[ExponentPoint]) -> DrawResult {
             },
         },
     )?;
-    let grey = RGBColor(150, 150, 150);
-    ax.dashed(area, (lo, lo), (hi, hi), grey)?;
+    ax.dashed(area, (lo, lo), (hi, hi), GREY)?;
     let c = palette(2);
-    let mut flagged = false;
     for &(x, p) in &pts {
         if let Some(se) = p.stderr.filter(|e| e.is_finite() && *e > 0.0) {
             let lo_n = p.n - se;
@@ -208,24 +293,22 @@ fn draw_exponents(area: &Area, points: &[ExponentPoint]) -> DrawResult {
         }
         let at = ax.map((f(x), f(p.n)));
         if p.at_bound {
-            flagged = true;
             area.draw(&Circle::new(at, 4, c.stroke_width(2)))?;
         } else {
             area.draw(&Circle::new(at, 4, c.filled()))?;
         }
     }
-    let mut legend = vec![
-        ("fitted exponent, ±1 s.e.".to_string(), Mark::Dot(c)),
-        ("n = 2/α² − 2".to_string(), Mark::Dashed(grey)),
-    ];
-    if flagged {
-        legend.push(("hollow: at a search bound".to_string(), Mark::Line(c)));
+    if corner_legend {
+        let placed: Vec<(f64, f64)> = pts.iter().map(|&(x, p)| (f(x), f(p.n))).collect();
+        ax.legend_clear(area, &exponent_legend(points), &placed)?;
     }
-    let placed: Vec<(f64, f64)> = pts.iter().map(|&(x, p)| (f(x), f(p.n))).collect();
-    ax.legend_clear(area, &legend, &placed)
+    Ok(())
 }
 
-fn draw_errors(area: &Area, series: &[FitErrors], floor: &[(f64, f64)], label: &str) -> DrawResult {
+/// Each model's fit error against α, with the noise floor; the legend in the corner that hides
+/// the least of the lines when `corner_legend` (else the caller draws it).
+fn draw_errors(area: &Area, data: &SweepData, corner_legend: bool) -> DrawResult {
+    let (series, floor, label) = (&data.fit_errors, &data.noise_floor, &data.error_label);
     let all = || series.iter().flat_map(|s| s.points.iter()).chain(floor);
     let alphas: Vec<f64> = all().map(|p| p.0).collect();
     let errs: Vec<f64> = all().map(|p| p.1).collect();
@@ -248,7 +331,6 @@ fn draw_errors(area: &Area, series: &[FitErrors], floor: &[(f64, f64)], label: &
             ylabel: if label.is_empty() { "fit error" } else { label },
         },
     )?;
-    let mut legend = Vec::new();
     for (k, s) in series.iter().enumerate() {
         let c = palette(k);
         ax.line(area, &s.points, c.stroke_width(2))?;
@@ -259,9 +341,7 @@ fn draw_errors(area: &Area, series: &[FitErrors], floor: &[(f64, f64)], label: &
         {
             area.draw(&Circle::new(ax.map(p), 3, c.filled()))?;
         }
-        legend.push((s.name.clone(), Mark::Line(c)));
     }
-    let grey = RGBColor(120, 120, 120);
     let floor: Vec<(f64, f64)> = floor
         .iter()
         .copied()
@@ -269,17 +349,16 @@ fn draw_errors(area: &Area, series: &[FitErrors], floor: &[(f64, f64)], label: &
         .collect();
     if !floor.is_empty() {
         for w in floor.windows(2) {
-            ax.dashed(area, w[0], w[1], grey)?;
+            ax.dashed(area, w[0], w[1], FLOOR)?;
         }
         for &p in &floor {
-            area.draw(&Circle::new(ax.map(p), 3, grey.filled()))?;
+            area.draw(&Circle::new(ax.map(p), 3, FLOOR.filled()))?;
         }
-        legend.push((
-            "noise floor: a true model's error, from the standard errors".to_string(),
-            Mark::Dashed(grey),
-        ));
     }
-    let mut pts: Vec<(f64, f64)> = series.iter().flat_map(|s| along(&s.points, 16)).collect();
-    pts.extend(along(&floor, 16));
-    ax.legend_clear(area, &legend, &pts)
+    if corner_legend {
+        let mut pts: Vec<(f64, f64)> = series.iter().flat_map(|s| along(&s.points, 16)).collect();
+        pts.extend(along(&floor, 16));
+        ax.legend_clear(area, &error_legend(data), &pts)?;
+    }
+    Ok(())
 }

@@ -185,6 +185,7 @@ pub fn validate(scene: &Scene, alphas: &[f64], theta_i: &[f64]) -> Result<()> {
             threads: None,
             compare: Default::default(),
             plots: false,
+            panels: false,
             force: false,
         },
     )?;

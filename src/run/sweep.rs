@@ -30,6 +30,9 @@ pub struct SweepOptions {
     pub compare: CompareOptions,
     /// Draw sweep.png.
     pub plots: bool,
+    /// With `plots`, also each panel of sweep.png, orders.png and retro.png as a figure of
+    /// its own, a paper's column wide (`panel-sweep-…`, `panel-orders-…`, `panel-retro-…`).
+    pub panels: bool,
     /// Replace a previous sweep directory even when it holds files microsurf did not write.
     pub force: bool,
 }
@@ -358,6 +361,9 @@ pub fn run_sweep_with(
             &LobeOptions::default(),
             &stage.path().join("sweep.png"),
         )?;
+        if opts.panels {
+            plot::sweep::render_sweep_panels(&data, &LobeOptions::default(), stage.path())?;
+        }
         let panels = order_panels(&rows);
         if !panels.is_empty() {
             let title = format!(
@@ -370,6 +376,9 @@ pub fn run_sweep_with(
                 reference: "Smith microsurface walk",
             };
             plot::render_orders(text, &panels, &stage.path().join("orders.png"))?;
+            if opts.panels {
+                plot::orders::render_order_panels(text, &panels, "orders", stage.path())?;
+            }
         }
         if scene.material.facet == crate::scene::FacetModel::Lambertian {
             let title = format!("Retro-reflection, Lambertian facets: {title}");
@@ -378,7 +387,11 @@ pub fn run_sweep_with(
                 ylabel: "backscatter / forward",
                 reference: "",
             };
-            plot::render_orders(text, &[retro_panel(&rows)], &stage.path().join("retro.png"))?;
+            let panels = [retro_panel(&rows)];
+            plot::render_orders(text, &panels, &stage.path().join("retro.png"))?;
+            if opts.panels {
+                plot::orders::render_order_panels(text, &panels, "retro", stage.path())?;
+            }
         }
     }
     stage.commit()?;
