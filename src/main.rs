@@ -1573,7 +1573,9 @@ fn panel_note(files: usize) -> String {
     if files == 0 {
         String::new()
     } else {
-        format!(" and {} single-panel figures (.png and .svg)", files / 2)
+        let n = files / 2;
+        let s = if n == 1 { "" } else { "s" };
+        format!(", plus {n} single-panel figure{s} (.png and .svg)")
     }
 }
 

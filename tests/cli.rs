@@ -337,7 +337,7 @@ fn overlay_draws_runs_that_share_directions_and_refuses_bad_input() {
     let panels = ["overlay", "a", "b", "--out", "p.png", "--panels"];
     let (code, out, err) = microsurf(&panels, d);
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("and 2 single-panel figures"), "{out}");
+    assert!(out.contains(", plus 2 single-panel figures"), "{out}");
     for f in [
         "panel-p-ti0.png",
         "panel-p-ti0.svg",

@@ -488,7 +488,7 @@ fn compare_and_sweep_write_their_files() {
     for _ in 0..2 {
         let (code, out, err) = microsurf(&args, dir.path());
         assert_eq!(code, 0, "{err}");
-        assert!(out.contains("and 4 single-panel figures"), "{out}");
+        assert!(out.contains(", plus 4 single-panel figures"), "{out}");
     }
     let (code, _, err) = microsurf(&[&args[..], &["--no-plots"]].concat(), dir.path());
     assert_eq!(code, 2, "--panels draws nothing without plots: {err}");

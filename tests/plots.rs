@@ -588,7 +588,10 @@ fn the_accuracy_picture_ticks_in_one_notation_and_says_when_its_reference_is_cor
             !texts.iter().any(|t| t.contains("e-") || t.contains("1e")),
             "{texts:?}"
         );
-        let times: Vec<&plot::TextBox> = log.iter().filter(|b| b.text.ends_with(" s")).collect();
+        let times: Vec<&plot::TextBox> = log
+            .iter()
+            .filter(|b| b.text.ends_with(" s") || b.text.ends_with(" ms"))
+            .collect();
         assert_eq!(times.len(), 7, "{texts:?}");
         assert!(times.iter().all(|b| b.rect.1 == times[0].rect.1));
         for w in times.windows(2) {

@@ -90,7 +90,7 @@ fn cli_writes_one_row_per_alpha_and_angle_and_refuses_bad_alphas() {
     );
     assert_eq!(code, 0, "stdout {out}\nstderr {err}");
     assert!(!err.contains("warning"), "{err}");
-    assert!(out.contains("and 2 single-panel figures"), "{out}");
+    assert!(out.contains(", plus 2 single-panel figures"), "{out}");
     let dir = tmp.path().join("st");
     assert_eq!(
         common::names(&dir),

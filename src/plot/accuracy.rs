@@ -68,6 +68,15 @@ fn percent_label(v: f64) -> String {
     format!("{s} %")
 }
 
+/// A tracing time as a label: `0.43 s`, or in milliseconds below 0.1 s (`3.1 ms`).
+fn seconds_label(t: f64) -> String {
+    if t < 0.1 {
+        format!("{:.1} ms", 1e3 * t)
+    } else {
+        format!("{t:.2} s")
+    }
+}
+
 /// The data's range in log10 units, widened by a margin so that no marker sits on the frame.
 fn log_range(v: &[f64]) -> (f64, f64) {
     let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
@@ -282,10 +291,7 @@ fn panel(
         .copied()
         .filter(|r| Some(r.sampling) == first)
         .collect();
-    let labels: Vec<String> = firsts
-        .iter()
-        .map(|r| format!("{:.2} s", r.trace_s))
-        .collect();
+    let labels: Vec<String> = firsts.iter().map(|r| seconds_label(r.trace_s)).collect();
     let frame_w = root.dim_in_pixel().0 as f64 - 100.0;
     let gaps: Vec<f64> = firsts
         .windows(2)
