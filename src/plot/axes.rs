@@ -1,9 +1,20 @@
-//! A plain Cartesian frame for the companion plots: heading, grid at given ticks, tick labels,
-//! axis titles (the y title reads upward) and a legend, all drawn with the embedded font.
+//! A Cartesian frame for the plots that are not polar or disks: heading, grid at given ticks,
+//! tick labels, axis titles (the y title reads upward) and a legend, all in the embedded font.
+//!
+//! plotters' chart ([`ChartBuilder`], its mesh) builds the frame: grid, tick marks, tick labels
+//! and axis titles, at the ticks each figure chooses (a [`Ranged`] axis whose key points are
+//! given). Two things are drawn here because plotters' charts do not do them:
+//! - legends: plotters' series labels are a box in a fixed corner, one line per entry; here a
+//!   legend takes the corner that hides the fewest data points ([`Axes::legend_clear`]), or
+//!   stands under the frame as lines wrapped to its width ([`legend_strip`], the column figures
+//!   of [`render_column`]), and flagged models have their own dashed mark;
+//! - dashed lines of even dash length along any polyline ([`dashed_path`]).
+//!
+//! The polar lobe frames (`lobes.rs`) and hemisphere disks (`hemisphere.rs`) are drawn by hand
+//! for the same reason: plotters has no polar coordinates.
 
-use super::canvas::{
-    Area, DrawResult, Style, font, measure, text, text_centred, text_right, text_vertical, wrap,
-};
+use super::canvas::{Area, DrawResult, Style, font, measure, text, text_centred, wrap};
+use plotters::coord::ranged1d::{KeyPointHint, NoDefaultFormatting, Ranged, ValueFormatter};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -82,6 +93,48 @@ pub(crate) struct Axes {
     pub bottom: i32,
     pub x: (f64, f64),
     pub y: (f64, f64),
+}
+
+/// A linear axis over a data range whose ticks are given: plotters' chart draws its grid,
+/// tick marks and labels at exactly these values (the figures choose them: 1, 2 and 5 per
+/// decade, the lobe scales' round steps), where its own coordinates choose their own.
+struct Ticked {
+    range: (f64, f64),
+    ticks: Vec<f64>,
+}
+
+impl Ticked {
+    fn new(range: (f64, f64), ticks: &[f64]) -> Self {
+        Self {
+            range,
+            ticks: ticks.to_vec(),
+        }
+    }
+}
+
+impl Ranged for Ticked {
+    type FormatOption = NoDefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let f = (v - self.range.0) / (self.range.1 - self.range.0);
+        limit.0 + (f * f64::from(limit.1 - limit.0)).round() as i32
+    }
+
+    fn key_points<H: KeyPointHint>(&self, _hint: H) -> Vec<f64> {
+        self.ticks.clone()
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.range.0..self.range.1
+    }
+}
+
+/// Only a fallback: every frame gives its own formatter.
+impl ValueFormatter<f64> for Ticked {
+    fn format(v: &f64) -> String {
+        super::canvas::tick_label(*v)
+    }
 }
 
 /// How a legend entry is drawn.
@@ -196,9 +249,8 @@ impl Axes {
 
     /// Draws the frame of `spec` filling `area` and returns it.
     pub fn draw(area: &Area, spec: &AxesSpec) -> DrawResult<Axes> {
-        let (w, h) = area.dim_in_pixel();
-        let (w, h) = (w as i32, h as i32);
-        text_centred(area, spec.heading, (w / 2, 6), &font(16.0))?;
+        let (w, _) = area.dim_in_pixel();
+        text_centred(area, spec.heading, (w as i32 / 2, 6), &font(16.0))?;
         let label = font(12.0);
         let ylab_w = spec
             .yticks
@@ -206,44 +258,51 @@ impl Axes {
             .map(|&v| measure(&(spec.yfmt)(v), &label).0)
             .max()
             .unwrap_or(0);
+        // plotters' chart builds the frame: the grid at the given ticks, tick marks, tick
+        // labels and axis titles (text goes through the backend's font layout like all text).
+        let style = |st: Style| TextStyle::from(("DejaVu Sans", f64::from(st.size)).into_font());
+        let mut chart = ChartBuilder::on(area)
+            .margin_top(Self::TOP)
+            .margin_right(18)
+            .margin_bottom(6)
+            .margin_left(5)
+            .x_label_area_size(Self::BELOW - 6)
+            .y_label_area_size(33 + ylab_w)
+            .build_cartesian_2d(
+                Ticked::new(spec.x, spec.xticks),
+                Ticked::new(spec.y, spec.yticks),
+            )?;
+        let xfmt = |v: &f64| (spec.xfmt)(*v);
+        let yfmt = |v: &f64| (spec.yfmt)(*v);
+        chart
+            .configure_mesh()
+            .bold_line_style(GRID)
+            .light_line_style(TRANSPARENT)
+            .axis_style(FRAME)
+            .set_all_tick_mark_size(4)
+            .x_label_style(style(label.clone()))
+            .y_label_style(style(label))
+            .x_label_formatter(&xfmt)
+            .y_label_formatter(&yfmt)
+            .axis_desc_style(style(font(14.0)))
+            .x_desc(spec.xlabel)
+            .y_desc(spec.ylabel)
+            .draw()?;
+        // The plotting rectangle, in the area's pixels.
+        let (xs, ys) = chart.plotting_area().get_pixel_range();
+        let (bx, by) = area.get_base_pixel();
         let ax = Axes {
-            left: 30 + ylab_w + 8,
-            top: Self::TOP,
-            right: w - 18,
-            bottom: h - Self::BELOW,
+            left: xs.start - bx,
+            top: ys.start - by,
+            right: xs.end - 1 - bx,
+            bottom: ys.end - 1 - by,
             x: spec.x,
             y: spec.y,
         };
-        for &v in spec.xticks {
-            let (x, _) = ax.map((v, spec.y.0));
-            area.draw(&PathElement::new(vec![(x, ax.top), (x, ax.bottom)], GRID))?;
-            area.draw(&PathElement::new(
-                vec![(x, ax.bottom), (x, ax.bottom + 4)],
-                FRAME,
-            ))?;
-            text_centred(area, &(spec.xfmt)(v), (x, ax.bottom + 6), &label)?;
-        }
-        for &v in spec.yticks {
-            let (_, y) = ax.map((spec.x.0, v));
-            area.draw(&PathElement::new(vec![(ax.left, y), (ax.right, y)], GRID))?;
-            area.draw(&PathElement::new(
-                vec![(ax.left - 4, y), (ax.left, y)],
-                FRAME,
-            ))?;
-            text_right(area, &(spec.yfmt)(v), (ax.left - 7, y - 8), &label)?;
-        }
         area.draw(&Rectangle::new(
             [(ax.left, ax.top), (ax.right, ax.bottom)],
             FRAME,
         ))?;
-        let title = font(14.0);
-        text_centred(
-            area,
-            spec.xlabel,
-            ((ax.left + ax.right) / 2, ax.bottom + 26),
-            &title,
-        )?;
-        text_vertical(area, spec.ylabel, (12, (ax.top + ax.bottom) / 2), &title)?;
         Ok(ax)
     }
 

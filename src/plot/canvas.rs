@@ -232,19 +232,6 @@ pub(crate) fn text_right(area: &Area, s: &str, pos: (i32, i32), st: &Style) -> D
     draw(area, s, pos, st, (HPos::Right, VPos::Top), false)
 }
 
-/// Draws `s` reading upward, centred on `centre`.
-pub(crate) fn text_vertical(area: &Area, s: &str, (cx, cy): (i32, i32), st: &Style) -> DrawResult {
-    let (_, h) = measure(s, st);
-    draw(
-        area,
-        s,
-        (cx - h / 2, cy),
-        st,
-        (HPos::Center, VPos::Top),
-        true,
-    )
-}
-
 /// Colours of overlay curves, in order (Okabe–Ito, readable by colour-blind viewers).
 pub(crate) const PALETTE: [RGBColor; 7] = [
     RGBColor(213, 94, 0),
