@@ -280,7 +280,7 @@ impl Axes {
             .light_line_style(TRANSPARENT)
             .axis_style(FRAME)
             .set_all_tick_mark_size(4)
-            .x_label_style(style(label.clone()))
+            .x_label_style(style(label))
             .y_label_style(style(label))
             .x_label_formatter(&xfmt)
             .y_label_formatter(&yfmt)

@@ -411,7 +411,15 @@ mod tests {
             let root = Backend::Bitmap(BitMapBackend::with_buffer(&mut buf, (200, 50)))
                 .into_drawing_area();
             text(&root, "θo 90°", (5, 10), &style).unwrap();
-            text_vertical(&root, "up", (150, 25), &style).unwrap();
+            draw(
+                &root,
+                "up",
+                (150, 25),
+                &style,
+                (HPos::Center, VPos::Top),
+                true,
+            )
+            .unwrap();
             root.present().unwrap();
         }
         assert!(buf.iter().any(|&b| b < 100), "text drew no dark pixel");
