@@ -575,6 +575,10 @@ fn the_accuracy_picture_ticks_in_one_notation_and_says_when_its_reference_is_cor
         done.unwrap();
         assert_inside(reference, &log, png(&path).dimensions());
         let texts: Vec<&str> = log.iter().map(|b| b.text.as_str()).collect();
+        // The SVG twin parses, has the PNG's size and holds the same text.
+        let (size, svg) = svg_texts(&path.with_extension("svg"));
+        assert_eq!(size, png(&path).dimensions());
+        assert_eq!(svg, texts);
         let percent = texts.iter().filter(|t| t.ends_with(" %")).count();
         let counts = texts
             .iter()

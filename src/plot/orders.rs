@@ -278,5 +278,17 @@ mod tests {
                 assert!(found, "panel {k} lacks colour {c:?}");
             }
         }
+        // The SVG twin parses as XML and heads the same two panels.
+        let svg = std::fs::read_to_string(path.with_extension("svg")).unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let texts: Vec<&str> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("text"))
+            .filter_map(|n| n.text())
+            .map(str::trim)
+            .collect();
+        for h in ["θi = 0°", "θi = 45°"] {
+            assert_eq!(texts.iter().filter(|t| **t == h).count(), 1, "{texts:?}");
+        }
     }
 }
