@@ -300,6 +300,14 @@ fn sweep_data() -> plot::SweepData {
                 at_bound: n < 6.0,
             })
             .to_vec(),
+        phong: [(0.1, 48.0), (0.2, 11.0), (0.3, 4.9)]
+            .map(|(alpha, n)| plot::ExponentPoint {
+                alpha,
+                n,
+                stderr: Some(0.05 * n),
+                at_bound: false,
+            })
+            .to_vec(),
         fit_errors: vec![plot::FitErrors {
             name: "Phong".into(),
             points: vec![(0.1, 0.05), (0.3, 0.1), (0.8, 0.3)],
@@ -900,8 +908,10 @@ fn every_study_figure_has_column_panels_with_their_legends_and_text_of_at_least_
         (
             "panel-sweep-exponents",
             vec![
-                "fitted exponent, ±1 s.e.",
-                "n = 2/α² − 2",
+                "Blinn-Phong fit, ±1 s.e.",
+                "n = 2/α² − 2 (Walter et al.)",
+                "Phong fit, ±1 s.e.",
+                "n = (2/α² − 2)/4 (Phong's, same peak curvature at θi = 0)",
                 "hollow: at a search bound",
             ],
         ),

@@ -8,7 +8,7 @@
 //! - `spheres.rs` → spheres.png: spheres shaded with the simulated BRDF (in colour from
 //!   channels r, g, b) and any other BRDF given, under a directional light, a point light and
 //!   a spotlight.
-//! - `sweep.rs` → sweep.png: lobes across α and the fitted Blinn-Phong exponent and fit
+//! - `sweep.rs` → sweep.png: lobes across α and the fitted Blinn-Phong and Phong exponents and fit
 //!   errors against α (data supplied by the caller).
 //! - `orders.rs` → orders.png and retro.png: each scattering order's energy against α, the
 //!   simulated surface against the Smith microsurface walk, and the retro-reflection ratio

@@ -2,12 +2,17 @@
 //!
 //! The top of the picture is a grid of polar lobe plots (as in lobes.png, plane of incidence),
 //! one per α in the order given, each with its overlays. Below are two plots:
-//! - the fitted Blinn-Phong exponent n against 2/α² − 2 (Walter et al.'s Blinn-Phong exponent
-//!   equivalent to Beckmann α: the half-vector lobes agree near their peak), with the line
-//!   n = 2/α² − 2 for reference, ±1 standard error bars from the fit, and fits held at a bound
-//!   of the exponent's search drawn hollow (their exponent is not a measurement); both axes are
-//!   logarithmic when every value is positive. (The energy-normalised Phong exponent is a lobe
-//!   about the mirror direction, with no such equivalent: it is in sweep.csv, not drawn here.)
+//! - the fitted exponents against 2/α² − 2, with ±1 standard error bars from the fits and fits
+//!   held at a bound of the exponent's search drawn hollow (their exponent is not a
+//!   measurement); both axes are logarithmic when every value is positive:
+//!   - Blinn-Phong's, with the line n = 2/α² − 2: Walter et al.'s Blinn-Phong exponent
+//!     equivalent to Beckmann α (the half-vector lobes agree near their peak);
+//!   - the energy-normalised Phong exponent, with the line n = (2/α² − 2)/4. Phong's lobe is
+//!     (r·wo)ⁿ about the mirror direction r, and at normal incidence the half vector lies
+//!     halfway between n and wo, so θh = θr/2: (cos θr)ⁿ ≈ 1 − n θr²/2 and (cos θh)ᵐ ≈
+//!     1 − m θr²/8 have the same curvature at the peak when n = m/4. Away from normal
+//!     incidence the two lobes differ in shape, so the whole-table Phong fit is expected
+//!     near this line, not on it.
 //! - each model's fit error against α, one line per model.
 //!
 //! All inputs are plain data supplied by the caller (the fits live elsewhere).
@@ -39,7 +44,7 @@ pub struct FitErrors {
     pub points: Vec<(f64, f64)>,
 }
 
-/// One α's fitted Blinn-Phong exponent.
+/// One α's fitted exponent (Blinn-Phong's or Phong's).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExponentPoint {
     /// The measured α.
@@ -59,6 +64,8 @@ pub struct SweepData {
     pub lobes: Vec<SweepLobe>,
     /// The fitted Blinn-Phong exponents, by α.
     pub blinn_phong: Vec<ExponentPoint>,
+    /// The fitted (energy-normalised) Phong exponents, by α.
+    pub phong: Vec<ExponentPoint>,
     /// One line per model in the fit-error plot, against α.
     pub fit_errors: Vec<FitErrors>,
     /// What the fit error is (axis label), e.g. "RMS relative error".
@@ -107,7 +114,7 @@ pub fn render_sweep(title: &str, data: &SweepData, opts: &LobeOptions, path: &Pa
             draw_polar(&cell, &lobe.panel, &head, Some(lobe.theta_i_deg), opts)?;
         }
         let (left, right) = plots.split_horizontally(plots.dim_in_pixel().0 / 2);
-        draw_exponents(&left, &data.blinn_phong, true)?;
+        draw_exponents(&left, data, true)?;
         draw_errors(&right, data, true)?;
         Ok(())
     })
@@ -154,8 +161,8 @@ pub fn render_sweep_panels(
     }
     let n = data.lobes.len();
     let path = dir.join(&names[n]);
-    axes::render_column(&path, &exponent_legend(&data.blinn_phong), &[], |area| {
-        draw_exponents(area, &data.blinn_phong, false)
+    axes::render_column(&path, &exponent_legend(data), &[], |area| {
+        draw_exponents(area, data, false)
     })?;
     push(path);
     let path = dir.join(&names[n + 1]);
@@ -209,15 +216,37 @@ fn no_data(area: &Area, what: &str) -> DrawResult {
 const GREY: RGBColor = RGBColor(150, 150, 150);
 const FLOOR: RGBColor = RGBColor(120, 120, 120);
 
+/// The exponent plot's two series: (name, points, colour, the reference's divisor of 2/α² − 2).
+fn exponent_series(data: &SweepData) -> [(&'static str, &[ExponentPoint], RGBColor, f64); 2] {
+    [
+        ("Blinn-Phong", &data.blinn_phong, palette(2), 1.0),
+        ("Phong", &data.phong, palette(0), 4.0),
+    ]
+}
+
 /// The exponent plot's legend.
-fn exponent_legend(points: &[ExponentPoint]) -> Vec<(String, Mark)> {
-    let c = palette(2);
-    let mut legend = vec![
-        ("fitted exponent, ±1 s.e.".to_string(), Mark::Dot(c)),
-        ("n = 2/α² − 2".to_string(), Mark::Dashed(GREY)),
-    ];
-    if points.iter().any(|p| p.at_bound) {
-        legend.push(("hollow: at a search bound".to_string(), Mark::Line(c)));
+fn exponent_legend(data: &SweepData) -> Vec<(String, Mark)> {
+    let mut legend = Vec::new();
+    for (name, points, c, div) in exponent_series(data) {
+        if points.is_empty() {
+            continue;
+        }
+        legend.push((format!("{name} fit, ±1 s.e."), Mark::Dot(c)));
+        legend.push(if div == 1.0 {
+            (
+                "n = 2/α² − 2 (Walter et al.)".to_string(),
+                Mark::Dashed(GREY),
+            )
+        } else {
+            (
+                "n = (2/α² − 2)/4 (Phong's, same peak curvature at θi = 0)".to_string(),
+                Mark::Dashed(c),
+            )
+        });
+    }
+    let all = || data.blinn_phong.iter().chain(&data.phong);
+    if all().any(|p| p.at_bound) {
+        legend.push(("hollow: at a search bound".to_string(), Mark::Line(GREY)));
     }
     legend
 }
@@ -243,30 +272,52 @@ fn error_legend(data: &SweepData) -> Vec<(String, Mark)> {
     legend
 }
 
-/// The fitted exponents against 2/α² − 2; the legend in the corner that hides the least of
-/// the points when `corner_legend` (else the caller draws it).
-fn draw_exponents(area: &Area, points: &[ExponentPoint], corner_legend: bool) -> DrawResult {
-    let pts: Vec<(f64, &ExponentPoint)> = points
-        .iter()
-        .map(|p| (2.0 / (p.alpha * p.alpha) - 2.0, p))
-        .filter(|(x, p)| x.is_finite() && p.n.is_finite())
-        .collect();
-    if pts.is_empty() {
-        return no_data(area, "fitted Blinn-Phong exponent: no data");
+/// The fitted Blinn-Phong and Phong exponents against 2/α² − 2, each with its reference line;
+/// the legend in the corner that hides the least of the points when `corner_legend` (else the
+/// caller draws it).
+fn draw_exponents(area: &Area, data: &SweepData, corner_legend: bool) -> DrawResult {
+    let series = exponent_series(data);
+    let pts = |points: &'_ [ExponentPoint]| -> Vec<(f64, ExponentPoint)> {
+        points
+            .iter()
+            .map(|p| (2.0 / (p.alpha * p.alpha) - 2.0, *p))
+            .filter(|(x, p)| x.is_finite() && p.n.is_finite())
+            .collect()
+    };
+    let every: Vec<(f64, ExponentPoint)> = series.iter().flat_map(|s| pts(s.1)).collect();
+    if every.is_empty() {
+        return no_data(area, "fitted exponents: no data");
     }
-    let log = pts.iter().all(|(x, p)| *x > 0.0 && p.n > 0.0);
-    let all: Vec<f64> = pts.iter().flat_map(|(x, p)| [*x, p.n]).collect();
-    let (lo, hi, ticks) = axis(&all, log);
+    let log = every.iter().all(|(x, p)| *x > 0.0 && p.n > 0.0);
+    let xs: Vec<f64> = every.iter().map(|(x, _)| *x).collect();
+    let (x0, x1, xticks) = axis(&xs, log);
+    // The y axis holds the points and both reference lines over the x range.
+    let mut ys: Vec<f64> = every.iter().map(|(_, p)| p.n).collect();
+    let (xlo, xhi) = if log {
+        (10f64.powf(x0), 10f64.powf(x1))
+    } else {
+        (x0, x1)
+    };
+    for (_, points, _, div) in &series {
+        if !points.is_empty() {
+            ys.extend(
+                [xlo / div, xhi / div]
+                    .into_iter()
+                    .filter(|v| !log || *v > 0.0),
+            );
+        }
+    }
+    let (y0, y1, yticks) = axis(&ys, log);
     let f = |v: f64| if log { v.log10() } else { v };
     let fmt = move |v: f64| tick_label(if log { 10f64.powf(v) } else { v });
     let ax = Axes::draw(
         area,
         &AxesSpec {
-            heading: "fitted Blinn-Phong exponent",
-            x: (lo, hi),
-            y: (lo, hi),
-            xticks: &ticks,
-            yticks: &ticks,
+            heading: "fitted exponents",
+            x: (x0, x1),
+            y: (y0, y1),
+            xticks: &xticks,
+            yticks: &yticks,
             xfmt: &fmt,
             yfmt: &fmt,
             xlabel: if log {
@@ -275,32 +326,52 @@ fn draw_exponents(area: &Area, points: &[ExponentPoint], corner_legend: bool) ->
                 "2/α² − 2"
             },
             ylabel: if log {
-                "Blinn-Phong exponent n (log scale)"
+                "exponent n (log scale)"
             } else {
-                "Blinn-Phong exponent n"
+                "exponent n"
             },
         },
     )?;
-    ax.dashed(area, (lo, lo), (hi, hi), GREY)?;
-    let c = palette(2);
-    for &(x, p) in &pts {
-        if let Some(se) = p.stderr.filter(|e| e.is_finite() && *e > 0.0) {
-            let lo_n = p.n - se;
-            let bottom = if log && lo_n <= 0.0 { lo } else { f(lo_n) };
-            let (px, y0) = ax.map((f(x), bottom));
-            let (_, y1) = ax.map((f(x), f(p.n + se)));
-            area.draw(&PathElement::new(vec![(px, y0), (px, y1)], c))?;
+    let mut placed = Vec::new();
+    for (_, points, c, div) in series {
+        if points.is_empty() {
+            continue;
         }
-        let at = ax.map((f(x), f(p.n)));
-        if p.at_bound {
-            area.draw(&Circle::new(at, 4, c.stroke_width(2)))?;
-        } else {
-            area.draw(&Circle::new(at, 4, c.filled()))?;
+        let line = if div == 1.0 { GREY } else { c };
+        // The reference n = (2/α² − 2)/div across the x range, sampled so that a log axis
+        // draws it straight where it is straight.
+        let reference: Vec<(f64, f64)> = (0..=32)
+            .map(|k| {
+                let x = x0 + (x1 - x0) * f64::from(k) / 32.0;
+                let v = if log { 10f64.powf(x) } else { x };
+                (x, v / div)
+            })
+            .filter(|&(_, n)| !log || n > 0.0)
+            .map(|(x, n)| (x, f(n)))
+            .filter(|&(_, y)| (y0..=y1).contains(&y))
+            .collect();
+        for w in reference.windows(2) {
+            ax.dashed(area, w[0], w[1], line)?;
+        }
+        for (x, p) in pts(points) {
+            if let Some(se) = p.stderr.filter(|e| e.is_finite() && *e > 0.0) {
+                let lo_n = p.n - se;
+                let bottom = if log && lo_n <= 0.0 { y0 } else { f(lo_n) };
+                let (px, b) = ax.map((f(x), bottom));
+                let (_, t) = ax.map((f(x), f(p.n + se)));
+                area.draw(&PathElement::new(vec![(px, b), (px, t)], c))?;
+            }
+            let at = ax.map((f(x), f(p.n)));
+            if p.at_bound {
+                area.draw(&Circle::new(at, 4, c.stroke_width(2)))?;
+            } else {
+                area.draw(&Circle::new(at, 4, c.filled()))?;
+            }
+            placed.push((f(x), f(p.n)));
         }
     }
     if corner_legend {
-        let placed: Vec<(f64, f64)> = pts.iter().map(|&(x, p)| (f(x), f(p.n))).collect();
-        ax.legend_clear(area, &exponent_legend(points), &placed)?;
+        ax.legend_clear(area, &exponent_legend(data), &placed)?;
     }
     Ok(())
 }

@@ -292,21 +292,26 @@ pub fn run_sweep_with(
                 panel: row.in_plane,
             });
         }
-        if let Some(f) = c.overall_fit(ModelKind::BlinnPhong)
-            && let Some(n) = f.exponent
-        {
-            data.blinn_phong.push(plot::ExponentPoint {
-                alpha: c.alpha_measured,
-                n,
-                stderr: f.exponent_stderr,
-                at_bound: f.flags.iter().any(|g| {
-                    matches!(
-                        g,
-                        crate::compare::FitFlag::ExponentAtLowerBound
-                            | crate::compare::FitFlag::ExponentAtUpperBound
-                    )
-                }),
-            });
+        for (kind, points) in [
+            (ModelKind::BlinnPhong, &mut data.blinn_phong),
+            (ModelKind::Phong, &mut data.phong),
+        ] {
+            if let Some(f) = c.overall_fit(kind)
+                && let Some(n) = f.exponent
+            {
+                points.push(plot::ExponentPoint {
+                    alpha: c.alpha_measured,
+                    n,
+                    stderr: f.exponent_stderr,
+                    at_bound: f.flags.iter().any(|g| {
+                        matches!(
+                            g,
+                            crate::compare::FitFlag::ExponentAtLowerBound
+                                | crate::compare::FitFlag::ExponentAtUpperBound
+                        )
+                    }),
+                });
+            }
         }
         for (kind, _, pts) in &mut errs {
             if let Some(f) = c.overall_fit(*kind) {
