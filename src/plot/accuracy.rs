@@ -179,8 +179,7 @@ pub fn render_accuracy_panels(rows: &[AccuracyPoint], dir: &Path) -> Result<Vec<
         axes::render_column(&path, &legend(&rays), &notes, |area| {
             panel(area, &heading, &rays, true).map(|_| ())
         })?;
-        written.push(canvas::svg_path(&path));
-        written.insert(written.len() - 1, path);
+        written.extend(canvas::png_and_svg(path));
     }
     Ok(written)
 }

@@ -59,6 +59,12 @@ pub(crate) fn render_png(
     crate::io::atomic::write_file_atomic(&svg_path(path), svg.as_bytes())
 }
 
+/// The files a figure rendered to `path` ([`render_png`]) makes: the PNG, then its SVG twin.
+pub(crate) fn png_and_svg(path: std::path::PathBuf) -> [std::path::PathBuf; 2] {
+    let svg = svg_path(&path);
+    [path, svg]
+}
+
 /// Where the SVG twin of the PNG at `path` goes.
 pub(crate) fn svg_path(path: &Path) -> std::path::PathBuf {
     path.with_extension("svg")

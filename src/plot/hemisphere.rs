@@ -256,8 +256,7 @@ pub fn render_hemisphere_panels(
         canvas::render_png(&path, hemisphere_panel_size(), |root| {
             draw_panel(root, &layout, inc, table.binning, channel, max, opts)
         })?;
-        written.push(canvas::svg_path(&path));
-        written.insert(written.len() - 1, path);
+        written.extend(canvas::png_and_svg(path));
     }
     Ok(written)
 }

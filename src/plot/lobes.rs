@@ -227,9 +227,7 @@ pub fn render_lobe_panels(
             )
         })?;
         for p in [plane, cross, cart] {
-            let svg = canvas::svg_path(&p);
-            written.push(p);
-            written.push(svg);
+            written.extend(canvas::png_and_svg(p));
         }
     }
     Ok(written)

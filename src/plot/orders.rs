@@ -108,8 +108,7 @@ pub fn render_order_panels(
         axes::render_column(&path, &key_entries(p, text.reference), &[], |area| {
             draw_panel(area, p, text.ylabel)
         })?;
-        written.push(canvas::svg_path(&path));
-        written.insert(written.len() - 1, path);
+        written.extend(canvas::png_and_svg(path));
     }
     Ok(written)
 }

@@ -125,8 +125,7 @@ pub fn render_overlay_panels(png: &Path, panels: &[OverlayPanel]) -> Result<Vec<
         axes::render_column(&path, &legend(panel), &[], |area| {
             draw_panel(area, panel, &heading, false)
         })?;
-        written.push(canvas::svg_path(&path));
-        written.insert(written.len() - 1, path);
+        written.extend(canvas::png_and_svg(path));
     }
     Ok(written)
 }

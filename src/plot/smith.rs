@@ -83,8 +83,7 @@ pub fn render_smith_panels(
         axes::render_column(&path, &legend(series), &[], |area| {
             panel(area, heading, series, (y0, y1, &yt), false)
         })?;
-        written.push(canvas::svg_path(&path));
-        written.insert(written.len() - 1, path);
+        written.extend(canvas::png_and_svg(path));
     }
     Ok(written)
 }

@@ -143,10 +143,7 @@ pub fn render_sweep_panels(
 ) -> Result<Vec<PathBuf>> {
     let names = sweep_panel_names(data);
     let mut written = Vec::new();
-    let mut push = |path: PathBuf| {
-        written.push(canvas::svg_path(&path));
-        written.insert(written.len() - 1, path);
-    };
+    let mut push = |path: PathBuf| written.extend(canvas::png_and_svg(path));
     for (lobe, name) in data.lobes.iter().zip(&names) {
         let path = dir.join(name);
         let head = format!(
