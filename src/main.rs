@@ -1097,8 +1097,8 @@ fn refuse_existing(files: &[PathBuf], out: &Path, force: bool) -> Result<()> {
                 "--out",
                 out.display(),
                 format!(
-                    "a picture whose files (PNG, SVG and any panel figures) do not exist yet ({} does; overlay replaces \
-                     files only with --force)",
+                    "a picture whose files (PNG, SVG and any panel figures) do not exist yet \
+                     ({} does; overlay replaces files only with --force)",
                     f.display()
                 ),
             )
