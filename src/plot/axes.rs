@@ -151,6 +151,17 @@ pub(crate) enum Mark {
     Ring(RGBColor),
 }
 
+/// Legend entries for series drawn as lines in the palette's colours, in order: one per name.
+pub(crate) fn palette_lines<'a>(
+    names: impl IntoIterator<Item = &'a String>,
+) -> Vec<(String, Mark)> {
+    names
+        .into_iter()
+        .enumerate()
+        .map(|(k, n)| (n.clone(), Mark::Line(super::canvas::palette(k))))
+        .collect()
+}
+
 /// Draws `mark`'s sample in a legend, 20 px wide, from `x` on the centre line `y`.
 pub(crate) fn draw_mark(area: &Area, mark: &Mark, (x, y): (i32, i32)) -> DrawResult {
     match mark {

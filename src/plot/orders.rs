@@ -208,9 +208,7 @@ fn key_entries(p: &OrderPanel, reference: &str) -> Vec<(String, Mark)> {
     if !reference.is_empty() {
         items.push((reference.into(), Mark::Line(grey)));
     }
-    for (k, s) in p.series.iter().enumerate() {
-        items.push((s.name.clone(), Mark::Line(palette(k))));
-    }
+    items.extend(axes::palette_lines(p.series.iter().map(|s| &s.name)));
     items
 }
 

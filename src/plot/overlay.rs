@@ -134,12 +134,7 @@ const MARK: RGBColor = RGBColor(150, 150, 150);
 
 /// A panel's legend: each run's colour, then the error bars' and dashed lines' meaning.
 fn legend(panel: &OverlayPanel) -> Vec<(String, Mark)> {
-    let mut legend: Vec<(String, Mark)> = panel
-        .curves
-        .iter()
-        .enumerate()
-        .map(|(k, c)| (c.name.clone(), Mark::Line(palette(k))))
-        .collect();
+    let mut legend = axes::palette_lines(panel.curves.iter().map(|c| &c.name));
     legend.push((
         "±1 standard error; light (−θi) and mirror (+θi) dashed".to_string(),
         Mark::Dashed(MARK),

@@ -114,11 +114,7 @@ fn gap_axis<'a>(series: impl Iterator<Item = &'a GapSeries>) -> (f64, f64, Vec<f
 
 /// The legend of a panel: each α's line and the zero line.
 fn legend(series: &[GapSeries]) -> Vec<(String, Mark)> {
-    let mut legend: Vec<(String, Mark)> = series
-        .iter()
-        .enumerate()
-        .map(|(k, s)| (s.label.clone(), Mark::Line(palette(k))))
-        .collect();
+    let mut legend = axes::palette_lines(series.iter().map(|s| &s.label));
     legend.push(("no gap".to_string(), Mark::Dashed(GREY)));
     legend
 }

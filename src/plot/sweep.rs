@@ -250,12 +250,7 @@ fn exponent_legend(data: &SweepData) -> Vec<(String, Mark)> {
 
 /// The fit-error plot's legend.
 fn error_legend(data: &SweepData) -> Vec<(String, Mark)> {
-    let mut legend: Vec<(String, Mark)> = data
-        .fit_errors
-        .iter()
-        .enumerate()
-        .map(|(k, s)| (s.name.clone(), Mark::Line(palette(k))))
-        .collect();
+    let mut legend = axes::palette_lines(data.fit_errors.iter().map(|s| &s.name));
     if data
         .noise_floor
         .iter()
