@@ -119,8 +119,9 @@ struct Start {
 struct ChunkOut {
     counters: Counters,
     escapes: Vec<(u32, u32)>,
-    /// The replicate of each escaped path (empty with one replicate).
-    reps: Vec<u32>,
+    /// The number among the direction's rays of each escaped path's start (empty with one
+    /// replicate): its replicate is [`StartPoints::replicate`] of it.
+    rays: Vec<u64>,
     weights: Vec<f64>,
     segments: u64,
     edge_skips: u64,
@@ -299,8 +300,8 @@ impl<'a> Gonio<'a> {
                             to[n] = (e.1.max(1) as usize).min(ORDERS);
                             n += 1;
                         }
-                        if let Some(&j) = o.reps.get(p) {
-                            to[n] = groups + j as usize;
+                        if let Some(&g) = o.rays.get(p) {
+                            to[n] = groups + points.replicate(g) as usize;
                             n += 1;
                         }
                         tally.add_escaped_to(e.0 as usize, e.1, w, &to[..n]);
@@ -410,7 +411,7 @@ impl<'a> Gonio<'a> {
         let mut out = ChunkOut {
             counters: Counters::default(),
             escapes: Vec::with_capacity(starts.len()),
-            reps: Vec::new(),
+            rays: Vec::new(),
             weights: Vec::with_capacity(starts.len() * self.channels),
             segments: 0,
             edge_skips: 0,
@@ -500,8 +501,8 @@ impl<'a> Gonio<'a> {
                         if self.replicates > 1 {
                             // The start's number among the direction's rays (the low 32 bits
                             // of its key are its number in the batch).
-                            let g = (chunk / BATCH) * BATCH_RAYS + (wave[i].key & 0xFFFF_FFFF);
-                            out.reps.push((g % self.replicates as u64) as u32);
+                            out.rays
+                                .push((chunk / BATCH) * BATCH_RAYS + (wave[i].key & 0xFFFF_FFFF));
                         }
                         out.weights.extend_from_slice(&w[i * ch..(i + 1) * ch]);
                     }
