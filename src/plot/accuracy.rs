@@ -291,7 +291,10 @@ fn panel(
         .filter(|r| Some(r.sampling) == first)
         .collect();
     let labels: Vec<String> = firsts.iter().map(|r| seconds_label(r.trace_s)).collect();
-    let frame_w = root.dim_in_pixel().0 as f64 - 100.0;
+    // The frame's width before it is drawn (its left edge waits on the y labels, which wait on
+    // this range): the area less 120 px, more than the margins of labels up to "0.005 %", so
+    // the estimate errs toward staggering.
+    let frame_w = root.dim_in_pixel().0 as f64 - 120.0;
     let gaps: Vec<f64> = firsts
         .windows(2)
         .map(|w| (lx(w[1]) - lx(w[0])) / (x1 - x0) * frame_w)
